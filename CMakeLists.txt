@@ -1,0 +1,93 @@
+cmake_minimum_required(VERSION 3.20)
+project(ssvplan VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Real-time collision avoidance between manipulators sharing a workspace")
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+option(SSVPLAN_BUILD_TESTS "Build the C++ tests (GoogleTest, ctest)" OFF)
+option(SSVPLAN_BUILD_PYTHON "Build the Python extension module ssvplan._core" OFF)
+option(SSVPLAN_BUILD_BENCHMARKS "Build the Google Benchmark binaries (with FCL as a peer)" OFF)
+option(SSVPLAN_BUILD_EXAMPLES "Build the C++ examples in examples/" OFF)
+option(SSVPLAN_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SSVPLAN_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
+option(SSVPLAN_INSTALL "Generate the install and package-config rules" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(orocos_kdl REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(tomlplusplus 3 REQUIRED)
+
+# Warnings and sanitizers apply to our own targets only, never to consumers.
+add_library(ssvplan_warnings INTERFACE)
+target_compile_options(ssvplan_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang,AppleClang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion>
+  $<$<AND:$<BOOL:${SSVPLAN_WARNINGS_AS_ERRORS}>,$<CXX_COMPILER_ID:GNU,Clang,AppleClang>>:-Werror>)
+if(SSVPLAN_SANITIZE)
+  target_compile_options(ssvplan_warnings INTERFACE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(ssvplan_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+# ssvplan::core: the header-only real-time core (geometry, filter, planning rules). Eigen only.
+add_library(ssvplan_core INTERFACE)
+add_library(ssvplan::core ALIAS ssvplan_core)
+set_target_properties(ssvplan_core PROPERTIES EXPORT_NAME core)
+target_include_directories(ssvplan_core INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(ssvplan_core INTERFACE Eigen3::Eigen)
+target_compile_features(ssvplan_core INTERFACE cxx_std_17)
+
+# ssvplan::kinematics: URDF loading (urdfdom), KDL chains, capsule files (toml++). Setup code is here;
+# KDL and urdfdom stay private so no KDL type reaches a public header.
+add_library(ssvplan_kinematics
+  cpp/src/version.cpp
+)
+add_library(ssvplan::kinematics ALIAS ssvplan_kinematics)
+set_target_properties(ssvplan_kinematics PROPERTIES EXPORT_NAME kinematics OUTPUT_NAME ssvplan_kinematics)
+target_link_libraries(ssvplan_kinematics
+  PUBLIC ssvplan_core
+  PRIVATE ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model tomlplusplus::tomlplusplus
+          $<BUILD_INTERFACE:ssvplan_warnings>)
+target_include_directories(ssvplan_kinematics PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+target_compile_definitions(ssvplan_kinematics PRIVATE SSVPLAN_VERSION_STRING="${PROJECT_VERSION}")
+
+if(SSVPLAN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SSVPLAN_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+if(SSVPLAN_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(SSVPLAN_BUILD_PYTHON)
+  add_subdirectory(bindings)
+endif()
+
+if(SSVPLAN_INSTALL)
+  install(DIRECTORY cpp/include/ssvplan DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(TARGETS ssvplan_core ssvplan_kinematics
+          EXPORT ssvplanTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  set(SSVPLAN_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/ssvplan)
+  install(EXPORT ssvplanTargets NAMESPACE ssvplan:: DESTINATION ${SSVPLAN_CMAKE_DIR})
+  configure_package_config_file(cmake/ssvplanConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/ssvplanConfig.cmake INSTALL_DESTINATION ${SSVPLAN_CMAKE_DIR})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ssvplanConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ssvplanConfig.cmake
+                ${CMAKE_CURRENT_BINARY_DIR}/ssvplanConfigVersion.cmake
+          DESTINATION ${SSVPLAN_CMAKE_DIR})
+endif()

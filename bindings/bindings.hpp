@@ -1,0 +1,27 @@
+// Shared helpers of the Python bindings: argument checks that raise ValueError naming the argument.
+#pragma once
+
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <string>
+
+#include <Eigen/Core>
+
+namespace ssvplan::py {
+
+namespace pyb = pybind11;
+
+void bind_geometry(pyb::module_& m);
+
+/// A float64 array of the given shape (-1 = any extent), C-contiguous, all finite; else ValueError.
+pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast> checked_array(
+    const pyb::handle& value, const char* name, std::initializer_list<pyb::ssize_t> shape);
+
+/// A finite 3-vector from any sequence of three numbers; else ValueError naming the argument.
+Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name);
+
+std::string shape_string(const pyb::buffer_info& info);
+
+}  // namespace ssvplan::py

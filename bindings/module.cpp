@@ -1,0 +1,63 @@
+#include "bindings.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace ssvplan::py {
+
+std::string shape_string(const pyb::buffer_info& info) {
+  std::ostringstream out;
+  out << '(';
+  for (std::size_t i = 0; i < info.shape.size(); ++i) out << (i ? ", " : "") << info.shape[i];
+  if (info.shape.size() == 1) out << ',';
+  out << ')';
+  return out.str();
+}
+
+pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast> checked_array(
+    const pyb::handle& value, const char* name, std::initializer_list<pyb::ssize_t> shape) {
+  using Array = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>;
+  Array array;
+  try {
+    array = pyb::cast<Array>(value);
+  } catch (const pyb::error_already_set&) {
+    throw pyb::value_error(std::string(name) + ": expected an array of numbers");
+  } catch (const pyb::cast_error&) {
+    throw pyb::value_error(std::string(name) + ": expected an array of numbers");
+  }
+  const pyb::buffer_info info = array.request();
+  bool ok = info.shape.size() == shape.size();
+  std::size_t axis = 0;
+  std::ostringstream expected;
+  expected << '(';
+  for (pyb::ssize_t extent : shape) {
+    if (ok && extent >= 0 && info.shape[axis] != extent) ok = false;
+    expected << (axis ? ", " : "");
+    if (extent >= 0) expected << extent; else expected << 'n';
+    ++axis;
+  }
+  if (shape.size() == 1) expected << ',';
+  expected << ')';
+  if (!ok)
+    throw pyb::value_error(std::string(name) + ": expected shape " + expected.str() + ", got " +
+                           shape_string(info));
+  const double* data = static_cast<const double*>(info.ptr);
+  for (pyb::ssize_t i = 0; i < info.size; ++i)
+    if (!std::isfinite(data[i]))
+      throw pyb::value_error(std::string(name) + ": contains NaN or infinite values");
+  return array;
+}
+
+Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name) {
+  const auto array = checked_array(value, name, {3});
+  const double* d = array.data();
+  return {d[0], d[1], d[2]};
+}
+
+}  // namespace ssvplan::py
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "ssvplan: real-time collision avoidance for manipulators sharing a workspace (C++ core)";
+  m.attr("__version__") = SSVPLAN_VERSION_STRING;
+  ssvplan::py::bind_geometry(m);
+}

@@ -1,0 +1,6 @@
+// Umbrella header of the real-time core (header-only, Eigen only).
+#pragma once
+
+#include "ssvplan/capsule.hpp"
+#include "ssvplan/result.hpp"
+#include "ssvplan/segment_distance.hpp"

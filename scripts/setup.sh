@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs what ssvplan needs on Debian 12 (as root, or with sudo available) into the system and a
+# virtual environment at .venv. Idempotent: a second run installs nothing new. Sourced by demo.sh and
+# test.sh; run it alone to set up a development machine.
+set -euo pipefail
+
+SSVPLAN_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export SSVPLAN_ROOT
+SSVPLAN_VENV="${SSVPLAN_VENV:-$SSVPLAN_ROOT/.venv}"
+export SSVPLAN_VENV
+
+DEBIAN_PACKAGES=(
+  build-essential git pkg-config python3 python3-dev python3-venv
+  libeigen3-dev liborocos-kdl-dev liburdfdom-dev libtomlplusplus-dev
+  libgtest-dev libbenchmark-dev libfcl-dev
+)
+
+missing=()
+for package in "${DEBIAN_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" || missing+=("$package")
+done
+if ((${#missing[@]})); then
+  echo "== ssvplan: installing Debian packages: ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+if [ ! -x "$SSVPLAN_VENV/bin/python" ]; then
+  echo "== ssvplan: creating virtual environment $SSVPLAN_VENV"
+  python3 -m venv "$SSVPLAN_VENV"
+fi
+# Build tools and test/run dependencies, all from PyPI (CMake 4.x, pybind11 3.x, scikit-build-core).
+"$SSVPLAN_VENV/bin/python" -m pip install -q --disable-pip-version-check \
+  "cmake>=3.20" ninja "pybind11>=2.12" "scikit-build-core>=0.10" numpy matplotlib pytest mpmath
+export PATH="$SSVPLAN_VENV/bin:$PATH"

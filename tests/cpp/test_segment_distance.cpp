@@ -1,0 +1,355 @@
+// Segment and capsule distance: exact cases, properties, and a quad-precision reference.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "ssvplan/capsule.hpp"
+#include "ssvplan/segment_distance.hpp"
+
+namespace {
+
+using Eigen::Vector3d;
+using ssvplan::segment_distance;
+
+struct ExactCase {
+  const char* name;
+  Vector3d p0, p1, q0, q1;
+  double distance;
+};
+
+std::vector<ExactCase> exact_cases() {
+  return {
+      {"parallel overlapping", {0, 0, 0}, {1, 0, 0}, {0.5, 1, 0}, {1.5, 1, 0}, 1.0},
+      {"parallel disjoint", {0, 0, 0}, {1, 0, 0}, {2, 1, 0}, {3, 1, 0}, std::sqrt(2.0)},
+      {"collinear overlapping", {0, 0, 0}, {1, 0, 0}, {0.5, 0, 0}, {2, 0, 0}, 0.0},
+      {"collinear disjoint", {0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {3, 0, 0}, 1.0},
+      {"crossing", {-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, 0.0},
+      {"skew", {-1, 0, 0}, {1, 0, 0}, {0, -1, 1}, {0, 1, 1}, 1.0},
+      {"both clamped", {0, 0, 0}, {1, 0, 0}, {2, -1, 0}, {0.5, 2, 0}, 1.0 / std::sqrt(5.0)},
+      {"point vs segment", {0.5, 1, 0}, {0.5, 1, 0}, {0, 0, 0}, {1, 0, 0}, 1.0},
+      {"point vs point", {0, 0, 0}, {0, 0, 0}, {1, 1, 1}, {1, 1, 1}, std::sqrt(3.0)},
+      {"nearly parallel 1e-12", {0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1 - 1e-12, 0}, 1.0 - 1e-12},
+  };
+}
+
+void expect_consistent(const ssvplan::SegmentDistance& r, const Vector3d& p0, const Vector3d& p1,
+                       const Vector3d& q0, const Vector3d& q1, double tol) {
+  EXPECT_GE(r.s, 0.0);
+  EXPECT_LE(r.s, 1.0);
+  EXPECT_GE(r.t, 0.0);
+  EXPECT_LE(r.t, 1.0);
+  EXPECT_LE((r.point_a - (p0 + r.s * (p1 - p0))).norm(), tol);
+  EXPECT_LE((r.point_b - (q0 + r.t * (q1 - q0))).norm(), tol);
+  EXPECT_NEAR((r.point_a - r.point_b).norm(), r.distance, tol);
+}
+
+TEST(SegmentDistance, ExactCases) {
+  for (const ExactCase& c : exact_cases()) {
+    SCOPED_TRACE(c.name);
+    const auto r = segment_distance(c.p0, c.p1, c.q0, c.q1);
+    EXPECT_NEAR(r.distance, c.distance, 1e-15) << c.name;
+    expect_consistent(r, c.p0, c.p1, c.q0, c.q1, 1e-15);
+  }
+}
+
+TEST(SegmentDistance, ExactCasesFarFromOrigin) {
+  const Vector3d offset(1000.0, -1000.0, 1000.0);
+  for (const ExactCase& c : exact_cases()) {
+    SCOPED_TRACE(c.name);
+    const auto r = segment_distance(c.p0 + offset, c.p1 + offset, c.q0 + offset, c.q1 + offset);
+    // The translated inputs are themselves rounded (1000 + 1e-12 is not exact), so compare against the
+    // distance of the rounded inputs at the rounding level of 1000 m coordinates.
+    EXPECT_NEAR(r.distance, c.distance, 1e-12) << c.name;
+    expect_consistent(r, c.p0 + offset, c.p1 + offset, c.q0 + offset, c.q1 + offset, 1e-12);
+  }
+}
+
+TEST(SegmentDistance, BothClampedPointsAreTheEndpoints) {
+  // The naive independent clamping reports 0.5 here; the true closest pair is a's end (1,0,0) and the
+  // foot of the perpendicular on b.
+  const auto r = segment_distance({0, 0, 0}, {1, 0, 0}, {2, -1, 0}, {0.5, 2, 0});
+  EXPECT_DOUBLE_EQ(r.s, 1.0);
+  EXPECT_NEAR(r.t, 0.4, 1e-15);
+  EXPECT_NEAR(r.point_b.x(), 1.4, 1e-15);
+  EXPECT_NEAR(r.point_b.y(), 0.2, 1e-15);
+}
+
+TEST(SegmentDistance, NonFiniteInputDoesNotCrash) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto r = segment_distance({nan, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0});
+  EXPECT_FALSE(std::isfinite(r.distance));
+  EXPECT_GE(r.s, 0.0);
+  EXPECT_LE(r.s, 1.0);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Quad-precision reference: the minimum of |r + s d1 - t d2|^2 over the unit square is attained at the
+// interior critical point or on one of the four edges; evaluate all candidates in __float128.
+using quad = __float128;
+
+struct QVec {
+  quad x, y, z;
+};
+QVec qsub(const Vector3d& a, const Vector3d& b) {
+  return {quad(a.x()) - quad(b.x()), quad(a.y()) - quad(b.y()), quad(a.z()) - quad(b.z())};
+}
+quad qdot(const QVec& a, const QVec& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+quad qclamp(quad x) { return x < 0 ? quad(0) : (x > 1 ? quad(1) : x); }
+
+double reference_distance(const Vector3d& p0, const Vector3d& p1, const Vector3d& q0, const Vector3d& q1) {
+  const QVec d1 = qsub(p1, p0), d2 = qsub(q1, q0), r = qsub(p0, q0);
+  const quad a = qdot(d1, d1), e = qdot(d2, d2), b = qdot(d1, d2), c = qdot(d1, r), f = qdot(d2, r);
+  auto value = [&](quad s, quad t) {
+    const QVec w{r.x + s * d1.x - t * d2.x, r.y + s * d1.y - t * d2.y, r.z + s * d1.z - t * d2.z};
+    return qdot(w, w);
+  };
+  auto t_of_s = [&](quad s) { return e > 0 ? qclamp((b * s + f) / e) : quad(0); };
+  auto s_of_t = [&](quad t) { return a > 0 ? qclamp((b * t - c) / a) : quad(0); };
+  quad best = value(0, t_of_s(0));
+  auto consider = [&](quad s, quad t) {
+    const quad v = value(s, t);
+    if (v < best) best = v;
+  };
+  consider(1, t_of_s(1));
+  consider(s_of_t(0), 0);
+  consider(s_of_t(1), 1);
+  const quad det = a * e - b * b;
+  if (det > 0) {
+    const quad s = (b * f - c * e) / det, t = (a * f - b * c) / det;
+    if (s >= 0 && s <= 1 && t >= 0 && t <= 1) consider(s, t);
+  }
+  return std::sqrt(static_cast<double>(best));
+}
+
+double problem_scale(const Vector3d& p0, const Vector3d& p1, const Vector3d& q0, const Vector3d& q1) {
+  return std::max({(p1 - p0).norm(), (q1 - q0).norm(), (q0 - p0).norm(), 1e-300});
+}
+
+Vector3d random_unit(std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Vector3d v(n(rng), n(rng), n(rng));
+  return v.normalized();
+}
+
+struct Pair {
+  Vector3d p0, p1, q0, q1;
+};
+
+// General random pairs: lengths log-uniform in [1 um, 10 m], placements at the same scale, some at a
+// 1000 m offset, some degenerate or collinear.
+Pair random_pair(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double length_a = std::pow(10.0, -6.0 + 7.0 * u(rng));
+  const double length_b = u(rng) < 0.5 ? length_a * std::pow(10.0, -1.0 + 2.0 * u(rng))
+                                       : std::pow(10.0, -6.0 + 7.0 * u(rng));
+  const double spread = std::max(length_a, length_b) * std::pow(10.0, -1.0 + 2.0 * u(rng));
+  Vector3d origin = Vector3d::Zero();
+  if (u(rng) < 0.3) origin = Vector3d(1000.0, -1000.0, 1000.0) + random_unit(rng);
+  Pair p;
+  p.p0 = origin + spread * u(rng) * random_unit(rng);
+  p.p1 = p.p0 + length_a * random_unit(rng);
+  p.q0 = origin + spread * u(rng) * random_unit(rng);
+  p.q1 = p.q0 + length_b * random_unit(rng);
+  const double kind = u(rng);
+  if (kind < 0.02) p.p1 = p.p0;                                  // point vs segment
+  else if (kind < 0.03) p.q1 = p.q0, p.p1 = p.p0;                // point vs point
+  else if (kind < 0.06) {                                        // collinear
+    const Vector3d dir = (p.p1 - p.p0) / length_a;
+    p.q0 = p.p0 + (u(rng) * 3.0 - 1.0) * length_a * dir;
+    p.q1 = p.q0 + (u(rng) * 2.0 - 1.0) * length_b * dir;
+  }
+  return p;
+}
+
+// Adversarial: nearly parallel at angle theta, crossing or nearly crossing, overlapping or not.
+Pair near_parallel_pair(std::mt19937_64& rng, double theta) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double length_a = std::pow(10.0, -6.0 + 7.0 * u(rng));
+  const double length_b = length_a * std::pow(10.0, -1.0 + 2.0 * u(rng));
+  const Vector3d dir_a = random_unit(rng);
+  Vector3d axis = dir_a.cross(random_unit(rng)).normalized();
+  const Vector3d dir_b = Eigen::AngleAxisd(theta, axis) * dir_a;
+  Vector3d origin = Vector3d::Zero();
+  if (u(rng) < 0.5) origin = Vector3d(1000.0, -1000.0, 1000.0) + random_unit(rng);
+  Pair p;
+  p.p0 = origin + length_a * u(rng) * random_unit(rng);
+  p.p1 = p.p0 + length_a * dir_a;
+  const Vector3d through = p.p0 + (u(rng) * 1.4 - 0.2) * length_a * dir_a;
+  const double normal_offset = u(rng) < 0.5 ? 0.0 : length_a * std::pow(10.0, -12.0 + 11.0 * u(rng));
+  const Vector3d normal = ssvplan::internal::any_orthogonal(dir_a);
+  p.q0 = through + normal_offset * normal - u(rng) * length_b * dir_b;
+  p.q1 = p.q0 + length_b * dir_b;
+  if (u(rng) < 0.5) std::swap(p.q0, p.q1);
+  return p;
+}
+
+struct ErrorStats {
+  std::size_t count = 0;
+  std::size_t above_1e12 = 0;
+  double worst = 0.0;
+  void add(double relative_error) {
+    ++count;
+    if (relative_error > 1e-12) ++above_1e12;
+    worst = std::max(worst, relative_error);
+  }
+};
+
+double relative_error(const Pair& p) {
+  const double ours = segment_distance(p.p0, p.p1, p.q0, p.q1).distance;
+  const double ref = reference_distance(p.p0, p.p1, p.q0, p.q1);
+  return std::abs(ours - ref) / problem_scale(p.p0, p.p1, p.q0, p.q1);
+}
+
+TEST(SegmentDistance, MatchesQuadPrecisionReferenceOnRandomPairs) {
+  std::mt19937_64 rng(20261212);
+  ErrorStats stats;
+  for (int i = 0; i < 100000; ++i) stats.add(relative_error(random_pair(rng)));
+  std::printf("random: %zu cases, %zu above 1e-12, worst %.3g (relative to scale)\n", stats.count,
+              stats.above_1e12, stats.worst);
+  EXPECT_LE(static_cast<double>(stats.above_1e12), 0.001 * static_cast<double>(stats.count));
+  EXPECT_LE(stats.worst, 1e-9);
+}
+
+TEST(SegmentDistance, MatchesQuadPrecisionReferenceNearlyParallel) {
+  std::mt19937_64 rng(7);
+  ErrorStats stats;
+  for (int exponent = -12; exponent <= -3; ++exponent) {
+    for (double mantissa : {1.0, 3.0}) {
+      for (int i = 0; i < 2000; ++i)
+        stats.add(relative_error(near_parallel_pair(rng, mantissa * std::pow(10.0, exponent))));
+    }
+  }
+  for (int i = 0; i < 2000; ++i) stats.add(relative_error(near_parallel_pair(rng, 0.0)));
+  std::printf("nearly parallel: %zu cases, %zu above 1e-12, worst %.3g (relative to scale)\n",
+              stats.count, stats.above_1e12, stats.worst);
+  EXPECT_LE(static_cast<double>(stats.above_1e12), 0.001 * static_cast<double>(stats.count));
+  EXPECT_LE(stats.worst, 1e-9);
+}
+
+TEST(SegmentDistance, SymmetricUnderSwapAndReversal) {
+  std::mt19937_64 rng(11);
+  for (int i = 0; i < 20000; ++i) {
+    const Pair p = i % 2 ? random_pair(rng) : near_parallel_pair(rng, std::pow(10.0, -(i % 12) - 1.0));
+    const double scale = problem_scale(p.p0, p.p1, p.q0, p.q1);
+    const double d = segment_distance(p.p0, p.p1, p.q0, p.q1).distance;
+    EXPECT_NEAR(segment_distance(p.q0, p.q1, p.p0, p.p1).distance, d, 1e-12 * scale);
+    EXPECT_NEAR(segment_distance(p.p1, p.p0, p.q0, p.q1).distance, d, 1e-12 * scale);
+    EXPECT_NEAR(segment_distance(p.p0, p.p1, p.q1, p.q0).distance, d, 1e-12 * scale);
+  }
+}
+
+TEST(SegmentDistance, InvariantUnderRigidMotion) {
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 20000; ++i) {
+    const Pair p = random_pair(rng);
+    const double scale = problem_scale(p.p0, p.p1, p.q0, p.q1);
+    const Eigen::Quaterniond rotation = Eigen::Quaterniond::UnitRandom();
+    const Vector3d shift(u(rng), u(rng), u(rng));
+    auto move = [&](const Vector3d& x) -> Vector3d { return rotation * x + shift; };
+    const double d = segment_distance(p.p0, p.p1, p.q0, p.q1).distance;
+    const double moved = segment_distance(move(p.p0), move(p.p1), move(p.q0), move(p.q1)).distance;
+    // Rotating and shifting rounds the inputs at the level of their magnitude.
+    const double magnitude = std::max({p.p0.norm(), p.q0.norm(), 1.0});
+    EXPECT_NEAR(moved, d, 1e-12 * scale + 1e-14 * magnitude);
+  }
+}
+
+TEST(SegmentDistance, NeverLargerThanAnySampledPointPair) {
+  std::mt19937_64 rng(17);
+  for (int i = 0; i < 2000; ++i) {
+    const Pair p = random_pair(rng);
+    const double scale = problem_scale(p.p0, p.p1, p.q0, p.q1);
+    const double d = segment_distance(p.p0, p.p1, p.q0, p.q1).distance;
+    double sampled = std::numeric_limits<double>::infinity();
+    for (int a = 0; a <= 40; ++a) {
+      for (int b = 0; b <= 40; ++b) {
+        const Vector3d x = p.p0 + (a / 40.0) * (p.p1 - p.p0);
+        const Vector3d y = p.q0 + (b / 40.0) * (p.q1 - p.q0);
+        sampled = std::min(sampled, (x - y).norm());
+      }
+    }
+    EXPECT_LE(d, sampled + 1e-12 * scale);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------
+TEST(Capsule, ClearanceIsSignedAndDirectionPointsFromBToA) {
+  const ssvplan::Capsule a{{0, 0, 0}, {1, 0, 0}, 0.2};
+  const ssvplan::Capsule b{{0.5, 1, 0}, {0.5, 2, 0}, 0.3};
+  const auto r = ssvplan::capsule_clearance(a, b);
+  EXPECT_NEAR(r.clearance, 0.5, 1e-15);
+  EXPECT_NEAR((r.direction - Vector3d(0, -1, 0)).norm(), 0.0, 1e-15);
+  const ssvplan::Capsule c{{0.5, 0.4, 0}, {0.5, 2, 0}, 0.3};
+  EXPECT_NEAR(ssvplan::capsule_clearance(a, c).clearance, -0.1, 1e-15);
+}
+
+TEST(Capsule, DirectionIsFiniteWhenAxesMeet) {
+  // Crossing axes: the common normal, oriented from b's midpoint towards a's.
+  const ssvplan::Capsule a{{-1, 0, 0.0}, {1, 0, 0.0}, 0.1};
+  const ssvplan::Capsule b{{0, -1, 0.0}, {0, 1, 0.0}, 0.1};
+  const auto r = ssvplan::capsule_clearance(a, b);
+  EXPECT_NEAR(r.clearance, -0.2, 1e-15);
+  EXPECT_TRUE(r.direction.allFinite());
+  EXPECT_NEAR(r.direction.norm(), 1.0, 1e-15);
+  EXPECT_NEAR(std::abs(r.direction.z()), 1.0, 1e-15);
+  // Collinear overlapping axes and coincident points: still a unit vector.
+  const ssvplan::Capsule c{{0.5, 0, 0}, {2, 0, 0}, 0.1};
+  const auto rc = ssvplan::capsule_clearance(a, c);
+  EXPECT_TRUE(rc.direction.allFinite());
+  EXPECT_NEAR(rc.direction.norm(), 1.0, 1e-15);
+  EXPECT_NEAR(rc.direction.dot(Vector3d::UnitX()), 0.0, 1e-15);
+  const ssvplan::Capsule p{{0.3, 0.2, 0.1}, {0.3, 0.2, 0.1}, 0.1};
+  const auto rp = ssvplan::capsule_clearance(p, p);
+  EXPECT_TRUE(rp.direction.allFinite());
+  EXPECT_NEAR(rp.direction.norm(), 1.0, 1e-15);
+}
+
+TEST(Capsule, BatchFindsTheBruteForceMinimum) {
+  std::mt19937_64 rng(19);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 500; ++trial) {
+    std::array<ssvplan::Capsule, 6> a, b;
+    for (auto& c : a) c = {Vector3d(u(rng), u(rng), u(rng)), Vector3d(u(rng), u(rng), u(rng)), 0.1 + 0.1 * u(rng)};
+    for (auto& c : b) c = {Vector3d(u(rng), u(rng), u(rng)) + Vector3d(1.5, 0, 0), Vector3d(u(rng), u(rng), u(rng)) + Vector3d(1.5, 0, 0), 0.1 + 0.1 * u(rng)};
+    ssvplan::ClearanceResult r;
+    std::array<double, 36> pairs{};
+    ASSERT_EQ(ssvplan::min_clearance(a, b, r, pairs.data()), ssvplan::Result::Ok);
+    double brute = std::numeric_limits<double>::infinity();
+    int bi = -1, bj = -1;
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) {
+        const double c = ssvplan::capsule_clearance(a[i], b[j]).clearance;
+        EXPECT_EQ(pairs[i * 6 + j], c);
+        if (c < brute) brute = c, bi = i, bj = j;
+      }
+    EXPECT_EQ(r.clearance, brute);
+    EXPECT_EQ(r.index_a, bi);
+    EXPECT_EQ(r.index_b, bj);
+    EXPECT_NEAR(r.direction.norm(), 1.0, 1e-12);
+    EXPECT_NEAR((r.point_a - r.point_b).norm() - a[bi].radius - b[bj].radius, r.clearance, 1e-12);
+  }
+}
+
+TEST(Capsule, BatchRejectsBadInputAndLeavesResultUntouched) {
+  std::array<ssvplan::Capsule, 2> a{{{{0, 0, 0}, {1, 0, 0}, 0.0}, {{0, 0, 1}, {1, 0, 1}, 0.0}}};
+  std::array<ssvplan::Capsule, 2> b{{{{0, 2, 0}, {1, 2, 0}, 0.1}, {{0, 3, 0}, {1, 3, 0}, 0.1}}};
+  ssvplan::ClearanceResult r;
+  r.clearance = 42.0;
+  b[1].radius = -0.1;
+  EXPECT_EQ(ssvplan::min_clearance(a, b, r), ssvplan::Result::ErrorInvalidInput);
+  b[1].radius = 0.1;
+  a[0].p0.x() = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(ssvplan::min_clearance(a, b, r), ssvplan::Result::ErrorInvalidInput);
+  a[0].p0.x() = 0.0;
+  EXPECT_EQ(ssvplan::min_clearance(a.data(), 0, b.data(), 2, r), ssvplan::Result::ErrorEmptyInput);
+  EXPECT_EQ(ssvplan::min_clearance(nullptr, 2, b.data(), 2, r), ssvplan::Result::ErrorInvalidInput);
+  EXPECT_EQ(r.clearance, 42.0);
+  EXPECT_EQ(ssvplan::min_clearance(a, b, r), ssvplan::Result::Ok);
+  EXPECT_NEAR(r.clearance, 1.9, 1e-15);
+}
+
+}  // namespace
