@@ -4,9 +4,9 @@
 # test.sh; run it alone to set up a development machine.
 set -euo pipefail
 
-SSVPLAN_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-export SSVPLAN_ROOT
-SSVPLAN_VENV="${SSVPLAN_VENV:-$SSVPLAN_ROOT/.venv}"
+SSVPLAN_SOURCE_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export SSVPLAN_SOURCE_ROOT
+SSVPLAN_VENV="${SSVPLAN_VENV:-$SSVPLAN_SOURCE_ROOT/.venv}"
 export SSVPLAN_VENV
 
 DEBIAN_PACKAGES=(

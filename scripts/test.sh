@@ -3,7 +3,7 @@
 # installed-package example, the Python package and pytest. Exits non-zero if anything fails.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
-cd "$SSVPLAN_ROOT"
+cd "$SSVPLAN_SOURCE_ROOT"
 JOBS="${SSVPLAN_JOBS:-$(nproc)}"
 PYBIND11_DIR="$(python -m pybind11 --cmakedir)"
 
@@ -23,7 +23,7 @@ ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 echo "== ssvplan: install, then build and run a consumer against the installed package"
 rm -rf build/install build/consumer
 cmake --install build/release --prefix build/install
-cmake -S examples/installed_consumer -B build/consumer -G Ninja -DCMAKE_PREFIX_PATH="$SSVPLAN_ROOT/build/install"
+cmake -S examples/installed_consumer -B build/consumer -G Ninja -DCMAKE_PREFIX_PATH="$SSVPLAN_SOURCE_ROOT/build/install"
 cmake --build build/consumer -j "$JOBS"
 ./build/consumer/ssvplan_consumer
 
