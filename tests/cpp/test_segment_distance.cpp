@@ -311,7 +311,7 @@ TEST(Capsule, DirectionIsFiniteWhenAxesMeet) {
 TEST(Capsule, BatchFindsTheBruteForceMinimum) {
   std::mt19937_64 rng(19);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int trial = 0; trial < 500; ++trial) {
+  for (int trial = 0; trial < 2000; ++trial) {
     std::array<ssvplan::Capsule, 6> a, b;
     for (auto& c : a) c = {Vector3d(u(rng), u(rng), u(rng)), Vector3d(u(rng), u(rng), u(rng)), 0.1 + 0.1 * u(rng)};
     for (auto& c : b) c = {Vector3d(u(rng), u(rng), u(rng)) + Vector3d(1.5, 0, 0), Vector3d(u(rng), u(rng), u(rng)) + Vector3d(1.5, 0, 0), 0.1 + 0.1 * u(rng)};
@@ -329,6 +329,12 @@ TEST(Capsule, BatchFindsTheBruteForceMinimum) {
     EXPECT_EQ(r.clearance, brute);
     EXPECT_EQ(r.index_a, bi);
     EXPECT_EQ(r.index_b, bj);
+    // Without the per-pair output the bounding-sphere culling is active: same minimum.
+    ssvplan::ClearanceResult culled;
+    ASSERT_EQ(ssvplan::min_clearance(a, b, culled), ssvplan::Result::Ok);
+    EXPECT_NEAR(culled.clearance, brute, 1e-15);
+    EXPECT_EQ(culled.index_a, bi);
+    EXPECT_EQ(culled.index_b, bj);
     EXPECT_NEAR(r.direction.norm(), 1.0, 1e-12);
     EXPECT_NEAR((r.point_a - r.point_b).norm() - a[bi].radius - b[bj].radius, r.clearance, 1e-12);
   }

@@ -117,24 +117,38 @@ inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule
   for (std::size_t j = 0; j < count_b; ++j)
     if (!is_valid(b[j])) return Result::ErrorInvalidInput;
 
+  // Inner loop: parameters and distance only; points and direction are formed for the best pair.
+  // Without a per-pair output, a pair whose bounding-sphere lower bound cannot beat the best so far is
+  // skipped: |c_a - c_b| - h_a - h_b is a lower bound of the segment distance (c: midpoint, h: half
+  // length), so the result is the same as the exhaustive loop.
   double best = std::numeric_limits<double>::infinity();
   std::size_t best_i = 0;
   std::size_t best_j = 0;
-  SegmentDistance best_sd;
   for (std::size_t i = 0; i < count_a; ++i) {
+    const Eigen::Vector3d d1 = a[i].p1 - a[i].p0;
+    const Eigen::Vector3d center_a = a[i].p0 + 0.5 * d1;
+    const double reach_a = 0.5 * d1.norm() + a[i].radius;
     for (std::size_t j = 0; j < count_b; ++j) {
-      const SegmentDistance sd = segment_distance(a[i].p0, a[i].p1, b[j].p0, b[j].p1);
-      const double clearance = sd.distance - a[i].radius - b[j].radius;
+      const Eigen::Vector3d d2 = b[j].p1 - b[j].p0;
+      if (pair_clearances == nullptr && best < std::numeric_limits<double>::infinity()) {
+        const double margin = best + reach_a + 0.5 * d2.norm() + b[j].radius;
+        if (margin > 0.0 && (center_a - (b[j].p0 + 0.5 * d2)).squaredNorm() >= margin * margin) continue;
+      }
+      const Eigen::Vector3d r = a[i].p0 - b[j].p0;
+      double s = 0.0;
+      double t = 0.0;
+      internal::closest_parameters(r, d1, d2, s, t);
+      const double clearance = (r + s * d1 - t * d2).norm() - a[i].radius - b[j].radius;
       if (pair_clearances != nullptr) pair_clearances[i * count_b + j] = clearance;
       if (clearance < best) {
         best = clearance;
         best_i = i;
         best_j = j;
-        best_sd = sd;
       }
     }
   }
-  out.clearance = best;
+  const SegmentDistance best_sd = segment_distance(a[best_i].p0, a[best_i].p1, b[best_j].p0, b[best_j].p1);
+  out.clearance = best_sd.distance - a[best_i].radius - b[best_j].radius;
   out.distance = best_sd.distance;
   out.index_a = static_cast<int>(best_i);
   out.index_b = static_cast<int>(best_j);
