@@ -50,6 +50,8 @@ target_compile_features(ssvplan_core INTERFACE cxx_std_17)
 # KDL and urdfdom stay private so no KDL type reaches a public header.
 add_library(ssvplan_kinematics
   cpp/src/version.cpp
+  cpp/src/robot_model.cpp
+  cpp/src/urdf_chain.cpp
 )
 add_library(ssvplan::kinematics ALIAS ssvplan_kinematics)
 set_target_properties(ssvplan_kinematics PROPERTIES EXPORT_NAME kinematics OUTPUT_NAME ssvplan_kinematics)

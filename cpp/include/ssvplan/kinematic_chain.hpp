@@ -1,0 +1,150 @@
+// A serial kinematic chain without KDL: fixed-capacity segments and the forward pass over them.
+//
+// The chain is built once (from a URDF, through KDL, by ssvplan::kinematics) and evaluated every
+// cycle here in Eigen: header-only, noexcept, no allocation. Units: metres and radians.
+//
+// Segment i maps the frame of its parent (segment i-1, or the chain base for i = 0) to its own frame:
+//   T_i = T_{i-1} * origin_i * M_i(q)
+// where M_i is the joint motion expressed in the joint frame (identity for a fixed joint, a rotation by
+// q about `axis` through `axis_point` for a revolute joint, a translation by q along `axis` for a
+// prismatic joint). For chains read from URDF, segment i's frame is the URDF frame of its child link
+// and axis_point is zero.
+#pragma once
+
+#include <array>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "ssvplan/types.hpp"
+
+namespace ssvplan {
+
+enum class JointType : int {
+  Fixed = 0,      ///< no motion
+  Revolute = 1,   ///< rotation by q (rad) about the axis; URDF revolute and continuous joints
+  Prismatic = 2,  ///< translation by q (m) along the axis
+};
+
+constexpr const char* to_string(JointType type) noexcept {
+  switch (type) {
+    case JointType::Fixed: return "fixed";
+    case JointType::Revolute: return "revolute";
+    case JointType::Prismatic: return "prismatic";
+  }
+  return "unknown";
+}
+
+/// One segment of the chain: a fixed transform followed by the joint's motion.
+struct ChainSegment {
+  Eigen::Isometry3d origin{Eigen::Isometry3d::Identity()};  ///< parent frame -> joint frame at q = 0
+  Eigen::Vector3d axis{Eigen::Vector3d::UnitZ()};           ///< unit joint axis in the joint frame
+  Eigen::Vector3d axis_point{Eigen::Vector3d::Zero()};      ///< a point of the rotation axis (m)
+  JointType type{JointType::Fixed};
+  int q_index{-1};  ///< index of this joint's coordinate in q; -1 for a fixed segment
+};
+
+/// Joint-space Jacobian with the joint count known only at run time, capped at kMaxDof columns.
+using Jacobian6 = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, kMaxDof>;
+
+/// An immutable-after-setup serial chain of at most kMaxSegments segments and kMaxDof joints.
+class KinematicChain {
+ public:
+  /// Setup only: appends a segment, assigning the next joint index to moving segments. Throws
+  /// std::length_error when the capacity is exceeded, std::invalid_argument for a non-finite transform or
+  /// a zero axis.
+  void add_segment(const ChainSegment& segment) {
+    if (segment_count_ >= kMaxSegments)
+      throw std::length_error("kinematic chain: more than " + std::to_string(kMaxSegments) + " segments");
+    if (!segment.origin.matrix().allFinite() || !segment.axis.allFinite() ||
+        !segment.axis_point.allFinite())
+      throw std::invalid_argument("kinematic chain: segment " + std::to_string(segment_count_) +
+                                  " has a non-finite origin or axis");
+    ChainSegment s = segment;
+    s.q_index = -1;
+    if (s.type != JointType::Fixed) {
+      if (dof_ >= kMaxDof)
+        throw std::length_error("kinematic chain: more than kMaxDof = " + std::to_string(kMaxDof) +
+                                " joints");
+      const double n = s.axis.norm();
+      if (!(n > 1e-12))
+        throw std::invalid_argument("kinematic chain: segment " + std::to_string(segment_count_) +
+                                    " has a zero joint axis");
+      s.axis /= n;
+      s.q_index = dof_;
+      joint_segment_[static_cast<std::size_t>(dof_)] = segment_count_;
+      ++dof_;
+    }
+    segments_[static_cast<std::size_t>(segment_count_)] = s;
+    ++segment_count_;
+  }
+
+  int segment_count() const noexcept { return segment_count_; }
+  int dof() const noexcept { return dof_; }
+  const ChainSegment& segment(int i) const noexcept { return segments_[static_cast<std::size_t>(i)]; }
+  /// Index of the segment that carries joint j (0 <= j < dof()).
+  int joint_segment(int j) const noexcept { return joint_segment_[static_cast<std::size_t>(j)]; }
+
+ private:
+  std::array<ChainSegment, kMaxSegments> segments_{};
+  std::array<int, kMaxDof> joint_segment_{};
+  int segment_count_{0};
+  int dof_{0};
+};
+
+/// Motion of one joint in its joint frame for coordinate q.
+inline Eigen::Isometry3d joint_motion(const ChainSegment& s, double q) noexcept {
+  Eigen::Isometry3d m = Eigen::Isometry3d::Identity();
+  if (s.type == JointType::Revolute) {
+    const Eigen::Matrix3d r = Eigen::AngleAxisd(q, s.axis).toRotationMatrix();
+    m.linear() = r;
+    m.translation() = s.axis_point - r * s.axis_point;
+  } else if (s.type == JointType::Prismatic) {
+    m.translation() = q * s.axis;
+  }
+  return m;
+}
+
+/// Forward pass: frames[i] = world pose of segment i's frame, for all segments, in one sweep.
+/// `base` is the world pose of the chain base; q holds chain.dof() coordinates; frames must hold
+/// chain.segment_count() entries. noexcept, no allocation; the caller checks sizes and finiteness.
+inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& base, const double* q,
+                          Eigen::Isometry3d* frames) noexcept {
+  const Eigen::Isometry3d* parent = &base;
+  for (int i = 0; i < chain.segment_count(); ++i) {
+    const ChainSegment& s = chain.segment(i);
+    Eigen::Isometry3d& out = frames[i];
+    if (s.type == JointType::Fixed) {
+      out = (*parent) * s.origin;
+    } else {
+      out = ((*parent) * s.origin) * joint_motion(s, q[s.q_index]);
+    }
+    parent = &out;
+  }
+}
+
+/// Geometric Jacobian of the point `point_world` attached to the last segment, in the world frame:
+/// rows 0-2 linear velocity (m/s per unit joint rate), rows 3-5 angular velocity (rad/s per unit rate).
+/// `frames` is the output of chain_forward; jacobian is resized to 6 x dof (capped: no allocation).
+inline void chain_jacobian(const KinematicChain& chain, const Eigen::Isometry3d* frames,
+                           const Eigen::Vector3d& point_world, Jacobian6& jacobian) noexcept {
+  jacobian.resize(6, chain.dof());
+  for (int j = 0; j < chain.dof(); ++j) {
+    const int i = chain.joint_segment(j);
+    const ChainSegment& s = chain.segment(i);
+    const Eigen::Isometry3d& f = frames[i];
+    const Eigen::Vector3d axis_world = f.linear() * s.axis;
+    if (s.type == JointType::Revolute) {
+      const Eigen::Vector3d on_axis = f * s.axis_point;
+      jacobian.template block<3, 1>(0, j) = axis_world.cross(point_world - on_axis);
+      jacobian.template block<3, 1>(3, j) = axis_world;
+    } else {
+      jacobian.template block<3, 1>(0, j) = axis_world;
+      jacobian.template block<3, 1>(3, j).setZero();
+    }
+  }
+}
+
+}  // namespace ssvplan
