@@ -8,7 +8,10 @@ foreach(source ${SSVPLAN_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE ssvplan::kinematics GTest::gtest GTest::gtest_main ssvplan_warnings)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
+  # cpp/src and KDL/urdfdom: the kinematics tests check the private URDF -> KDL conversion against KDL.
+  target_link_libraries(${name} PRIVATE ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp ${PROJECT_SOURCE_DIR}/cpp/src
+                             ${orocos_kdl_INCLUDE_DIRS})
   target_compile_definitions(${name} PRIVATE
     SSVPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SSVPLAN_DATA_DIR="${PROJECT_SOURCE_DIR}/python/ssvplan/data")
