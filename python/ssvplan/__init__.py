@@ -8,16 +8,27 @@ from __future__ import annotations
 
 from ._core import (
     ClearanceResult,
+    IkResult,
+    IkStatus,
+    RobotModel,
     SegmentDistance,
     __version__,
     min_clearance,
     segment_distance,
 )
+from .robots import available_robots, load_robot, robot_data_dir, robot_description_path
 
 __all__ = [
     "ClearanceResult",
+    "IkResult",
+    "IkStatus",
+    "RobotModel",
     "SegmentDistance",
     "__version__",
+    "available_robots",
+    "load_robot",
     "min_clearance",
+    "robot_data_dir",
+    "robot_description_path",
     "segment_distance",
 ]

@@ -1,6 +1,8 @@
 """Type stubs of the C++ extension module ssvplan._core."""
 
-from typing import Tuple
+import enum
+import os
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -40,3 +42,90 @@ def segment_distance(p0: ArrayLike, p1: ArrayLike, q0: ArrayLike, q1: ArrayLike)
 def min_clearance(
     segments_a: ArrayLike, radii_a: ArrayLike, segments_b: ArrayLike, radii_b: ArrayLike
 ) -> ClearanceResult: ...
+
+class IkStatus(enum.IntEnum):
+    Converged = 0
+    NotConverged = 1
+    JointLimits = 2
+    ErrorInvalidInput = -1
+
+class IkResult:
+    @property
+    def status(self) -> IkStatus: ...
+    @property
+    def position_error_m(self) -> float: ...
+    @property
+    def orientation_error_rad(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+
+CapsuleDict = Dict[str, Any]  # {"name", "link", "p0", "p1", "radius", "checked": bool = True}
+
+class RobotModel:
+    @staticmethod
+    def from_urdf(
+        path_or_xml: Union[str, os.PathLike[str]],
+        base_link: str,
+        tip_link: str,
+        capsules: Union[None, str, os.PathLike[str], Sequence[CapsuleDict]] = None,
+        base_pose: Optional[ArrayLike] = None,
+    ) -> RobotModel: ...
+    @staticmethod
+    def from_description(
+        toml_path: Union[str, os.PathLike[str]], base_pose: Optional[ArrayLike] = None
+    ) -> RobotModel: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def num_joints(self) -> int: ...
+    @property
+    def joint_names(self) -> List[str]: ...
+    @property
+    def base_link(self) -> str: ...
+    @property
+    def tip_link(self) -> str: ...
+    @property
+    def link_names(self) -> List[str]: ...
+    @property
+    def lower(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def upper(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def v_max(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def a_max(self) -> Optional[npt.NDArray[np.float64]]: ...
+    @property
+    def base_pose(self) -> npt.NDArray[np.float64]: ...
+    @base_pose.setter
+    def base_pose(self, pose: ArrayLike) -> None: ...
+    @property
+    def capsule_names(self) -> List[str]: ...
+    @property
+    def capsule_checked(self) -> npt.NDArray[np.bool_]: ...
+    def fk(self, q: ArrayLike) -> npt.NDArray[np.float64]: ...
+    def frames(self, q: ArrayLike) -> npt.NDArray[np.float64]: ...
+    def capsules(self, q: ArrayLike) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def ik(
+        self,
+        pose: ArrayLike,
+        q_seed: ArrayLike,
+        *,
+        hold_orientation: bool = False,
+        position_only: bool = False,
+        max_iterations: int = 100,
+        position_tolerance_m: float = 1e-10,
+        orientation_tolerance_rad: float = 1e-10,
+    ) -> Tuple[npt.NDArray[np.float64], bool, npt.NDArray[np.float64]]: ...
+    def ik_detailed(
+        self,
+        pose: ArrayLike,
+        q_seed: ArrayLike,
+        *,
+        hold_orientation: bool = False,
+        position_only: bool = False,
+        max_iterations: int = 100,
+        position_tolerance_m: float = 1e-10,
+        orientation_tolerance_rad: float = 1e-10,
+    ) -> Tuple[npt.NDArray[np.float64], IkResult]: ...
+    def set_tool_capsule(self, p0: ArrayLike, p1: ArrayLike, radius: float) -> None: ...
+    def clear_tool_capsule(self) -> None: ...
