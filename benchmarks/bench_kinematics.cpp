@@ -90,6 +90,12 @@ void ik_benchmark(benchmark::State& state, IkMode mode, double perturbation) {
   state.counters["mean_us"] = mean;
   state.counters["stddev_us"] = std::sqrt(var / static_cast<double>(times_us.size()));
   state.counters["worst_us"] = *std::max_element(times_us.begin(), times_us.end());
+  // On a shared, non-real-time machine the single worst call is mostly preemption; the percentiles and
+  // worst_iter (x the per-iteration cost of BM_InverseKinematicsUnreachable) show the algorithm's own.
+  std::vector<double> sorted = times_us;
+  std::sort(sorted.begin(), sorted.end());
+  state.counters["p99_us"] = sorted[static_cast<std::size_t>(0.99 * static_cast<double>(sorted.size() - 1))];
+  state.counters["p999_us"] = sorted[static_cast<std::size_t>(0.999 * static_cast<double>(sorted.size() - 1))];
   state.counters["mean_iter"] = iterations / calls;
   state.counters["worst_iter"] = worst_iterations;
   state.counters["converged_pct"] = 100.0 * converged / calls;
