@@ -29,7 +29,7 @@ std::string read_file(const std::string& path) {
 }
 
 RobotModel kr6(const Eigen::Isometry3d& base = Eigen::Isometry3d::Identity()) {
-  return RobotModel::from_description_file(kr6_description(), base);
+  return load_robot_description(kr6_description(), base);
 }
 
 RobotModel arm7() { return RobotModel::from_description_file(test_data_dir() + "/arm7.toml"); }

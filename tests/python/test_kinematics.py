@@ -224,6 +224,15 @@ def test_seven_joint_arm_from_urdf_with_capsule_dicts():
         assert np.abs(robot.fk(q) - arm7_reference(q)).max() < 1e-12
 
 
+def test_capsules_from_a_toml_path():
+    robot = ssvplan.RobotModel.from_urdf(str(TEST_DATA / "arm7.urdf"), "base", "tcp",
+                                         capsules=TEST_DATA / "arm7.toml")
+    assert robot.capsule_names == ["upper", "slide", "wrist"]
+    assert robot.capsule_checked.tolist() == [True, False, True]
+    segments, radii = robot.capsules(np.zeros(7))
+    np.testing.assert_allclose(radii, [0.06, 0.05, 0.04])
+
+
 def test_seven_joint_arm_from_xml_text_and_description():
     xml = (TEST_DATA / "arm7.urdf").read_text()
     from_text = ssvplan.RobotModel.from_urdf(xml, "base", "tcp")

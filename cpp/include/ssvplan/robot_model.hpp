@@ -137,6 +137,12 @@ class RobotModel {
   std::string tool_capsule_name_{kToolCapsuleName};
 };
 
+/// Loads a robot description TOML (same as RobotModel::from_description_file).
+inline RobotModel load_robot_description(const std::string& toml_path,
+                                         const Eigen::Isometry3d& base_pose = Eigen::Isometry3d::Identity()) {
+  return RobotModel::from_description_file(toml_path, base_pose);
+}
+
 /// Per-cycle workspace of one robot: allocated once from a model, then reused by every call.
 struct RobotData {
   explicit RobotData(const RobotModel& model);
