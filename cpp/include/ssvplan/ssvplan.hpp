@@ -2,5 +2,7 @@
 #pragma once
 
 #include "ssvplan/capsule.hpp"
+#include "ssvplan/nonlinear_filter.hpp"
 #include "ssvplan/result.hpp"
 #include "ssvplan/segment_distance.hpp"
+#include "ssvplan/types.hpp"
