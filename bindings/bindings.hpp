@@ -14,6 +14,7 @@ namespace ssvplan::py {
 namespace pyb = pybind11;
 
 void bind_geometry(pyb::module_& m);
+void bind_filter(pyb::module_& m);
 
 /// A float64 array of the given shape (-1 = any extent), C-contiguous, all finite; else ValueError.
 pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast> checked_array(

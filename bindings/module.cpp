@@ -60,4 +60,5 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "ssvplan: real-time collision avoidance for manipulators sharing a workspace (C++ core)";
   m.attr("__version__") = SSVPLAN_VERSION_STRING;
   ssvplan::py::bind_geometry(m);
+  ssvplan::py::bind_filter(m);
 }

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from ._core import (
     ClearanceResult,
+    NonlinearFilter,
     SegmentDistance,
     __version__,
     min_clearance,
@@ -16,6 +17,7 @@ from ._core import (
 
 __all__ = [
     "ClearanceResult",
+    "NonlinearFilter",
     "SegmentDistance",
     "__version__",
     "min_clearance",

@@ -1,6 +1,6 @@
 """Type stubs of the C++ extension module ssvplan._core."""
 
-from typing import Tuple
+from typing import Literal, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -40,3 +40,45 @@ def segment_distance(p0: ArrayLike, p1: ArrayLike, q0: ArrayLike, q1: ArrayLike)
 def min_clearance(
     segments_a: ArrayLike, radii_a: ArrayLike, segments_b: ArrayLike, radii_b: ArrayLike
 ) -> ClearanceResult: ...
+
+JointArray = npt.NDArray[np.float64]
+FilterStatusName = Literal["arrived", "tracking", "limited"]
+
+class NonlinearFilter:
+    """Corrected discrete-time second-order nonlinear filter (online trajectory generator).
+
+    status: "arrived" (x = r exactly, velocity 0), "tracking" (moving within the limits) or "limited"
+    (the reference moves and a limit held the output back). Errors raise ValueError.
+    """
+
+    def __init__(
+        self, v_max: ArrayLike, a_max: ArrayLike, ts: float, synchronized: bool = False
+    ) -> None: ...
+    def reset(self, q: ArrayLike, qd: Optional[ArrayLike] = None) -> None: ...
+    def step(
+        self, r: ArrayLike, rd: Optional[ArrayLike] = None
+    ) -> Tuple[JointArray, JointArray, JointArray]: ...
+    def run(
+        self, r: ArrayLike, rd: Optional[ArrayLike] = None
+    ) -> Tuple[JointArray, JointArray, JointArray]: ...
+    def set_limits(self, v_max: ArrayLike, a_max: ArrayLike) -> None: ...
+    @property
+    def status(self) -> FilterStatusName: ...
+    @property
+    def num_joints(self) -> int: ...
+    @property
+    def ts(self) -> float: ...
+    @property
+    def v_max(self) -> JointArray: ...
+    @property
+    def a_max(self) -> JointArray: ...
+    @property
+    def synchronized(self) -> bool: ...
+    @synchronized.setter
+    def synchronized(self, on: bool) -> None: ...
+    @property
+    def position(self) -> JointArray: ...
+    @property
+    def velocity(self) -> JointArray: ...
+    @property
+    def acceleration(self) -> JointArray: ...
