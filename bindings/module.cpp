@@ -61,4 +61,5 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = SSVPLAN_VERSION_STRING;
   ssvplan::py::bind_geometry(m);
   ssvplan::py::bind_kinematics(m);
+  ssvplan::py::bind_filter(m);
 }
