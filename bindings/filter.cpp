@@ -195,7 +195,8 @@ NonlinearFilter(v_max, a_max, ts, synchronized=False)
 
 v_max (rad/s), a_max (rad/s^2): floats or per-joint arrays; a float is broadcast to the other argument's
 length, two floats mean one joint. ts: cycle time in seconds. synchronized: for a step of the whole joint
-vector, move on the straight line in joint space with every joint arriving in the same cycle.
+vector from rest, move on the straight line in joint space with every joint arriving in the same cycle
+(a reference that changes while moving, or moves itself, is followed per joint, time-optimally).
 
 After step(r_k) the state is that of the next cycle, t_k + ts: for a feasible moving reference it matches
 r(t_k + ts) up to O(ts^2). The state starts at rest at q = 0; call reset() with the measured state.

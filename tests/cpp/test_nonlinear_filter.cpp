@@ -600,9 +600,10 @@ TEST(NonlinearFilter, SynchronizationRecomputedWhenTheReferenceChanges) {
   f.step(Filter2::Vector(1.0, 0.5));
   EXPECT_EQ(f.active_v_max(), Filter2::Vector(1.0, 0.5));
   EXPECT_EQ(f.active_a_max(), Filter2::Vector(10.0, 5.0));
-  for (int k = 0; k < 300; ++k) f.step(Filter2::Vector(1.0, 0.5));
+  for (int k = 0; k < 1500; ++k) f.step(Filter2::Vector(1.0, 0.5));
+  ASSERT_EQ(f.status(), FilterStatus::Arrived);
   const Filter2::Vector x = f.position();
-  f.step(Filter2::Vector(x[0] + 0.25, x[1] - 1.0));  // new target: joint 1 now leads
+  f.step(Filter2::Vector(x[0] + 0.25, x[1] - 1.0));  // new target from rest: joint 1 now leads
   EXPECT_NEAR(f.active_v_max()[0], 0.25, 1e-12);
   EXPECT_NEAR(f.active_v_max()[1], 1.0, 1e-12);
   f.set_synchronized(false);
@@ -613,6 +614,43 @@ TEST(NonlinearFilter, SynchronizationRecomputedWhenTheReferenceChanges) {
   f.step(Filter2::Vector(5.0, 5.0 + 1e-9));
   EXPECT_LE(f.active_v_max()[0], 1.0);
   EXPECT_LE(f.active_v_max()[1], 1.0);
+}
+
+TEST(NonlinearFilter, SynchronizedReferenceChangedWhileMovingIsTimeOptimalPerJoint) {
+  // A new target mid-motion: the scaling would make a fast joint with a small share brake at a tiny
+  // a_max; instead every joint reaches its target within one sample of its own time-optimal duration.
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 100; ++trial) {
+    const int n = 2 + trial % 5;
+    const double T = 1e-3;
+    JointVector v_max(n), a_max(n), first(n), second(n);
+    for (int i = 0; i < n; ++i) {
+      v_max[i] = 0.5 + 3.0 * unit(rng);
+      a_max[i] = 2.0 + 30.0 * unit(rng);
+      first[i] = -2.0 + 4.0 * unit(rng);
+      second[i] = -2.0 + 4.0 * unit(rng);
+    }
+    second[0] = first[0] + 1e-3;  // joint 0 has almost no share of the second move
+    DynamicNonlinearFilter f(v_max, a_max, T, true);
+    f.reset(JointVector::Zero(n));
+    for (int k = 0; k < 200 + trial; ++k) f.step(first);
+    const JointVector x0 = f.position(), v0 = f.velocity();
+    long optimal = 0;
+    for (int i = 0; i < n; ++i)
+      optimal = std::max(optimal, samples_for(time_optimal_duration(x0[i], v0[i], second[i], v_max[i], a_max[i]), T));
+    long arrival = -1;
+    for (long k = 1; k <= optimal + 5 && arrival < 0; ++k)
+      if (f.step(second) == FilterStatus::Arrived) arrival = k;
+    EXPECT_GE(arrival, 1) << "trial " << trial;
+    EXPECT_LE(arrival, optimal + 1) << "trial " << trial;
+    // Once at rest, the next step is synchronized again.
+    JointVector third = second;
+    third[n - 1] += 0.5;
+    third[0] -= 0.25;
+    f.step(third);
+    EXPECT_NEAR(f.active_v_max()[0] / f.active_v_max()[n - 1], 0.5, 1e-12);
+  }
 }
 
 TEST(NonlinearFilter, RealTimePathDoesNotAllocate) {

@@ -220,6 +220,8 @@ class NonlinearFilter {
   FilterStatus reset(const Vector& q) noexcept { return reset(q, Vector::Zero(dof_)); }
 
   /// One cycle with the reference velocity estimated from the references: rd_k = (r_k - r_{k-1}) / T.
+  /// Afterwards position()/velocity() are the state of the next cycle, t_k + T: on a constant reference
+  /// they land on it, and a feasible moving reference is matched at t_k + T, r(t_k + T), up to O(T^2).
   ///
   /// The backward difference is the velocity of a reference that moves; it is not when the reference
   /// jumps. A jump of d in one cycle would read as a velocity d / T, thousands of rad/s, and even clamped
@@ -273,7 +275,14 @@ class NonlinearFilter {
   /// normalised profile: from rest they move on the straight line and arrive at the same sample, with
   /// the duration of the slowest joint (longer only if one joint limits the speed and another the
   /// acceleration). A joint with no share of the move (|d_i| <= 1e-12 max |d|) keeps its own limits.
-  /// While the reference moves (some rd != 0) its own timing rules and the unscaled limits apply.
+  /// The scaling is computed when the reference changes while the robot is at rest (after reset() or
+  /// arrival) and kept while that reference holds. A reference that changes while the robot moves, or
+  /// moves itself (some rd != 0), is followed with the unscaled limits, each joint time-optimally.
+  ///
+  /// This generalises "scale every joint's limits by its distance over that of the slowest joint": that
+  /// rule applies the slowest joint's V and U to the others and exceeds a joint's own limit whenever
+  /// another joint limits the speed than the one that limits the acceleration; the minimum over joints
+  /// never does.
   bool synchronized() const noexcept { return synchronized_; }
 
   const Vector& position() const noexcept { return position_; }          ///< x_k, rad
@@ -328,6 +337,14 @@ class NonlinearFilter {
     if (sync_valid_ && reference == sync_reference_) return;
     sync_reference_ = reference;
     sync_valid_ = true;
+    if (!velocity_.isZero(0.0)) {
+      // No straight line passes through a moving state in general, and a joint moving fast with a small
+      // share of the move would have to brake at its scaled, possibly tiny, a_max: follow a reference
+      // that changes mid-motion time-optimally per joint instead.
+      v_active_ = v_max_;
+      a_active_ = a_max_;
+      return;
+    }
     const Vector distance = (reference - position_).cwiseAbs();
     const double largest = distance.maxCoeff();
     double speed = std::numeric_limits<double>::infinity();  // path parameter s in [0, 1], 1/s
