@@ -35,7 +35,8 @@ namespace ssvplan {
 /// Result of one filter update. Non-negative values: the state was advanced; negative: it was not.
 enum class FilterStatus : int {
   Arrived = 0,   ///< every joint is on a constant reference: x = r exactly and velocity 0
-  Tracking = 1,  ///< moving towards or along the reference, within the limits without being held back
+  Tracking = 1,  ///< not arrived: on the way to a constant reference (a time-optimal step runs at the
+                 ///< limits and is still Tracking), or following a moving reference the limits allow
   Limited = 2,   ///< the reference moves and a limit (v_max, a_max) held the output back: infeasible
                  ///< reference, or catching up with a moving reference
   ErrorInvalidInput = -1,  ///< NaN/inf or wrong-size input, or non-positive limits; state unchanged
