@@ -3,7 +3,10 @@
 // trips and every setup error.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -563,7 +566,9 @@ TEST(LoadErrors, BadCapsules) {
 }
 
 TEST(LoadErrors, BadDescriptionFiles) {
-  const std::string dir = testing::TempDir();
+  // A directory of our own: concurrent test runs (ctest -j, other worktrees) must not share the files.
+  const std::string dir = testing::TempDir() + "ssvplan_load_errors_" + std::to_string(::getpid());
+  std::filesystem::create_directories(dir);
   const std::string kr6_urdf = data_dir() + "/robots/kr6r700sixx.urdf";
   const auto write = [&](const std::string& name, const std::string& text) {
     const std::string path = dir + "/" + name;
@@ -599,4 +604,5 @@ TEST(LoadErrors, BadDescriptionFiles) {
             write("nourdf.toml", "[robot]\nurdf = \"absent.urdf\"\nbase_link = \"a\"\ntip_link = \"b\"\n"));
       },
       {"absent.urdf", "cannot open"});
+  std::filesystem::remove_all(dir);
 }
