@@ -1,0 +1,532 @@
+// The planner's setup (validation, zone-border precomputation) and its real-time cycle.
+#include "ssvplan/planner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+namespace ssvplan {
+
+namespace {
+
+std::string robot_label(const std::string& name, std::size_t index) {
+  return "robot " + std::to_string(index) + (name.empty() ? "" : " '" + name + "'");
+}
+
+std::string fmt(double value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
+
+void check_joint_vector(const JointVector& q, const RobotModel& model, const std::string& label,
+                        const char* field) {
+  if (q.size() != model.dof())
+    throw std::invalid_argument(label + ": " + field + ": expected " + std::to_string(model.dof()) +
+                                " joint values, got " + std::to_string(q.size()));
+  for (int j = 0; j < q.size(); ++j) {
+    if (!std::isfinite(q[j]))
+      throw std::invalid_argument(label + ": " + field + "[" + std::to_string(j) + "] is not finite");
+    const double slack = 1e-9 * std::max(1.0, std::abs(q[j]));
+    if (q[j] < model.lower()[j] - slack || q[j] > model.upper()[j] + slack)
+      throw std::invalid_argument(label + ": " + field + "[" + std::to_string(j) + "] = " + fmt(q[j]) +
+                                  " is outside the joint limits [" + fmt(model.lower()[j]) + ", " +
+                                  fmt(model.upper()[j]) + "] of " +
+                                  model.joint_names()[static_cast<std::size_t>(j)]);
+  }
+}
+
+JointVector limits_or_model(const JointVector& given, const JointVector& from_model, const RobotModel& model,
+                            const std::string& label, const char* field) {
+  const JointVector values = given.size() == 0 ? from_model : given;
+  if (values.size() != model.dof())
+    throw std::invalid_argument(label + ": " + field + ": expected " + std::to_string(model.dof()) +
+                                " values, got " + std::to_string(values.size()));
+  for (int j = 0; j < values.size(); ++j)
+    if (!(std::isfinite(values[j]) && values[j] > 0.0))
+      throw std::invalid_argument(label + ": " + field + "[" + std::to_string(j) + "] must be finite and > 0, got " +
+                                  fmt(values[j]) +
+                                  (given.size() == 0 ? " (taken from the robot model; give it explicitly)" : ""));
+  return values;
+}
+
+}  // namespace
+
+struct Planner::Impl {
+  struct Robot {
+    std::string name;
+    RobotModel model;
+    RobotData data;       // FK of the current state
+    RobotData scratch;    // IK and prediction workspace
+    DynamicNonlinearFilter filter;
+    DynamicNonlinearFilter predicted;  // copy of filter stepped one cycle ahead
+    JointVector start{};
+    JointVector goal{};
+    JointVector reference{};
+    JointVector last_valid_reference{};
+    JointVector via{};
+    JointVector zero{};
+    Eigen::Vector3d goal_position{Eigen::Vector3d::Zero()};
+    Eigen::Vector3d displacement{Eigen::Vector3d::Zero()};
+    int task_priority{0};
+    int fixed_rank{0};
+    // Zone blocking.
+    bool needs_zone{false};
+    bool zone_done{false};
+    bool entered_zone{false};
+    JointVector zone_border{};
+    // Brake-aware activation: the checked capsules of the previous cycle and their extrapolation.
+    std::array<Capsule, kMaxCapsules> previous_checked{};
+    std::array<Capsule, kMaxCapsules> extrapolated{};
+    bool has_previous{false};
+
+    Robot(PlannerRobot&& setup, const JointVector& v_max, const JointVector& a_max, double ts, bool sync)
+        : name(std::move(setup.name)),
+          model(std::move(setup.model)),
+          data(model),
+          scratch(model),
+          filter(v_max, a_max, ts, sync),
+          predicted(filter),
+          start(setup.start),
+          goal(setup.goal),
+          reference(setup.goal),
+          last_valid_reference(setup.goal),
+          via(setup.start),
+          zero(JointVector::Zero(setup.start.size())),
+          task_priority(setup.task_priority),
+          zone_border(setup.start) {}
+  };
+
+  PlannerSettings settings;
+  std::vector<Robot> robots;
+  std::vector<std::pair<int, int>> pairs;
+  std::vector<double> pair_clearances;  // pairs x kMaxCapsules^2
+  CycleDiagnostics diagnostics;
+  std::array<PriorityInput, kMaxRobots> priority_inputs{};
+  std::array<int, kMaxRobots> rank{};
+  int zone_holder{-1};
+  std::int64_t cycle{0};
+
+  bool ik_to_displaced(Robot& robot, RobotDiagnostics& diag) noexcept {
+    Eigen::Isometry3d target = robot.data.tool_pose();
+    target.translation() += robot.displacement;
+    diag.via_point = target.translation();
+    const IkResult ik = inverse_kinematics(robot.model, robot.scratch, target, robot.filter.position(),
+                                           robot.via, settings.ik);
+    diag.ik_status = ik.status;
+    diag.ik_iterations += ik.iterations;
+    if (ik.status == IkStatus::Converged) {
+      robot.reference = robot.via;
+      robot.last_valid_reference = robot.via;
+      return true;
+    }
+    robot.reference = robot.last_valid_reference;
+    return false;
+  }
+
+  void plan_ssv(bool& ik_failed) noexcept {
+    const int n = static_cast<int>(robots.size());
+    // First pass: the lower-priority robot of every conflicting pair yields along tau.
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      PairDiagnostics& pd = diagnostics.pairs[p];
+      if (!pd.conflict) continue;
+      const int a = pairs[p].first;
+      const int b = pairs[p].second;
+      const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
+      const int low = a_higher ? b : a;
+      const Eigen::Vector3d tau_low = low == a ? pd.direction : Eigen::Vector3d(-pd.direction);
+      const double l = via_length(settings.via_gain, settings.activation_margin_m,
+                                  std::min(pd.clearance_m, pd.lookahead_clearance_m));
+      robots[static_cast<std::size_t>(low)].displacement += l * tau_low;
+      diagnostics.robots[static_cast<std::size_t>(low)].yielded = true;
+      diagnostics.robots[static_cast<std::size_t>(low)].modified = true;
+    }
+    for (int i = 0; i < n; ++i) {
+      Robot& robot = robots[static_cast<std::size_t>(i)];
+      if (diagnostics.robots[static_cast<std::size_t>(i)].modified)
+        ik_failed |= !ik_to_displaced(robot, diagnostics.robots[static_cast<std::size_t>(i)]);
+    }
+    if (!settings.predict_both_modify) return;
+
+    // Prediction: every robot one cycle ahead on its current reference (copies of the filters).
+    bool any_conflict = false;
+    for (const PairDiagnostics& pd : diagnostics.pairs) any_conflict |= pd.conflict;
+    if (!any_conflict) return;
+    for (Robot& robot : robots) {
+      robot.predicted = robot.filter;
+      robot.predicted.step(robot.reference, robot.zero);
+      forward_kinematics(robot.model, robot.scratch, robot.predicted.position());
+    }
+    std::array<bool, kMaxRobots> modify_again{};
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      PairDiagnostics& pd = diagnostics.pairs[p];
+      if (!pd.conflict) continue;
+      const int a = pairs[p].first;
+      const int b = pairs[p].second;
+      const RobotData& da = robots[static_cast<std::size_t>(a)].scratch;
+      const RobotData& db = robots[static_cast<std::size_t>(b)].scratch;
+      ClearanceResult predicted;
+      if (min_clearance(da.checked_capsules(), static_cast<std::size_t>(da.checked_capsule_count()),
+                        db.checked_capsules(), static_cast<std::size_t>(db.checked_capsule_count()),
+                        predicted) != Result::Ok)
+        continue;
+      pd.predicted_clearance_m = predicted.clearance;
+      // B's modification is enough while it opens the gap; A modifies too only if the gap would not grow.
+      if (!(predicted.clearance < std::min(settings.activation_margin_m, pd.clearance_m))) continue;
+      const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
+      const int high = a_higher ? a : b;
+      const Eigen::Vector3d tau_high = high == a ? pd.direction : Eigen::Vector3d(-pd.direction);
+      const double l = via_length(settings.via_gain, settings.activation_margin_m,
+                                  std::min(pd.clearance_m, pd.lookahead_clearance_m));
+      robots[static_cast<std::size_t>(high)].displacement += l * tau_high;
+      pd.both_modify = true;
+      modify_again[static_cast<std::size_t>(high)] = true;
+    }
+    for (int i = 0; i < n; ++i) {
+      if (!modify_again[static_cast<std::size_t>(i)]) continue;
+      RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
+      rd.modified = true;
+      ik_failed |= !ik_to_displaced(robots[static_cast<std::size_t>(i)], rd);
+    }
+  }
+
+  void plan_stop_and_wait() noexcept {
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      if (!diagnostics.pairs[p].conflict) continue;
+      const int a = pairs[p].first;
+      const int b = pairs[p].second;
+      const int low = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)] ? b : a;
+      diagnostics.robots[static_cast<std::size_t>(low)].waiting = true;
+    }
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      if (!diagnostics.robots[i].waiting) continue;
+      Robot& robot = robots[i];
+      robot.reference = stopping_point(robot.filter.position(), robot.filter.velocity(), robot.filter.a_max())
+                            .cwiseMax(robot.model.lower())
+                            .cwiseMin(robot.model.upper());
+    }
+  }
+
+  void plan_zone_blocking() noexcept {
+    const int n = static_cast<int>(robots.size());
+    std::array<bool, kMaxRobots> in_zone{};
+    for (int i = 0; i < n; ++i) {
+      Robot& robot = robots[static_cast<std::size_t>(i)];
+      in_zone[static_cast<std::size_t>(i)] =
+          capsules_in_zone(robot.data.checked_capsules(), robot.data.checked_capsule_count(), settings.zone);
+      if (in_zone[static_cast<std::size_t>(i)]) robot.entered_zone = true;
+    }
+    if (zone_holder >= 0) {
+      Robot& holder = robots[static_cast<std::size_t>(zone_holder)];
+      const bool at_goal = holder.filter.status() == FilterStatus::Arrived && holder.filter.position() == holder.goal;
+      if (!in_zone[static_cast<std::size_t>(zone_holder)] && (holder.entered_zone || at_goal)) {
+        holder.zone_done = true;
+        zone_holder = -1;
+      }
+    }
+    if (zone_holder < 0) {
+      // Robots already inside go first, then the priority order.
+      int best = -1;
+      for (int i = 0; i < n; ++i) {
+        const Robot& robot = robots[static_cast<std::size_t>(i)];
+        if (!robot.needs_zone || robot.zone_done) continue;
+        if (best < 0) {
+          best = i;
+          continue;
+        }
+        const bool inside_i = in_zone[static_cast<std::size_t>(i)];
+        const bool inside_best = in_zone[static_cast<std::size_t>(best)];
+        if ((inside_i && !inside_best) ||
+            (inside_i == inside_best && rank[static_cast<std::size_t>(i)] < rank[static_cast<std::size_t>(best)]))
+          best = i;
+      }
+      if (best >= 0) {
+        zone_holder = best;
+        robots[static_cast<std::size_t>(best)].entered_zone = in_zone[static_cast<std::size_t>(best)];
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      Robot& robot = robots[static_cast<std::size_t>(i)];
+      RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
+      rd.holds_zone = i == zone_holder;
+      if (i != zone_holder && robot.needs_zone && !robot.zone_done) {
+        robot.reference = robot.zone_border;
+        rd.waiting = true;
+      }
+    }
+  }
+
+  void precompute_zone_borders() {
+    for (Robot& robot : robots) {
+      robot.needs_zone = false;
+      robot.zone_done = false;
+      robot.entered_zone = false;
+      robot.zone_border = robot.start;
+      DynamicNonlinearFilter sim = robot.filter;
+      sim.reset(robot.start);
+      JointVector previous = robot.start;
+      for (int k = 0; k <= settings.zone_precompute_max_cycles; ++k) {
+        forward_kinematics(robot.model, robot.scratch, sim.position());
+        if (capsules_in_zone(robot.scratch.checked_capsules(), robot.scratch.checked_capsule_count(),
+                             settings.zone)) {
+          robot.needs_zone = true;
+          robot.zone_border = k == 0 ? robot.start : previous;
+          break;
+        }
+        if (sim.status() == FilterStatus::Arrived && sim.position() == robot.goal) break;
+        previous = sim.position();
+        sim.step(robot.goal, robot.zero);
+      }
+    }
+  }
+};
+
+Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings) : impl_(std::make_unique<Impl>()) {
+  if (robots.empty()) throw std::invalid_argument("planner: expected at least one robot, got none");
+  if (robots.size() > static_cast<std::size_t>(kMaxRobots))
+    throw std::invalid_argument("planner: at most " + std::to_string(kMaxRobots) + " robots, got " +
+                                std::to_string(robots.size()));
+  if (!(std::isfinite(settings.cycle_time_s) && settings.cycle_time_s > 0.0))
+    throw std::invalid_argument("planner: cycle_time_s must be finite and > 0, got " + fmt(settings.cycle_time_s));
+  if (!(std::isfinite(settings.activation_margin_m) && settings.activation_margin_m >= 0.0))
+    throw std::invalid_argument("planner: activation_margin_m must be finite and >= 0, got " +
+                                fmt(settings.activation_margin_m));
+  if (!(std::isfinite(settings.lookahead_s) && settings.lookahead_s >= 0.0))
+    throw std::invalid_argument("planner: lookahead_s must be finite and >= 0, got " + fmt(settings.lookahead_s));
+  if (!(std::isfinite(settings.via_gain) && settings.via_gain > 0.0))
+    throw std::invalid_argument("planner: via_gain must be finite and > 0, got " + fmt(settings.via_gain));
+  if (settings.ik.max_iterations < 1)
+    throw std::invalid_argument("planner: ik.max_iterations must be >= 1, got " +
+                                std::to_string(settings.ik.max_iterations));
+  if (settings.mode == PlannerMode::ZoneBlocking && !settings.zone.valid())
+    throw std::invalid_argument("planner: mode zone_blocking needs a zone box with finite min <= max");
+  const std::size_t n = robots.size();
+  if (settings.priority_rule == PriorityRule::Fixed) {
+    std::vector<bool> seen(n, false);
+    if (settings.fixed_order.size() != n)
+      throw std::invalid_argument("planner: fixed_order must list every robot index once (" + std::to_string(n) +
+                                  " robots), got " + std::to_string(settings.fixed_order.size()) + " entries");
+    for (int index : settings.fixed_order) {
+      if (index < 0 || static_cast<std::size_t>(index) >= n || seen[static_cast<std::size_t>(index)])
+        throw std::invalid_argument("planner: fixed_order must be a permutation of 0.." + std::to_string(n - 1) +
+                                    ", got index " + std::to_string(index) + " out of range or repeated");
+      seen[static_cast<std::size_t>(index)] = true;
+    }
+  }
+
+  Impl& impl = *impl_;
+  impl.robots.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    PlannerRobot& setup = robots[i];
+    const std::string label = robot_label(setup.name, i);
+    check_joint_vector(setup.start, setup.model, label, "start");
+    check_joint_vector(setup.goal, setup.model, label, "goal");
+    const JointVector v_max = limits_or_model(setup.v_max, setup.model.v_max(), setup.model, label, "v_max");
+    const JointVector a_max = limits_or_model(setup.a_max, setup.model.a_max(), setup.model, label, "a_max");
+    impl.robots.emplace_back(std::move(setup), v_max, a_max, settings.cycle_time_s, settings.synchronized);
+  }
+  if (settings.priority_rule == PriorityRule::Fixed)
+    for (std::size_t r = 0; r < n; ++r)
+      impl.robots[static_cast<std::size_t>(settings.fixed_order[r])].fixed_rank = static_cast<int>(r);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j) impl.pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
+  impl.pair_clearances.assign(impl.pairs.size() * kMaxCapsules * kMaxCapsules,
+                              std::numeric_limits<double>::infinity());
+  impl.settings = std::move(settings);
+  for (Impl::Robot& robot : impl.robots) {
+    forward_kinematics(robot.model, robot.scratch, robot.goal);
+    robot.goal_position = robot.scratch.tool_pose().translation();
+  }
+  if (impl.settings.mode == PlannerMode::ZoneBlocking) impl.precompute_zone_borders();
+  reset();
+}
+
+Planner::~Planner() = default;
+Planner::Planner(Planner&&) noexcept = default;
+Planner& Planner::operator=(Planner&&) noexcept = default;
+
+void Planner::reset() noexcept {
+  Impl& impl = *impl_;
+  for (Impl::Robot& robot : impl.robots) {
+    robot.filter.reset(robot.start);
+    robot.reference = robot.goal;
+    robot.last_valid_reference = robot.goal;
+    robot.zone_done = false;
+    robot.entered_zone = false;
+    robot.has_previous = false;
+  }
+  impl.zone_holder = -1;
+  impl.cycle = 0;
+  impl.diagnostics = CycleDiagnostics{};
+  impl.diagnostics.robot_count = static_cast<int>(impl.robots.size());
+  impl.diagnostics.pair_count = static_cast<int>(impl.pairs.size());
+  update_kinematics();
+}
+
+void Planner::update_kinematics() noexcept {
+  for (Impl::Robot& robot : impl_->robots) forward_kinematics(robot.model, robot.data, robot.filter.position());
+}
+
+PlannerStatus Planner::set_goal(int robot, const JointVector& goal) noexcept {
+  Impl& impl = *impl_;
+  if (robot < 0 || robot >= robot_count()) return PlannerStatus::ErrorInvalidInput;
+  Impl::Robot& r = impl.robots[static_cast<std::size_t>(robot)];
+  if (goal.size() != r.model.dof() || !goal.allFinite() || (goal.array() < r.model.lower().array()).any() ||
+      (goal.array() > r.model.upper().array()).any())
+    return PlannerStatus::ErrorInvalidInput;
+  r.goal = goal;
+  r.last_valid_reference = goal;
+  forward_kinematics(r.model, r.scratch, goal);
+  r.goal_position = r.scratch.tool_pose().translation();
+  // A new goal in zone-blocking mode: conservatively ask for the zone again, waiting where it is.
+  r.needs_zone = impl.settings.mode == PlannerMode::ZoneBlocking;
+  r.zone_done = false;
+  r.entered_zone = false;
+  r.zone_border = r.filter.position();
+  return PlannerStatus::Ok;
+}
+
+PlannerStatus Planner::step() noexcept {
+  const auto started = std::chrono::steady_clock::now();
+  Impl& impl = *impl_;
+  CycleDiagnostics& diag = impl.diagnostics;
+  const int n = static_cast<int>(impl.robots.size());
+  const PlannerSettings& settings = impl.settings;
+
+  // 1. Forward kinematics of the current state.
+  for (int i = 0; i < n; ++i) {
+    Impl::Robot& robot = impl.robots[static_cast<std::size_t>(i)];
+    if (forward_kinematics(robot.model, robot.data, robot.filter.position()) != Result::Ok) {
+      diag.status = PlannerStatus::ErrorInvalidInput;
+      return diag.status;
+    }
+    if (settings.lookahead_s > 0.0) {
+      const double gain = settings.lookahead_s / settings.cycle_time_s;
+      for (int k = 0; k < robot.data.checked_capsule_count(); ++k) {
+        const Capsule& now = robot.data.checked_capsules()[k];
+        Capsule& ahead = robot.extrapolated[static_cast<std::size_t>(k)];
+        ahead = now;
+        if (robot.has_previous) {
+          const Capsule& before = robot.previous_checked[static_cast<std::size_t>(k)];
+          ahead.p0 = now.p0 + gain * (now.p0 - before.p0);
+          ahead.p1 = now.p1 + gain * (now.p1 - before.p1);
+        }
+        robot.previous_checked[static_cast<std::size_t>(k)] = now;
+      }
+      robot.has_previous = true;
+    }
+    RobotDiagnostics& rd = diag.robots[static_cast<std::size_t>(i)];
+    rd = RobotDiagnostics{};
+    rd.goal_distance_m = (robot.data.tool_pose().translation() - robot.goal_position).norm();
+    robot.reference = robot.goal;
+    robot.displacement.setZero();
+    impl.priority_inputs[static_cast<std::size_t>(i)] = {robot.task_priority, rd.goal_distance_m, robot.fixed_rank};
+  }
+
+  // 2. Clearance of every robot pair.
+  diag.min_clearance_m = std::numeric_limits<double>::infinity();
+  bool any_conflict = false;
+  for (std::size_t p = 0; p < impl.pairs.size(); ++p) {
+    const auto [a, b] = impl.pairs[p];
+    const RobotData& da = impl.robots[static_cast<std::size_t>(a)].data;
+    const RobotData& db = impl.robots[static_cast<std::size_t>(b)].data;
+    PairDiagnostics& pd = diag.pairs[p];
+    pd = PairDiagnostics{};
+    pd.robot_a = a;
+    pd.robot_b = b;
+    ClearanceResult result;
+    double* matrix = impl.pair_clearances.data() + p * kMaxCapsules * kMaxCapsules;
+    if (min_clearance(da.checked_capsules(), static_cast<std::size_t>(da.checked_capsule_count()),
+                      db.checked_capsules(), static_cast<std::size_t>(db.checked_capsule_count()), result,
+                      matrix) != Result::Ok)
+      continue;  // a robot without checked capsules never conflicts
+    pd.clearance_m = result.clearance;
+    pd.capsule_a = da.checked_capsule_index(result.index_a);
+    pd.capsule_b = db.checked_capsule_index(result.index_b);
+    pd.point_a = result.point_a;
+    pd.point_b = result.point_b;
+    pd.direction = result.direction;
+    pd.conflict = result.clearance < settings.activation_margin_m;
+    if (settings.lookahead_s > 0.0) {
+      ClearanceResult ahead;
+      const Impl::Robot& ra = impl.robots[static_cast<std::size_t>(a)];
+      const Impl::Robot& rb = impl.robots[static_cast<std::size_t>(b)];
+      if (min_clearance(ra.extrapolated.data(), static_cast<std::size_t>(da.checked_capsule_count()),
+                        rb.extrapolated.data(), static_cast<std::size_t>(db.checked_capsule_count()), ahead) ==
+          Result::Ok) {
+        pd.lookahead_clearance_m = ahead.clearance;
+        pd.conflict = pd.conflict || ahead.clearance < settings.activation_margin_m;
+      }
+    }
+    any_conflict |= pd.conflict;
+    diag.min_clearance_m = std::min(diag.min_clearance_m, result.clearance);
+  }
+
+  // 3./4. References: the goals, modified by the mode's rule.
+  rank_robots(settings.priority_rule, impl.priority_inputs.data(), n, impl.rank);
+  for (int i = 0; i < n; ++i) diag.robots[static_cast<std::size_t>(i)].rank = impl.rank[static_cast<std::size_t>(i)];
+  bool ik_failed = false;
+  switch (settings.mode) {
+    case PlannerMode::Ssv:
+      if (any_conflict) impl.plan_ssv(ik_failed);
+      break;
+    case PlannerMode::StopAndWait:
+      if (any_conflict) impl.plan_stop_and_wait();
+      break;
+    case PlannerMode::ZoneBlocking:
+      impl.plan_zone_blocking();
+      break;
+    case PlannerMode::None:
+      break;
+  }
+
+  // 5. Filters: each reference is a point to reach and rest at (reference velocity 0), as in the paper:
+  // a via point recomputed every cycle from the current position must pull the robot, not be chased.
+  bool all_at_goal = true;
+  bool avoiding = false;
+  for (int i = 0; i < n; ++i) {
+    Impl::Robot& robot = impl.robots[static_cast<std::size_t>(i)];
+    RobotDiagnostics& rd = diag.robots[static_cast<std::size_t>(i)];
+    const FilterStatus fs = robot.filter.step(robot.reference, robot.zero);
+    rd.filter_status = fs;
+    if (is_error(fs)) {
+      diag.status = PlannerStatus::ErrorInvalidInput;
+      return diag.status;
+    }
+    rd.at_goal = fs == FilterStatus::Arrived && robot.filter.position() == robot.goal;
+    all_at_goal &= rd.at_goal;
+    avoiding |= rd.modified || rd.waiting;
+  }
+
+  ++impl.cycle;
+  diag.cycle = impl.cycle;
+  diag.time_s = static_cast<double>(impl.cycle) * settings.cycle_time_s;
+  diag.status = ik_failed ? PlannerStatus::IkFailed
+                          : avoiding ? PlannerStatus::Avoiding
+                                     : all_at_goal ? PlannerStatus::Finished : PlannerStatus::Ok;
+  diag.step_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  return diag.status;
+}
+
+int Planner::robot_count() const noexcept { return static_cast<int>(impl_->robots.size()); }
+int Planner::pair_count() const noexcept { return static_cast<int>(impl_->pairs.size()); }
+const PlannerSettings& Planner::settings() const noexcept { return impl_->settings; }
+const std::string& Planner::robot_name(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].name; }
+const RobotModel& Planner::model(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].model; }
+const JointVector& Planner::position(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].filter.position(); }
+const JointVector& Planner::velocity(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].filter.velocity(); }
+const JointVector& Planner::acceleration(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].filter.acceleration(); }
+const JointVector& Planner::reference(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].reference; }
+const JointVector& Planner::goal(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].goal; }
+const JointVector& Planner::v_max(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].filter.v_max(); }
+const JointVector& Planner::a_max(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].filter.a_max(); }
+const RobotData& Planner::data(int robot) const noexcept { return impl_->robots[static_cast<std::size_t>(robot)].data; }
+const CycleDiagnostics& Planner::diagnostics() const noexcept { return impl_->diagnostics; }
+const double* Planner::pair_clearances(int pair) const noexcept {
+  return impl_->pair_clearances.data() + static_cast<std::size_t>(pair) * kMaxCapsules * kMaxCapsules;
+}
+
+}  // namespace ssvplan

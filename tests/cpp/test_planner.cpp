@@ -1,0 +1,300 @@
+// Planner: no-conflict references, yielding along tau with the paper's length, priority rules, the
+// both-modify prediction, the IK-failure path, N = 3, bad configurations, and an allocation-free step.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "ssvplan/planner.hpp"
+
+// Counting global operator new: the planner's step() must not allocate.
+namespace {
+std::atomic<long> g_allocations{0};
+}
+void* operator new(std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+using ssvplan::JointVector;
+using ssvplan::Planner;
+using ssvplan::PlannerMode;
+using ssvplan::PlannerRobot;
+using ssvplan::PlannerSettings;
+using ssvplan::PlannerStatus;
+using ssvplan::RobotModel;
+
+const std::string kRobotFile = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
+
+Eigen::Isometry3d base(double x, double y, double yaw_deg) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(x, y, 0.0);
+  pose.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return pose;
+}
+
+JointVector deg(std::initializer_list<double> values) {
+  JointVector q(static_cast<Eigen::Index>(values.size()));
+  int i = 0;
+  for (double v : values) q[i++] = v * M_PI / 180.0;
+  return q;
+}
+
+PlannerRobot robot(const std::string& name, const Eigen::Isometry3d& pose, const JointVector& start,
+                   const JointVector& goal, int task_priority = 0) {
+  PlannerRobot r{name, RobotModel::from_description_file(kRobotFile, pose), start, goal, {}, {}, task_priority};
+  r.v_max = JointVector::Constant(6, 3.0);
+  r.a_max = JointVector::Constant(6, 15.0);
+  return r;
+}
+
+// A bent, non-singular arm reaching forward; two of them facing each other overlap at the forearms.
+const JointVector kForward = deg({0, -30, 30, 0, 0, 0});
+const JointVector kAside = deg({60, -30, 30, 0, 0, 0});
+
+TEST(Planner, NoConflictReferencesAreTheGoals) {
+  std::vector<PlannerRobot> robots{robot("A", base(0, 0, 0), kForward, kAside),
+                                   robot("B", base(4.0, 0, 180), kForward, kAside)};
+  Planner planner(std::move(robots), PlannerSettings{});
+  for (int k = 0; k < 20; ++k) {
+    const PlannerStatus status = planner.step();
+    EXPECT_EQ(status, PlannerStatus::Ok);
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_EQ(planner.reference(i), planner.goal(i));
+      EXPECT_FALSE(planner.diagnostics().robots[static_cast<std::size_t>(i)].modified);
+    }
+    EXPECT_FALSE(planner.diagnostics().pairs[0].conflict);
+    EXPECT_GT(planner.diagnostics().pairs[0].clearance_m, 1.0);
+  }
+}
+
+// Bases 1.4 m apart facing each other, offset 0.1 m sideways: the forearms overlap head-on.
+std::vector<PlannerRobot> head_on(int priority_a, int priority_b) {
+  return {robot("A", base(0, 0, 0), kForward, kAside, priority_a),
+          robot("B", base(1.4, 0.1, 180), kForward, kAside, priority_b)};
+}
+
+TEST(Planner, HeadOnConflictLowerPriorityYieldsAlongTau) {
+  PlannerSettings settings;
+  settings.predict_both_modify = false;
+  Planner planner(head_on(1, 0), settings);
+  planner.update_kinematics();
+  const Eigen::Vector3d tcp_b = planner.data(1).tool_pose().translation();
+  EXPECT_EQ(planner.step(), PlannerStatus::Avoiding);
+  const auto& d = planner.diagnostics();
+  const auto& pair = d.pairs[0];
+  ASSERT_TRUE(pair.conflict);
+  EXPECT_LT(pair.clearance_m, 0.0);
+  EXPECT_EQ(d.robots[0].rank, 0);
+  EXPECT_EQ(d.robots[1].rank, 1);
+  EXPECT_FALSE(d.robots[0].modified);
+  EXPECT_TRUE(d.robots[1].yielded);
+  EXPECT_EQ(planner.reference(0), planner.goal(0));
+  // tau for B points from A's closest point to B's: -direction (direction is from b's point to a's).
+  const Eigen::Vector3d tau_b = -pair.direction;
+  EXPECT_GT(tau_b.y(), 0.5);  // B sits at +y: it is pushed further to +y
+  const double l = 1.5 * std::abs(pair.clearance_m);
+  EXPECT_NEAR((d.robots[1].via_point - (tcp_b + l * tau_b)).norm(), 0.0, 1e-12);
+  EXPECT_EQ(d.robots[1].ik_status, ssvplan::IkStatus::Converged);
+  // The reference is the IK solution of the via point: its FK puts the TCP there, orientation held.
+  ssvplan::RobotData check(planner.model(1));
+  ASSERT_EQ(ssvplan::forward_kinematics(planner.model(1), check, planner.reference(1)), ssvplan::Result::Ok);
+  EXPECT_NEAR((check.tool_pose().translation() - d.robots[1].via_point).norm(), 0.0, 1e-6);
+}
+
+TEST(Planner, PriorityWorkpieceFirstThenCloserToGoalThenFixedOrder) {
+  PlannerSettings settings;
+  settings.predict_both_modify = false;
+  {  // B holds the workpiece: A yields.
+    Planner planner(head_on(0, 1), settings);
+    planner.step();
+    EXPECT_TRUE(planner.diagnostics().robots[0].yielded);
+    EXPECT_FALSE(planner.diagnostics().robots[1].yielded);
+  }
+  {  // Equal task priority: the robot closer to its goal keeps its path. A's goal is its start.
+    std::vector<PlannerRobot> robots{robot("A", base(0, 0, 0), kForward, kForward),
+                                     robot("B", base(1.4, 0.1, 180), kForward, kAside)};
+    Planner planner(std::move(robots), settings);
+    planner.step();
+    EXPECT_LT(planner.diagnostics().robots[0].goal_distance_m, planner.diagnostics().robots[1].goal_distance_m);
+    EXPECT_FALSE(planner.diagnostics().robots[0].yielded);
+    EXPECT_TRUE(planner.diagnostics().robots[1].yielded);
+  }
+  {  // Fixed order B, A overrides the workpiece rule.
+    settings.priority_rule = ssvplan::PriorityRule::Fixed;
+    settings.fixed_order = {1, 0};
+    Planner planner(head_on(1, 0), settings);
+    planner.step();
+    EXPECT_EQ(planner.diagnostics().robots[1].rank, 0);
+    EXPECT_TRUE(planner.diagnostics().robots[0].yielded);
+  }
+}
+
+TEST(Planner, BothModifyWhenThePredictionStillConflicts) {
+  // B can barely move (v_max 1e-6 rad/s), so its yielding cannot open the gap, and A heads for a goal
+  // that turns it towards B: the prediction shows the gap shrinking, so A modifies too, with -tau.
+  std::vector<PlannerRobot> robots{robot("A", base(0, 0, 0), kForward, deg({-60, -30, 30, 0, 0, 0}), 1),
+                                   robot("B", base(1.4, 0.1, 180), kForward, kAside, 0)};
+  robots[1].v_max = JointVector::Constant(6, 1e-6);
+  Planner planner(std::move(robots), PlannerSettings{});
+  planner.update_kinematics();
+  const Eigen::Vector3d tcp_a = planner.data(0).tool_pose().translation();
+  planner.step();
+  const auto& d = planner.diagnostics();
+  ASSERT_TRUE(d.pairs[0].conflict);
+  EXPECT_TRUE(d.robots[1].yielded);
+  EXPECT_TRUE(d.pairs[0].both_modify);
+  EXPECT_LT(d.pairs[0].predicted_clearance_m, d.pairs[0].clearance_m);
+  EXPECT_TRUE(d.robots[0].modified);
+  EXPECT_FALSE(d.robots[0].yielded);
+  const double l = 1.5 * std::abs(d.pairs[0].clearance_m);
+  EXPECT_NEAR((d.robots[0].via_point - (tcp_a + l * d.pairs[0].direction)).norm(), 0.0, 1e-12);
+  EXPECT_NE(planner.reference(0), planner.goal(0));
+}
+
+TEST(Planner, HigherPriorityKeepsItsPathWhileTheYieldOpensTheGap) {
+  // Both at rest in a static overlap: B's via point opens the gap, so A keeps its goal reference.
+  Planner planner(head_on(1, 0), PlannerSettings{});
+  planner.step();
+  const auto& d = planner.diagnostics();
+  ASSERT_TRUE(d.pairs[0].conflict);
+  EXPECT_TRUE(d.robots[1].yielded);
+  EXPECT_FALSE(d.pairs[0].both_modify);
+  EXPECT_GE(d.pairs[0].predicted_clearance_m, d.pairs[0].clearance_m);
+  EXPECT_EQ(planner.reference(0), planner.goal(0));
+}
+
+TEST(Planner, LookaheadReactsBeforeContact) {
+  // A turns towards B (far enough apart to start without conflict): with the brake-aware lookahead the
+  // conflict is flagged while the clearance is still positive; without it, only at contact.
+  const auto make = [](double lookahead) {
+    std::vector<PlannerRobot> robots{robot("A", base(0, 0, 0), deg({60, -30, 30, 0, 0, 0}), deg({-60, -30, 30, 0, 0, 0}), 1),
+                                     robot("B", base(1.4, 0.4, 180), kForward, kForward, 0)};
+    PlannerSettings settings;
+    settings.lookahead_s = lookahead;
+    return Planner(std::move(robots), settings);
+  };
+  for (double lookahead : {0.0, 0.2}) {
+    Planner planner = make(lookahead);
+    ASSERT_GT(planner.step() == PlannerStatus::Ok ? planner.diagnostics().pairs[0].clearance_m : 0.0, 0.0);
+    bool found = false;
+    double clearance_at_first_conflict = 0.0;
+    for (int k = 0; k < 500 && !found; ++k) {
+      planner.step();
+      found = planner.diagnostics().pairs[0].conflict;
+      clearance_at_first_conflict = planner.diagnostics().pairs[0].clearance_m;
+    }
+    ASSERT_TRUE(found) << "lookahead " << lookahead;
+    if (lookahead > 0.0) {
+      EXPECT_GT(clearance_at_first_conflict, 0.01);
+    } else {
+      EXPECT_LT(clearance_at_first_conflict, 0.0);
+    }
+  }
+}
+
+TEST(Planner, IkFailureKeepsTheLastValidReferenceAndIsReported) {
+  PlannerSettings settings;
+  settings.predict_both_modify = false;
+  settings.ik.max_iterations = 1;
+  settings.ik.position_tolerance_m = 1e-15;  // unreachable in one iteration
+  Planner planner(head_on(1, 0), settings);
+  EXPECT_EQ(planner.step(), PlannerStatus::IkFailed);
+  EXPECT_NE(planner.diagnostics().robots[1].ik_status, ssvplan::IkStatus::Converged);
+  EXPECT_EQ(planner.reference(1), planner.goal(1));  // the last valid reference: the goal
+}
+
+TEST(Planner, ThreeRobotsPairwise) {
+  std::vector<PlannerRobot> robots{robot("A", base(0, 0, 0), kForward, kAside, 2),
+                                   robot("B", base(1.4, 0.1, 180), kForward, kAside, 1),
+                                   robot("C", base(0.0, 5.0, 0), kForward, kAside, 0)};
+  Planner planner(std::move(robots), PlannerSettings{});
+  EXPECT_EQ(planner.pair_count(), 3);
+  planner.step();
+  const auto& d = planner.diagnostics();
+  EXPECT_EQ(d.pairs[0].robot_a, 0);
+  EXPECT_EQ(d.pairs[0].robot_b, 1);
+  EXPECT_TRUE(d.pairs[0].conflict);
+  EXPECT_FALSE(d.pairs[1].conflict);  // A-C
+  EXPECT_FALSE(d.pairs[2].conflict);  // B-C
+  EXPECT_TRUE(d.robots[1].yielded);
+  EXPECT_FALSE(d.robots[2].modified);
+  EXPECT_EQ(d.robots[0].rank, 0);
+  EXPECT_EQ(d.robots[1].rank, 1);
+  EXPECT_EQ(d.robots[2].rank, 2);
+}
+
+TEST(Planner, SsvModeSeparatesTheHeadOnRobotsOverTime) {
+  Planner planner(head_on(1, 0), PlannerSettings{});
+  double first = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    planner.step();
+    if (k == 0) first = planner.diagnostics().min_clearance_m;
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_LE((planner.velocity(i).cwiseAbs() - planner.v_max(i)).maxCoeff(), 1e-12);
+      EXPECT_LE((planner.acceleration(i).cwiseAbs() - planner.a_max(i)).maxCoeff(), 1e-9);
+    }
+  }
+  EXPECT_GT(planner.diagnostics().min_clearance_m, first);
+}
+
+void expect_invalid(std::vector<PlannerRobot> robots, const PlannerSettings& settings, const std::string& message) {
+  try {
+    Planner planner(std::move(robots), settings);
+    ADD_FAILURE() << "expected std::invalid_argument containing '" << message << "'";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find(message), std::string::npos) << error.what();
+  }
+}
+
+TEST(Planner, InvalidConfigurationsAreRefusedWithClearMessages) {
+  PlannerSettings negative_ts;
+  negative_ts.cycle_time_s = -0.004;
+  expect_invalid(head_on(1, 0), negative_ts, "cycle_time_s must be finite and > 0");
+  PlannerSettings bad_margin;
+  bad_margin.activation_margin_m = -0.1;
+  expect_invalid(head_on(1, 0), bad_margin, "activation_margin_m");
+  auto out_of_limits = head_on(1, 0);
+  out_of_limits[1].goal[4] = 3.0;  // A5 limit is 120 deg
+  expect_invalid(std::move(out_of_limits), PlannerSettings{}, "robot 1 'B': goal[4] = 3 is outside the joint limits");
+  auto wrong_size = head_on(1, 0);
+  wrong_size[0].start = JointVector::Zero(5);
+  expect_invalid(std::move(wrong_size), PlannerSettings{}, "robot 0 'A': start: expected 6 joint values, got 5");
+  PlannerSettings fixed;
+  fixed.priority_rule = ssvplan::PriorityRule::Fixed;
+  fixed.fixed_order = {0, 0};
+  expect_invalid(head_on(1, 0), fixed, "fixed_order must be a permutation");
+  PlannerSettings zone;
+  zone.mode = PlannerMode::ZoneBlocking;
+  zone.zone.min = Eigen::Vector3d(1, 1, 1);
+  expect_invalid(head_on(1, 0), zone, "zone box");
+  expect_invalid({}, PlannerSettings{}, "at least one robot");
+}
+
+TEST(Planner, StepAllocatesNothing) {
+  for (PlannerMode mode : {PlannerMode::Ssv, PlannerMode::None, PlannerMode::StopAndWait, PlannerMode::ZoneBlocking}) {
+    PlannerSettings settings;
+    settings.mode = mode;
+    settings.activation_margin_m = 0.05;
+    settings.zone.min = Eigen::Vector3d(0.5, -0.5, 0.0);
+    settings.zone.max = Eigen::Vector3d(0.9, 0.5, 1.0);
+    Planner planner(head_on(1, 0), settings);
+    const long before = g_allocations.load();
+    for (int k = 0; k < 300; ++k) planner.step();
+    EXPECT_EQ(g_allocations.load() - before, 0) << ssvplan::to_string(mode);
+  }
+}
+
+}  // namespace
