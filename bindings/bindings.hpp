@@ -9,13 +9,24 @@
 
 #include <Eigen/Core>
 
+#include "ssvplan/robot_model.hpp"
+
 namespace ssvplan::py {
 
 namespace pyb = pybind11;
 
 void bind_geometry(pyb::module_& m);
+void bind_planner(pyb::module_& m);
 void bind_kinematics(pyb::module_& m);
 void bind_filter(pyb::module_& m);
+
+/// The Python RobotModel: owns a C++ RobotModel and the RobotData workspace built from it, so nothing
+/// it hands out can outlive what it refers to (KDL's Python binding segfaults when a chain dies first).
+struct PyRobot {
+  explicit PyRobot(RobotModel m) : model(std::move(m)), data(model) {}
+  RobotModel model;
+  RobotData data;
+};
 
 /// A float64 array of the given shape (-1 = any extent), C-contiguous, all finite; else ValueError.
 pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast> checked_array(

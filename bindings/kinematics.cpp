@@ -16,12 +16,6 @@ namespace ssvplan::py {
 
 namespace {
 
-struct PyRobot {
-  explicit PyRobot(RobotModel m) : model(std::move(m)), data(model) {}
-  RobotModel model;
-  RobotData data;
-};
-
 /// A 4x4 homogeneous rigid transform; None gives the identity.
 Eigen::Isometry3d pose_from(const pyb::handle& value, const char* name) {
   if (value.is_none()) return Eigen::Isometry3d::Identity();

@@ -35,6 +35,46 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overrides(items: Sequence[str]) -> dict:
+    """--set KEY=VALUE planner overrides; VALUE is read as TOML (numbers, true/false, "strings", lists)."""
+    import tomllib
+
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--set: expected KEY=VALUE, got '{item}'")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = value.strip()
+    return out
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .scenario import MODES, run_scenario
+
+    modes = list(MODES) if args.mode == "all" else [args.mode] if args.mode else [None]
+    out = Path(args.out)
+    summaries = {}
+    for mode in modes:
+        target = out / mode if len(modes) > 1 else out
+        summary = run_scenario(args.scenario, target, mode=mode, figures=not args.no_figures, progress=not args.quiet,
+                               overrides=_overrides(args.set))
+        summaries[summary["mode"]] = summary
+        if not args.quiet:
+            reached = "all goals reached" if all(summary["goal_reached"]) else "goal NOT reached"
+            makespan = f"{summary['makespan_s']:.3f} s" if summary["makespan_s"] is not None else "-"
+            print(
+                f"{summary['mode']:>14}: min clearance {1000 * summary['min_clearance_m']:7.1f} mm "
+                f"({' / '.join(summary['min_clearance_pair'] or ['-'])}), collision {summary['collision']}, "
+                f"{reached}, makespan {makespan} -> {target}"
+            )
+    if len(modes) > 1:
+        (out / "modes.json").write_text(json.dumps(summaries, indent=2) + "\n")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ssvplan",
@@ -45,6 +85,29 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="distance queries between two capsule arms, written as JSON")
     demo.add_argument("--out", default="out/demo", help="output directory (default: out/demo)")
     demo.set_defaults(func=_demo)
+    run = sub.add_parser(
+        "run",
+        help="simulate a scenario TOML and write summary.json, trajectory.npz and figures",
+        description="Simulates a scenario (ideal tracking) and writes summary.json, trajectory.npz "
+        "(t, q, qd, qdd, TCP, clearance per capsule pair, events) and trajectory.png, distance.png, "
+        "profiles.png, snapshots.png into --out.",
+    )
+    run.add_argument("scenario", help="scenario TOML file, e.g. scenarios/paper_kr6r700.toml")
+    run.add_argument("--out", required=True, help="output directory (created if missing)")
+    run.add_argument(
+        "--mode",
+        choices=["ssv", "none", "zone_blocking", "stop_and_wait", "all"],
+        help="planner mode (default: the scenario's); 'all' runs every mode into OUT/<mode>/",
+    )
+    run.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a planner setting for every mode, e.g. --set lookahead_s=0 (repeatable)",
+    )
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--quiet", action="store_true", help="no progress and no result line")
+    run.set_defaults(func=_run)
     return parser
 
 

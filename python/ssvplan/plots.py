@@ -1,0 +1,131 @@
+"""Figures of a run (matplotlib, Agg backend): the paper's Fig. 7-10 for any scenario."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, List, Optional
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+if TYPE_CHECKING:
+    from .scenario import Run
+
+COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:gray"]
+
+
+def _names(run: "Run") -> List[str]:
+    return [r.name for r in run.scenario.robots]
+
+
+def trajectory(run: "Run", reference: Optional["Run"], path: Path) -> None:
+    """TCP paths (top view and side view); the no-avoidance paths dashed (paper Fig. 8)."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.8))
+    for i, name in enumerate(_names(run)):
+        c = COLORS[i % len(COLORS)]
+        p = run.tcp[i] * 1000
+        for ax, (u, v) in zip(axes, [(0, 1), (0, 2)]):
+            ax.plot(p[:, u], p[:, v], color=c, lw=2, label=f"{name} ({run.mode})")
+            if reference is not None and reference is not run:
+                r = reference.tcp[i] * 1000
+                ax.plot(r[:, u], r[:, v], color=c, lw=1, ls="--", label=f"{name} (no avoidance)")
+            ax.plot(p[0, u], p[0, v], "o", color=c)
+            ax.plot(p[-1, u], p[-1, v], "s", color=c)
+    axes[0].set(xlabel="x (mm)", ylabel="y (mm)", title="TCP paths, top view", aspect="equal")
+    axes[1].set(xlabel="x (mm)", ylabel="z (mm)", title="TCP paths, side view")
+    axes[0].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{run.scenario.name}: TCP trajectories (circle: start, square: end)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _capsule_index(names: List[str], wanted: str) -> Optional[int]:
+    return names.index(wanted) if wanted in names else None
+
+
+def distance(run: "Run", path: Path, links=("L4", "L5")) -> None:
+    """Clearance vs time for link4/link5 of robot A against link4/link5 of robot B (paper Fig. 9), for the
+    first robot pair; every other checked capsule pair of that robot pair is drawn thin and grey."""
+    names = _names(run)
+    matrix = run.pair_clearance[0] * 1000  # (K, na, nb) mm
+    caps_a, caps_b = run.pair_capsules[0]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
+    d_act = 1000 * float(run.settings.get("activation_margin_m", 0.0))
+    for ax, (la, lb) in zip(axes.flat, [(links[0], links[0]), (links[0], links[1]), (links[1], links[0]), (links[1], links[1])]):
+        ia, ib = _capsule_index(list(caps_a), la), _capsule_index(list(caps_b), lb)
+        if ia is None or ib is None:
+            ax.set_title(f"{names[0]}.{la} / {names[1]}.{lb}: not in the model")
+            continue
+        values = matrix[:, ia, ib]
+        ax.plot(run.t, values, lw=2, color="tab:blue")
+        ax.axhline(0.0, color="tab:red", lw=1, label="contact (clearance 0)")
+        if d_act > 0:
+            ax.axhline(d_act, color="tab:green", lw=1, ls="--", label=f"d_act = {d_act:.0f} mm")
+        k = int(np.nanargmin(values))
+        ax.annotate(f"min {values[k]:.1f} mm", (run.t[k], values[k]), textcoords="offset points", xytext=(8, 8))
+        ax.set_title(f"{names[0]}.{la} vs {names[1]}.{lb}")
+        ax.set_ylabel("clearance (mm)")
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("time (s)")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"{run.scenario.name} [{run.mode}]: capsule clearances")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def profiles(run: "Run", path: Path) -> None:
+    """Joint velocities and accelerations vs time with their limits (paper Fig. 10)."""
+    names = _names(run)
+    R, _, n = run.q.shape
+    fig, axes = plt.subplots(2, R, figsize=(6 * R, 6.5), sharex=True, squeeze=False)
+    for i in range(R):
+        for j in range(n):
+            axes[0, i].plot(run.t, run.qd[i, :, j], lw=1.2, label=f"joint {j + 1}")
+            axes[1, i].plot(run.t, run.qdd[i, :, j], lw=1.0)
+        for row, limit, unit in ((0, run.v_max[i], "rad/s"), (1, run.a_max[i], "rad/s²")):
+            top = float(np.max(limit))
+            axes[row, i].axhline(top, color="k", ls="--", lw=0.8)
+            axes[row, i].axhline(-top, color="k", ls="--", lw=0.8)
+            axes[row, i].set_ylabel(("velocity" if row == 0 else "acceleration") + f" ({unit})")
+            axes[row, i].grid(alpha=0.3)
+        axes[0, i].set_title(f"robot {names[i]}")
+        axes[1, i].set_xlabel("time (s)")
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    fig.suptitle(f"{run.scenario.name} [{run.mode}]: joint profiles (dashed: limits)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def snapshots(run: "Run", path: Path) -> None:
+    """The capsule robots in 3-D at a few instants (paper Fig. 7); line width follows the radius."""
+    items = sorted(run.snapshots.items())
+    cols = min(3, len(items))
+    rows = int(np.ceil(len(items) / cols))
+    fig = plt.figure(figsize=(4.6 * cols, 4.2 * rows))
+    names = _names(run)
+    for k, (index, robots) in enumerate(items):
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        for i, (segments, radii) in enumerate(robots):
+            c = COLORS[i % len(COLORS)]
+            for seg, r in zip(segments, radii):
+                ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], color=c, lw=max(1.0, 60 * r), alpha=0.55,
+                        solid_capstyle="round")
+            ax.plot([], [], color=c, lw=4, label=names[i])
+        ax.set(xlim=(-0.3, 1.2), ylim=(-0.75, 0.75), zlim=(0.0, 1.1), title=f"t = {run.t[index]:.2f} s")
+        ax.set_box_aspect((1.5, 1.5, 1.1))
+        ax.view_init(elev=25, azim=-60)
+        if k == 0:
+            ax.legend(fontsize=8)
+    fig.suptitle(f"{run.scenario.name} [{run.mode}]: capsule models")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,560 @@
+"""Scenarios: TOML files describing robots, tasks and planner settings, and the runner that simulates them.
+
+A scenario file (see ``scenarios/paper_kr6r700.toml``)::
+
+    name = "..."
+    cycle_time_s = 0.004        # Ts
+    duration_s = 10.0           # the simulation stops here if the goals are not reached
+    [planner]                   # defaults for every mode; [planner.<mode>] tables override per mode
+    mode = "ssv"                # ssv | none | zone_blocking | stop_and_wait
+    activation_margin_m = 0.0   # d_act
+    via_gain = 1.5              # k
+    synchronized = false
+    priority_rule = "task_then_goal"   # or "fixed" with fixed_order = ["A", "B"]
+    zone_min = [x, y, z]        # shared zone (zone_blocking), metres, world frame
+    zone_max = [x, y, z]
+    [[robots]]
+    name = "A"
+    model = "kr6r700sixx"       # a shipped robot, or a path to a robot description TOML
+    base_position_m = [0, 0, 0]
+    base_rpy_deg = [0, 0, 0]
+    v_max_rad_s = 3.0           # a number for every joint or a list; default: the model's
+    a_max_rad_s2 = 15.0
+    task_priority = 1
+    tool_capsule = { p0_m = [0, 0, 0], p1_m = [0, 0, 0.1], radius_m = 0.04 }   # tool frame
+    start = { joints_deg = [...] }   # or { joints_rad = [...] } or a pose:
+    goal = { position_m = [x, y, z], tool = "down", yaw_deg = 0, seed_deg = [...] }
+
+Simulation assumes ideal tracking (measured = commanded).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+
+MODES = ("ssv", "none", "zone_blocking", "stop_and_wait")
+_PLANNER_KEYS = {
+    "mode",
+    "activation_margin_m",
+    "via_gain",
+    "lookahead_s",
+    "synchronized",
+    "predict_both_modify",
+    "priority_rule",
+    "fixed_order",
+    "zone_min",
+    "zone_max",
+    "ik_max_iterations",
+}
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; the message names the file and the field."""
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rotation Rz(yaw) Ry(pitch) Rx(roll) (URDF convention), radians."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def pose_matrix(position: Sequence[float], rotation: np.ndarray) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, :3] = rotation
+    pose[:3, 3] = position
+    return pose
+
+
+def tool_down(yaw: float) -> np.ndarray:
+    """Tool z axis pointing straight down, tool x axis at `yaw` (rad) about the world z axis."""
+    return rpy_matrix(0.0, 0.0, yaw) @ np.diag([1.0, -1.0, -1.0])
+
+
+@dataclass
+class RobotSpec:
+    name: str
+    model: Any  # ssvplan.RobotModel
+    start: np.ndarray
+    goal: np.ndarray
+    v_max: np.ndarray
+    a_max: np.ndarray
+    task_priority: int = 0
+
+
+@dataclass
+class Scenario:
+    name: str
+    path: Optional[Path]
+    description: str
+    cycle_time_s: float
+    duration_s: float
+    robots: List[RobotSpec]
+    planner: Dict[str, Any]
+    planner_by_mode: Dict[str, Dict[str, Any]] = field(default_factory=dict)
+
+    def with_overrides(self, overrides: Dict[str, Any]) -> "Scenario":
+        """A copy whose planner settings are `overrides` on top, for every mode."""
+        from dataclasses import replace as dc_replace
+
+        for key in overrides:
+            if key not in _PLANNER_KEYS:
+                raise ScenarioError(f"unknown planner setting '{key}' (known: {', '.join(sorted(_PLANNER_KEYS))})")
+        by_mode = {mode: {**table, **overrides} for mode, table in self.planner_by_mode.items()}
+        return dc_replace(self, planner={**self.planner, **overrides}, planner_by_mode=by_mode)
+
+    def settings(self, mode: Optional[str] = None) -> Dict[str, Any]:
+        """Planner settings for a mode: the [planner] table with [planner.<mode>] on top."""
+        values = dict(self.planner)
+        mode = mode or values.get("mode", "ssv")
+        if mode not in MODES:
+            raise ScenarioError(f"mode: expected one of {', '.join(MODES)}, got '{mode}'")
+        values.update(self.planner_by_mode.get(mode, {}))
+        values["mode"] = mode
+        return values
+
+
+def _require(table: Dict[str, Any], key: str, where: str) -> Any:
+    if key not in table:
+        raise ScenarioError(f"{where}: missing required field '{key}'")
+    return table[key]
+
+
+def _number(value: Any, where: str, positive: bool = False, non_negative: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{where}: expected a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise ScenarioError(f"{where}: must be > 0, got {value}")
+    if non_negative and value < 0:
+        raise ScenarioError(f"{where}: must be >= 0, got {value}")
+    return float(value)
+
+
+def _vector(value: Any, where: str, length: Optional[int] = None) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{where}: expected a list of numbers, got {value!r}") from None
+    if array.ndim != 1 or (length is not None and array.shape[0] != length):
+        expected = f"{length} numbers" if length is not None else "a list of numbers"
+        raise ScenarioError(f"{where}: expected {expected}, got {value!r}")
+    if not np.all(np.isfinite(array)):
+        raise ScenarioError(f"{where}: contains NaN or infinite values")
+    return array
+
+
+def _limits(value: Any, where: str, n: int, fallback: np.ndarray) -> np.ndarray:
+    if value is None:
+        return np.asarray(fallback, dtype=float)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return np.full(n, _number(value, where, positive=True))
+    array = _vector(value, where, n)
+    if np.any(array <= 0):
+        raise ScenarioError(f"{where}: every value must be > 0")
+    return array
+
+
+def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -> np.ndarray:
+    """A joint vector from {joints_deg|joints_rad} or from a tool pose solved by IK."""
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{where}: expected a table such as {{ joints_deg = [...] }} or {{ position_m = [...] }}")
+    n = model.num_joints
+    if "joints_deg" in spec:
+        q = np.radians(_vector(spec["joints_deg"], f"{where}.joints_deg", n))
+    elif "joints_rad" in spec:
+        q = _vector(spec["joints_rad"], f"{where}.joints_rad", n)
+    elif "position_m" in spec:
+        position = _vector(spec["position_m"], f"{where}.position_m", 3)
+        tool = spec.get("tool", "down")
+        if tool != "down":
+            raise ScenarioError(f"{where}.tool: only 'down' is supported, got {tool!r}")
+        yaw = math.radians(_number(spec.get("yaw_deg", 0.0), f"{where}.yaw_deg"))
+        if "seed_deg" in spec:
+            seed = np.radians(_vector(spec["seed_deg"], f"{where}.seed_deg", n))
+        else:
+            seed = seed_default
+        target = pose_matrix(position, tool_down(yaw))
+        q, ok, residual = model.ik(target, seed)
+        if not ok:
+            raise ScenarioError(
+                f"{where}: goal out of reach: IK of position {position.tolist()} m (tool down, yaw "
+                f"{math.degrees(yaw):.1f} deg) did not converge (residual {residual})"
+            )
+    else:
+        raise ScenarioError(f"{where}: expected joints_deg, joints_rad or position_m")
+    lower, upper = np.asarray(model.lower), np.asarray(model.upper)
+    bad = np.nonzero((q < lower - 1e-9) | (q > upper + 1e-9))[0]
+    if bad.size:
+        j = int(bad[0])
+        raise ScenarioError(
+            f"{where}: joint {model.joint_names[j]} = {math.degrees(q[j]):.2f} deg is outside its limits "
+            f"[{math.degrees(lower[j]):.1f}, {math.degrees(upper[j]):.1f}] deg"
+        )
+    return np.asarray(q, dtype=float)
+
+
+def load_scenario(path: "str | Path") -> Scenario:
+    """Reads and checks a scenario TOML file; ScenarioError (a ValueError) names the file and field."""
+    from . import load_robot
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({error.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: not valid TOML: {error}") from None
+    try:
+        return _scenario_from_dict(data, path, load_robot)
+    except ScenarioError as error:
+        raise ScenarioError(f"{path}: {error}") from None
+
+
+def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: Callable[..., Any]) -> Scenario:
+    cycle_time_s = _number(_require(data, "cycle_time_s", "scenario"), "cycle_time_s", positive=True)
+    duration_s = _number(data.get("duration_s", 20.0), "duration_s", positive=True)
+    planner_table = dict(data.get("planner", {}))
+    by_mode = {}
+    for mode in MODES:
+        if isinstance(planner_table.get(mode), dict):
+            by_mode[mode] = planner_table.pop(mode)
+    for key in list(planner_table) + [k for table in by_mode.values() for k in table]:
+        if key not in _PLANNER_KEYS:
+            raise ScenarioError(f"planner: unknown setting '{key}' (known: {', '.join(sorted(_PLANNER_KEYS))})")
+    robots_table = _require(data, "robots", "scenario")
+    if not isinstance(robots_table, list) or not robots_table:
+        raise ScenarioError("robots: expected at least one [[robots]] table")
+    robots = []
+    for index, table in enumerate(robots_table):
+        where = f"robots[{index}]"
+        name = str(table.get("name", f"robot{index}"))
+        where = f"robots[{index}] ('{name}')"
+        model_name = _require(table, "model", where)
+        position = _vector(table.get("base_position_m", [0, 0, 0]), f"{where}.base_position_m", 3)
+        rpy = np.radians(_vector(table.get("base_rpy_deg", [0, 0, 0]), f"{where}.base_rpy_deg", 3))
+        base_pose = pose_matrix(position, rpy_matrix(*rpy))
+        model_path = model_name
+        if path is not None and ("/" in model_name or model_name.endswith(".toml")):
+            model_path = str((path.parent / model_name).resolve())
+        try:
+            model = load_robot(model_path, base_pose=base_pose)
+        except (ValueError, RuntimeError) as error:
+            raise ScenarioError(f"{where}.model: unknown robot or unreadable description '{model_name}': {error}") from None
+        tool = table.get("tool_capsule")
+        if tool is not None:
+            p0 = _vector(_require(tool, "p0_m", f"{where}.tool_capsule"), f"{where}.tool_capsule.p0_m", 3)
+            p1 = _vector(_require(tool, "p1_m", f"{where}.tool_capsule"), f"{where}.tool_capsule.p1_m", 3)
+            radius = _number(_require(tool, "radius_m", f"{where}.tool_capsule"), f"{where}.tool_capsule.radius_m",
+                             non_negative=True)
+            model.set_tool_capsule(p0, p1, radius)
+        n = model.num_joints
+        v_max = _limits(table.get("v_max_rad_s"), f"{where}.v_max_rad_s", n, model.v_max)
+        a_fallback = np.full(n, np.inf)
+        a_max = _limits(table.get("a_max_rad_s2"), f"{where}.a_max_rad_s2", n, a_fallback)
+        if not np.all(np.isfinite(a_max)):
+            raise ScenarioError(f"{where}.a_max_rad_s2: required (the URDF has no acceleration limits)")
+        seed = np.zeros(n)
+        start = _joint_target(_require(table, "start", where), model, f"{where}.start", seed)
+        goal = _joint_target(_require(table, "goal", where), model, f"{where}.goal", start)
+        priority = table.get("task_priority", 0)
+        if isinstance(priority, bool) or not isinstance(priority, int):
+            raise ScenarioError(f"{where}.task_priority: expected an integer, got {priority!r}")
+        robots.append(RobotSpec(name, model, start, goal, v_max, a_max, priority))
+    names = [r.name for r in robots]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"robots: names must be unique, got {names}")
+    return Scenario(
+        name=str(data.get("name", path.stem if path else "scenario")),
+        path=path,
+        description=str(data.get("description", "")),
+        cycle_time_s=cycle_time_s,
+        duration_s=duration_s,
+        robots=robots,
+        planner=planner_table,
+        planner_by_mode=by_mode,
+    )
+
+
+def build_planner(scenario: Scenario, mode: Optional[str] = None) -> "_core.Planner":
+    """The C++ Planner for the scenario in a mode (default: the scenario's)."""
+    values = scenario.settings(mode)
+    names = [r.name for r in scenario.robots]
+    fixed = values.get("fixed_order", [])
+    try:
+        fixed_order = [names.index(name) for name in fixed]
+    except ValueError:
+        raise ScenarioError(f"planner.fixed_order: unknown robot name in {fixed} (robots: {names})") from None
+    kwargs = {k: v for k, v in values.items() if k not in ("fixed_order",)}
+    settings = _core.PlannerSettings(cycle_time_s=scenario.cycle_time_s, fixed_order=fixed_order, **kwargs)
+    robots = [
+        _core.PlannerRobot(r.model, r.start, r.goal, v_max=r.v_max, a_max=r.a_max, task_priority=r.task_priority,
+                           name=r.name)
+        for r in scenario.robots
+    ]
+    return _core.Planner(robots, settings)
+
+
+@dataclass
+class Run:
+    """The log of one simulated run."""
+
+    scenario: Scenario
+    mode: str
+    settings: Dict[str, Any]
+    t: np.ndarray                  # (K,) s
+    q: np.ndarray                  # (R, K, n) rad
+    qd: np.ndarray
+    qdd: np.ndarray
+    tcp: np.ndarray                # (R, K, 3) m
+    pair_clearance: List[np.ndarray]   # per robot pair: (K, na, nb) m
+    pair_capsules: List[tuple]         # per robot pair: (names of a's checked capsules, names of b's)
+    min_clearance: np.ndarray          # (K,) m, over all pairs
+    at_goal: np.ndarray                # (R, K) bool
+    events: List[tuple]                # (t, robot, event)
+    step_time_s: np.ndarray            # (K,)
+    snapshots: Dict[int, List[tuple]]  # cycle index -> per robot (segments, radii)
+    v_max: np.ndarray                  # (R, n)
+    a_max: np.ndarray
+
+
+def simulate(scenario: Scenario, mode: Optional[str] = None, progress: Optional[Callable[[float], None]] = None,
+             snapshot_count: int = 6) -> Run:
+    """Runs the planner until every robot rests at its goal or duration_s is over (the loop runs in C++,
+    in chunks so that progress can be shown)."""
+    planner = build_planner(scenario, mode)
+    values = scenario.settings(mode)
+    R = planner.robot_count
+    max_cycles = int(math.ceil(scenario.duration_s / scenario.cycle_time_s))
+    chunk = max(1, max_cycles // 20) if progress is not None else max_cycles
+    logs = []
+    done = 0
+    while done < max_cycles:
+        count = min(chunk, max_cycles - done)
+        log = planner.run(count, stop_when_finished=True)
+        if logs:  # the first state of a later chunk repeats the last state of the previous one
+            log = {k: (v[1:] if _is_state_array(k) else v) for k, v in log.items()}
+            log["pair_clearances"] = [m[1:] for m in log["pair_clearances"]]
+        logs.append(log)
+        done += len(log["status"])
+        if progress is not None:
+            progress(done / max_cycles)
+        if len(log["status"]) < count or (len(log["status"]) and log["status"][-1] == _FINISHED):
+            break
+    if any(np.any(log["status"] == _INVALID) for log in logs):
+        raise RuntimeError("planner step failed (invalid input: non-finite state)")
+
+    def cat(key: str) -> np.ndarray:
+        return np.concatenate([log[key] for log in logs])
+
+    t = cat("t")
+    pair_clearance = [np.concatenate([log["pair_clearances"][p] for log in logs]) for p in range(planner.pair_count)]
+    names = planner.robot_names
+    events: List[tuple] = []
+    for flag in ("yielded", "modified", "waiting"):
+        values_flag = cat(flag)
+        for i in range(R):
+            column = values_flag[:, i].astype(int)
+            changes = np.nonzero(np.diff(np.concatenate([[0], column])))[0]
+            for k in changes:
+                events.append((float(t[k]), names[i], flag if column[k] else f"end {flag}"))
+    events.sort()
+    q = np.transpose(cat("q"), (1, 0, 2))
+    K = len(t)
+    pick = np.unique(np.linspace(0, K - 1, snapshot_count).round().astype(int))
+    snapshots = {}
+    for k in pick:
+        snapshots[int(k)] = [tuple(scenario.robots[i].model.capsules(q[i, k, : scenario.robots[i].model.num_joints]))
+                             for i in range(R)]
+    return Run(
+        scenario=scenario,
+        mode=values["mode"],
+        settings=values,
+        t=t,
+        q=q,
+        qd=np.transpose(cat("qd"), (1, 0, 2)),
+        qdd=np.transpose(cat("qdd"), (1, 0, 2)),
+        tcp=np.transpose(cat("tcp"), (1, 0, 2)),
+        pair_clearance=pair_clearance,
+        pair_capsules=[(planner.checked_capsule_names(a), planner.checked_capsule_names(b)) for a, b in planner.pairs],
+        min_clearance=cat("min_clearance"),
+        at_goal=cat("at_goal").T,
+        events=events,
+        step_time_s=cat("step_time_s"),
+        snapshots=snapshots,
+        v_max=np.asarray([planner.v_max(i) for i in range(R)]),
+        a_max=np.asarray([planner.a_max(i) for i in range(R)]),
+    )
+
+
+_FINISHED = 3  # PlannerStatus::Finished
+_INVALID = -1  # PlannerStatus::ErrorInvalidInput
+_STATE_KEYS = {"t", "q", "qd", "qdd", "tcp", "min_clearance", "at_goal"}
+
+
+def _is_state_array(key: str) -> bool:
+    """Arrays with one row per state (the first row of a later chunk repeats the last of the previous)."""
+    return key in _STATE_KEYS
+
+
+def _polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Distance of each point to the polyline `path` (both (K, 3))."""
+    if len(path) == 1:
+        return np.linalg.norm(points - path[0], axis=1)
+    a, b = path[:-1], path[1:]
+    d = b - a
+    dd = np.maximum((d * d).sum(axis=1), 1e-300)
+    out = np.empty(len(points))
+    for k, p in enumerate(points):
+        s = np.clip(((p - a) * d).sum(axis=1) / dd, 0.0, 1.0)
+        out[k] = np.min(np.linalg.norm(a + s[:, None] * d - p, axis=1))
+    return out
+
+
+def summarize(run: Run, reference: Optional[Run] = None) -> Dict[str, Any]:
+    """summary.json content; `reference` is the no-avoidance run for path_deviation_m."""
+    R = run.q.shape[0]
+    goal_time = []
+    for i in range(R):
+        flags = run.at_goal[i]
+        # Reached = at the goal from some sample to the end of the run.
+        if flags[-1]:
+            not_at = np.nonzero(~flags)[0]
+            first = int(not_at[-1] + 1) if not_at.size else 0
+            goal_time.append(float(run.t[first]))
+        else:
+            goal_time.append(None)
+    reached = [g is not None for g in goal_time]
+    min_index = int(np.nanargmin(run.min_clearance))
+    best_pair, best_value = None, math.inf
+    for p, matrix in enumerate(run.pair_clearance):
+        k = matrix[min_index]
+        if k.size and k.min() < best_value:
+            x, y = np.unravel_index(np.argmin(k), k.shape)
+            names_a, names_b = run.pair_capsules[p]
+            best_pair = [f"{run.scenario.robots[_pair_robots(R)[p][0]].name}.{names_a[x]}",
+                         f"{run.scenario.robots[_pair_robots(R)[p][1]].name}.{names_b[y]}"]
+            best_value = float(k.min())
+    vel_ratio = float(np.max(np.abs(run.qd) / run.v_max[:, None, :]))
+    acc_ratio = float(np.max(np.abs(run.qdd) / run.a_max[:, None, :]))
+    deviation = [0.0] * R
+    if reference is not None:
+        deviation = [float(np.max(_polyline_distance(run.tcp[i], reference.tcp[i]))) for i in range(R)]
+    steps = run.step_time_s[np.isfinite(run.step_time_s)] * 1e6
+    return {
+        "scenario": run.scenario.name,
+        "mode": run.mode,
+        "min_clearance_m": float(np.nanmin(run.min_clearance)),
+        "min_clearance_time_s": float(run.t[min_index]),
+        "min_clearance_pair": best_pair,
+        "collision": bool(np.nanmin(run.min_clearance) < 0.0),
+        "goal_reached": reached,
+        "goal_time_s": goal_time,
+        "makespan_s": max(goal_time) if all(reached) else None,
+        "max_velocity_ratio": vel_ratio,
+        "max_acceleration_ratio": acc_ratio,
+        "path_deviation_m": deviation,
+        "step_time_us": {
+            "mean": float(np.mean(steps)) if steps.size else None,
+            "p99": float(np.percentile(steps, 99)) if steps.size else None,
+            "max": float(np.max(steps)) if steps.size else None,
+        },
+        "cycles": int(len(run.t) - 1),
+        "cycle_time_s": run.scenario.cycle_time_s,
+        "activation_margin_m": float(run.settings.get("activation_margin_m", 0.0)),
+        "robots": [r.name for r in run.scenario.robots],
+        "events": len(run.events),
+    }
+
+
+def _pair_robots(R: int) -> List[tuple]:
+    return [(a, b) for a in range(R) for b in range(a + 1, R)]
+
+
+def write_log(run: Run, path: Path) -> None:
+    """trajectory.npz: t, q, qd, qdd, tcp, per-pair capsule clearances, events."""
+    arrays: Dict[str, Any] = {
+        "t": run.t,
+        "q": run.q,
+        "qd": run.qd,
+        "qdd": run.qdd,
+        "tcp": run.tcp,
+        "min_clearance": run.min_clearance,
+        "step_time_s": run.step_time_s,
+        "robot_names": np.array([r.name for r in run.scenario.robots]),
+        "event_time_s": np.array([e[0] for e in run.events], dtype=float),
+        "event_robot": np.array([e[1] for e in run.events], dtype=str),
+        "event": np.array([e[2] for e in run.events], dtype=str),
+    }
+    for p, (a, b) in enumerate(_pair_robots(run.q.shape[0])):
+        na, nb = run.pair_capsules[p]
+        key = f"clearance_{run.scenario.robots[a].name}_{run.scenario.robots[b].name}"
+        arrays[key] = run.pair_clearance[p]
+        arrays[key + "_capsules_a"] = np.array(na)
+        arrays[key + "_capsules_b"] = np.array(nb)
+    np.savez_compressed(path, **arrays)
+
+
+def run_scenario(path: "str | Path", out: "str | Path", mode: Optional[str] = None, figures: bool = True,
+                 progress: bool = False, overrides: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+    """Simulates one scenario in one mode (and without avoidance, for reference) and writes
+    summary.json, trajectory.npz and the figures into `out`. Returns the summary."""
+    import json
+
+    scenario = load_scenario(path)
+    if overrides:
+        scenario = scenario.with_overrides(overrides)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    bar = _Progress(f"{scenario.name} [{mode or scenario.settings()['mode']}]") if progress else None
+    started = time.perf_counter()
+    run = simulate(scenario, mode, progress=bar)
+    reference = run if run.mode == "none" else simulate(scenario, "none")
+    if bar:
+        bar.done(time.perf_counter() - started)
+    summary = summarize(run, reference)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_log(run, out / "trajectory.npz")
+    if figures:
+        from . import plots
+
+        plots.trajectory(run, reference, out / "trajectory.png")
+        plots.distance(run, out / "distance.png")
+        plots.profiles(run, out / "profiles.png")
+        plots.snapshots(run, out / "snapshots.png")
+    return summary
+
+
+class _Progress:
+    def __init__(self, label: str) -> None:
+        self.label = label
+
+    def __call__(self, fraction: float) -> None:
+        import sys
+
+        width = 30
+        filled = int(width * fraction)
+        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f}%")
+        sys.stderr.flush()
+
+    def done(self, seconds: float) -> None:
+        import sys
+
+        sys.stderr.write(f"\r{self.label} done in {seconds:.2f} s{' ' * 30}\n")
+        sys.stderr.flush()

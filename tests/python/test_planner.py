@@ -1,0 +1,111 @@
+"""Python Planner: references, yielding, priorities, the run() log, and clear errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ssvplan
+
+FORWARD = np.radians([0, -30, 30, 0, 0, 0])
+ASIDE = np.radians([60, -30, 30, 0, 0, 0])
+
+
+def base(x: float, y: float, yaw_deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+    pose = np.eye(4)
+    pose[:2, :2] = [[c, -s], [s, c]]
+    pose[:2, 3] = [x, y]
+    return pose
+
+
+def robots(b_pose, priorities=(1, 0), goal_a=ASIDE, goal_b=ASIDE):
+    a = ssvplan.load_robot("kr6r700sixx", base_pose=base(0, 0, 0))
+    b = ssvplan.load_robot("kr6r700sixx", base_pose=b_pose)
+    return [
+        ssvplan.PlannerRobot(a, FORWARD, goal_a, v_max=3.0, a_max=15.0, task_priority=priorities[0], name="A"),
+        ssvplan.PlannerRobot(b, FORWARD, goal_b, v_max=3.0, a_max=15.0, task_priority=priorities[1], name="B"),
+    ]
+
+
+def test_no_conflict_references_are_the_goals():
+    planner = ssvplan.Planner(robots(base(4.0, 0, 180)))
+    for _ in range(10):
+        assert planner.step() == "ok"
+        for i in range(2):
+            np.testing.assert_array_equal(planner.reference(i), planner.goal(i))
+    assert not planner.diagnostics["pairs"][0]["conflict"]
+
+
+def test_head_on_conflict_lower_priority_yields_along_tau():
+    planner = ssvplan.Planner(robots(base(1.4, 0.1, 180)), ssvplan.PlannerSettings(predict_both_modify=False))
+    planner.update_kinematics()
+    tcp_b = planner.tool_pose(1)[:3, 3]
+    assert planner.step() == "avoiding"
+    d = planner.diagnostics
+    pair = d["pairs"][0]
+    assert pair["conflict"] and pair["clearance_m"] < 0
+    assert d["robots"][1]["yielded"] and not d["robots"][0]["modified"]
+    tau_b = -pair["direction"]
+    expected = tcp_b + 1.5 * abs(pair["clearance_m"]) * tau_b
+    np.testing.assert_allclose(d["robots"][1]["via_point"], expected, atol=1e-12)
+    np.testing.assert_allclose(planner.model(1).fk(planner.reference(1))[:3, 3], expected, atol=1e-6)
+    assert pair["capsules"][0] in planner.model(0).capsule_names
+
+
+def test_fixed_order_overrides_the_workpiece_rule():
+    settings = ssvplan.PlannerSettings(priority_rule="fixed", fixed_order=[1, 0], predict_both_modify=False)
+    planner = ssvplan.Planner(robots(base(1.4, 0.1, 180)), settings)
+    planner.step()
+    assert planner.diagnostics["robots"][0]["yielded"]
+    assert planner.diagnostics["robots"][1]["rank"] == 0
+
+
+def test_run_log_shapes_and_limits():
+    planner = ssvplan.Planner(robots(base(1.4, 0.1, 180)), ssvplan.PlannerSettings(lookahead_s=0.2,
+                                                                                  activation_margin_m=0.02))
+    log = planner.run(400)
+    K = len(log["t"])
+    assert log["q"].shape == (K, 2, 6) and log["tcp"].shape == (K, 2, 3)
+    assert log["at_goal"].shape == (K, 2)
+    assert len(log["status"]) == K - 1 and log["yielded"].shape == (K - 1, 2)
+    assert np.all(np.abs(log["qd"]) <= 3.0 + 1e-12)
+    assert np.all(np.abs(log["qdd"]) <= 15.0 + 1e-9)
+    assert log["pair_clearances"][0].shape[0] == K
+    np.testing.assert_allclose(log["min_clearance"], log["pair_clearances"][0].min(axis=(1, 2)))
+    # The initial overlap is resolved: the robots end apart.
+    assert log["min_clearance"][-1] > 0.0 > log["min_clearance"][0]
+
+
+def test_three_robots():
+    rs = robots(base(1.4, 0.1, 180))
+    c = ssvplan.load_robot("kr6r700sixx", base_pose=base(0.0, 5.0, 0))
+    rs.append(ssvplan.PlannerRobot(c, FORWARD, ASIDE, v_max=3.0, a_max=15.0, name="C"))
+    planner = ssvplan.Planner(rs)
+    assert planner.pairs == [(0, 1), (0, 2), (1, 2)]
+    planner.step()
+    pairs = planner.diagnostics["pairs"]
+    assert pairs[0]["conflict"] and not pairs[1]["conflict"] and not pairs[2]["conflict"]
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: ssvplan.PlannerSettings(mode="fastest"), "mode: expected one of"),
+        (lambda: ssvplan.PlannerSettings(priority_rule="loudest"), "priority_rule: expected"),
+        (lambda: ssvplan.Planner(robots(base(4, 0, 180)), ssvplan.PlannerSettings(cycle_time_s=-0.004)),
+         "cycle_time_s must be finite and > 0"),
+        (lambda: ssvplan.Planner(robots(base(4, 0, 180)), ssvplan.PlannerSettings(lookahead_s=math.nan)),
+         "lookahead_s"),
+        (lambda: ssvplan.Planner(robots(base(4, 0, 180), goal_b=np.radians([0, 0, 0, 0, 170, 0]))),
+         "robot 1 'B': goal\\[4\\]"),
+        (lambda: ssvplan.PlannerRobot(ssvplan.load_robot("kr6r700sixx"), np.zeros(5), ASIDE), "start: expected 6"),
+        (lambda: ssvplan.PlannerRobot(ssvplan.load_robot("kr6r700sixx"), FORWARD, [np.nan] * 6), "goal: contains NaN"),
+        (lambda: ssvplan.Planner([]), "at least one robot"),
+    ],
+)
+def test_bad_configuration_raises_value_error(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()

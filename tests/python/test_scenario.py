@@ -1,0 +1,135 @@
+"""The paper's two-KR6 scenario in every mode, the outputs of the runner, and scenario errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ssvplan
+from ssvplan.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = ROOT / "scenarios" / "paper_kr6r700.toml"
+
+
+@pytest.fixture(scope="module")
+def summaries(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    result = {}
+    for mode in ssvplan.scenario.MODES:
+        result[mode] = ssvplan.run_scenario(PAPER, out / mode, mode=mode, figures=(mode == "ssv"))
+    result["_out"] = out
+    literal = ssvplan.run_scenario(PAPER, out / "ssv_literal", mode="ssv", figures=False,
+                                   overrides={"activation_margin_m": 0.0, "lookahead_s": 0.0})
+    result["ssv_literal"] = literal
+    return result
+
+
+def test_scenario_loads_with_the_papers_joint_vectors():
+    scenario = ssvplan.load_scenario(PAPER)
+    a, b = scenario.robots
+    # The reference's IK solutions (degrees): A at P and PA, B at PB and P (elbow up, A6 = 0).
+    np.testing.assert_allclose(np.degrees(a.start), [0, -75.26, 100.61, 0, 64.65, 0], atol=0.01)
+    np.testing.assert_allclose(np.degrees(a.goal), [90, -75.26, 100.61, 0, 64.65, 0], atol=0.01)
+    np.testing.assert_allclose(np.degrees(b.start), [-45, -75.31, 100.67, 0, 64.64, 0], atol=0.01)
+    np.testing.assert_allclose(np.degrees(b.goal), [0, -75.26, 100.61, 0, 64.65, 0], atol=0.01)
+    assert a.task_priority > b.task_priority
+
+
+def test_none_collides(summaries):
+    s = summaries["none"]
+    assert s["collision"] and s["min_clearance_m"] < -0.03
+    assert all(s["goal_reached"])
+    assert s["min_clearance_pair"] == ["A.L4", "B.L4"]
+
+
+def test_ssv_avoids_with_a_nearly_unchanged_path_for_a(summaries):
+    s = summaries["ssv"]
+    assert not s["collision"] and s["min_clearance_m"] > 0.0
+    assert all(s["goal_reached"])
+    deviation_a, deviation_b = s["path_deviation_m"]
+    assert deviation_a < 0.01 < deviation_b
+    assert s["max_velocity_ratio"] <= 1.0 + 1e-12 and s["max_acceleration_ratio"] <= 1.0 + 1e-9
+    assert s["makespan_s"] <= 1.1 * summaries["none"]["makespan_s"]
+
+
+def test_literal_paper_settings_dip_less_than_no_avoidance(summaries):
+    s = summaries["ssv_literal"]
+    assert all(s["goal_reached"])
+    assert summaries["none"]["min_clearance_m"] < s["min_clearance_m"]
+    assert s["path_deviation_m"][0] < s["path_deviation_m"][1]
+
+
+@pytest.mark.parametrize("mode", ["zone_blocking", "stop_and_wait"])
+def test_baselines_are_collision_free_and_slower(summaries, mode):
+    s = summaries[mode]
+    assert not s["collision"] and all(s["goal_reached"])
+    assert s["makespan_s"] > summaries["none"]["makespan_s"]
+    assert s["makespan_s"] > summaries["ssv"]["makespan_s"]
+
+
+def test_summary_keys_are_the_same_for_every_mode(summaries):
+    keys = {"mode", "min_clearance_m", "min_clearance_pair", "collision", "goal_reached", "goal_time_s",
+            "makespan_s", "max_velocity_ratio", "max_acceleration_ratio", "path_deviation_m", "step_time_us",
+            "cycles"}
+    for mode in ssvplan.scenario.MODES:
+        assert keys <= set(summaries[mode])
+        assert set(summaries[mode]["step_time_us"]) == {"mean", "p99", "max"}
+
+
+def test_outputs_are_written(summaries):
+    out = summaries["_out"] / "ssv"
+    for name in ("summary.json", "trajectory.npz", "trajectory.png", "distance.png", "profiles.png", "snapshots.png"):
+        assert (out / name).stat().st_size > 0
+    assert json.loads((out / "summary.json").read_text())["mode"] == "ssv"
+    log = np.load(out / "trajectory.npz")
+    K = len(log["t"])
+    assert log["q"].shape == (2, K, 6) and log["tcp"].shape == (2, K, 3)
+    assert log["clearance_A_B"].shape[0] == K
+    assert "L4" in list(log["clearance_A_B_capsules_a"])
+
+
+def test_cli_run_writes_summary(tmp_path, capsys):
+    assert main(["run", str(PAPER), "--out", str(tmp_path), "--mode", "none", "--no-figures", "--quiet"]) == 0
+    assert json.loads((tmp_path / "summary.json").read_text())["collision"] is True
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+BASE = PAPER.read_text()
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda s: s.replace('model = "kr6r700sixx"', 'model = "kr99"', 1), "unknown robot or unreadable"),
+        (lambda s: s.replace("cycle_time_s = 0.004", "cycle_time_s = -0.004"), "cycle_time_s: must be > 0"),
+        (lambda s: s.replace("position_m = [0.0, -0.45, 0.5]", "position_m = [0.0, -1.45, 0.5]"), "goal out of reach"),
+        (lambda s: s + "\n[[robots\n", "not valid TOML"),
+        (lambda s: s.replace("via_gain = 1.5", "via_gains = 1.5"), "unknown setting 'via_gains'"),
+        (lambda s: s.replace("a_max_rad_s2 = 15.0", "a_max_rad_s2 = -15.0", 1), "a_max_rad_s2: must be > 0"),
+        (lambda s: s.replace('name = "B"', 'name = "A"'), "names must be unique"),
+    ],
+)
+def test_bad_scenarios_name_file_and_field(tmp_path, edit, message):
+    path = _write(tmp_path, edit(BASE))
+    with pytest.raises(ValueError, match=message) as info:
+        ssvplan.load_scenario(path)
+    assert str(path) in str(info.value)
+
+
+def test_missing_scenario_file(tmp_path):
+    with pytest.raises(ValueError, match="cannot read the scenario file"):
+        ssvplan.load_scenario(tmp_path / "missing.toml")
+
+
+def test_cli_reports_errors_without_traceback(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "missing.toml"), "--out", str(tmp_path)]) == 2
+    assert "cannot read the scenario file" in capsys.readouterr().err
