@@ -1,7 +1,27 @@
 #!/usr/bin/env bash
-# Installs everything and runs the main job, writing its figures and summary under out/.
+# Installs everything and runs the main job: the source paper's two-KR6 scenario in every mode, plus the
+# paper's literal settings, writing summary.json, trajectory.npz and the figures under out/paper/.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 cd "$SSVPLAN_SOURCE_ROOT"
 python -m pip install -q --disable-pip-version-check --no-build-isolation .
-ssvplan demo --out out/demo
+ssvplan run scenarios/paper_kr6r700.toml --out out/paper --mode all
+ssvplan run scenarios/paper_kr6r700.toml --out out/paper/ssv_literal --mode ssv \
+  --set activation_margin_m=0 --set lookahead_s=0
+python - <<'PY'
+import json
+from pathlib import Path
+
+rows = []
+for name in ["ssv", "ssv_literal", "none", "zone_blocking", "stop_and_wait"]:
+    s = json.loads((Path("out/paper") / name / "summary.json").read_text())
+    rows.append((name, s))
+print("\n| mode | min clearance | pair | collision | makespan | path deviation A / B | step p99 |")
+print("|---|---|---|---|---|---|---|")
+for name, s in rows:
+    makespan = f"{s['makespan_s']:.3f} s" if s["makespan_s"] is not None else "not reached"
+    dev = " / ".join(f"{1000 * d:.0f} mm" for d in s["path_deviation_m"])
+    print(f"| {name} | {1000 * s['min_clearance_m']:.1f} mm | {' / '.join(s['min_clearance_pair'])} | "
+          f"{'yes' if s['collision'] else 'no'} | {makespan} | {dev} | {s['step_time_us']['p99']:.1f} µs |")
+print("\nFigures and logs: out/paper/<mode>/")
+PY

@@ -12,6 +12,7 @@ cmake -S . -B build/release -G Ninja -DCMAKE_BUILD_TYPE=Release -DSSVPLAN_BUILD_
   -DSSVPLAN_BUILD_EXAMPLES=ON -DSSVPLAN_WARNINGS_AS_ERRORS=ON -Dpybind11_DIR="$PYBIND11_DIR"
 cmake --build build/release -j "$JOBS"
 ctest --test-dir build/release --output-on-failure -j "$JOBS"
+./build/release/examples/example_controller_loop --no-pacing
 
 echo "== ssvplan: C++ tests under AddressSanitizer + UndefinedBehaviorSanitizer"
 cmake -S . -B build/sanitize -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSSVPLAN_BUILD_TESTS=ON \

@@ -59,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
     summaries = {}
     for mode in modes:
         target = out / mode if len(modes) > 1 else out
-        summary = run_scenario(args.scenario, target, mode=mode, figures=not args.no_figures, progress=not args.quiet,
+        summary = run_scenario(args.scenario, target, mode=mode, figures=not args.no_figures, progress=not args.quiet and sys.stderr.isatty(),
                                overrides=_overrides(args.set))
         summaries[summary["mode"]] = summary
         if not args.quiet:

@@ -133,3 +133,10 @@ def test_missing_scenario_file(tmp_path):
 def test_cli_reports_errors_without_traceback(tmp_path, capsys):
     assert main(["run", str(tmp_path / "missing.toml"), "--out", str(tmp_path)]) == 2
     assert "cannot read the scenario file" in capsys.readouterr().err
+
+
+def test_python_example_runs(capsys):
+    import runpy
+
+    runpy.run_path(str(ROOT / "examples" / "python_planner.py"), run_name="__main__")
+    assert "closest approach" in capsys.readouterr().out
