@@ -126,7 +126,7 @@ void bind_planner(pyb::module_& m) {
 
   pyb::class_<PlannerSettings>(m, "PlannerSettings", "Settings of the Planner (SI units).")
       .def(pyb::init([](double cycle_time_s, const std::string& mode, double activation_margin_m, double via_gain,
-                        double lookahead_s, bool synchronized, bool predict_both_modify, const std::string& priority_rule,
+                        double lookahead_s, double max_via_length_m, bool synchronized, bool predict_both_modify, const std::string& priority_rule,
                         const std::vector<int>& fixed_order, const pyb::handle& zone_min,
                         const pyb::handle& zone_max, int ik_max_iterations) {
              PlannerSettings s;
@@ -135,6 +135,7 @@ void bind_planner(pyb::module_& m) {
              s.activation_margin_m = activation_margin_m;
              s.via_gain = via_gain;
              s.lookahead_s = lookahead_s;
+             s.max_via_length_m = max_via_length_m;
              s.synchronized = synchronized;
              s.predict_both_modify = predict_both_modify;
              s.priority_rule = rule_from(priority_rule);
@@ -146,6 +147,7 @@ void bind_planner(pyb::module_& m) {
            }),
            pyb::kw_only(), pyb::arg("cycle_time_s") = 0.004, pyb::arg("mode") = "ssv",
            pyb::arg("activation_margin_m") = 0.0, pyb::arg("via_gain") = 1.5, pyb::arg("lookahead_s") = 0.0,
+           pyb::arg("max_via_length_m") = std::numeric_limits<double>::infinity(),
            pyb::arg("synchronized") = false,
            pyb::arg("predict_both_modify") = true, pyb::arg("priority_rule") = "task_then_goal",
            pyb::arg("fixed_order") = std::vector<int>{}, pyb::arg("zone_min") = pyb::none(),
@@ -155,6 +157,7 @@ void bind_planner(pyb::module_& m) {
       .def_readonly("activation_margin_m", &PlannerSettings::activation_margin_m)
       .def_readonly("via_gain", &PlannerSettings::via_gain)
       .def_readonly("lookahead_s", &PlannerSettings::lookahead_s)
+      .def_readonly("max_via_length_m", &PlannerSettings::max_via_length_m)
       .def_readonly("synchronized", &PlannerSettings::synchronized)
       .def_readonly("predict_both_modify", &PlannerSettings::predict_both_modify)
       .def_property_readonly("priority_rule", [](const PlannerSettings& s) { return rule_name(s.priority_rule); })

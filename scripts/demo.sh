@@ -7,7 +7,7 @@ cd "$SSVPLAN_SOURCE_ROOT"
 python -m pip install -q --disable-pip-version-check --no-build-isolation .
 ssvplan run scenarios/paper_kr6r700.toml --out out/paper --mode all
 ssvplan run scenarios/paper_kr6r700.toml --out out/paper/ssv_literal --mode ssv \
-  --set activation_margin_m=0 --set lookahead_s=0
+  --set activation_margin_m=0 --set lookahead_s=0 --set max_via_length_m=inf
 python - <<'PY'
 import json
 from pathlib import Path

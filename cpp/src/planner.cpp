@@ -138,8 +138,9 @@ struct Planner::Impl {
       const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
       const int low = a_higher ? b : a;
       const Eigen::Vector3d tau_low = low == a ? pd.direction : Eigen::Vector3d(-pd.direction);
-      const double l = via_length(settings.via_gain, settings.activation_margin_m,
-                                  std::min(pd.clearance_m, pd.lookahead_clearance_m));
+      const double l = std::min(settings.max_via_length_m,
+                                via_length(settings.via_gain, settings.activation_margin_m,
+                                           std::min(pd.clearance_m, pd.lookahead_clearance_m)));
       robots[static_cast<std::size_t>(low)].displacement += l * tau_low;
       diagnostics.robots[static_cast<std::size_t>(low)].yielded = true;
       diagnostics.robots[static_cast<std::size_t>(low)].modified = true;
@@ -179,8 +180,9 @@ struct Planner::Impl {
       const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
       const int high = a_higher ? a : b;
       const Eigen::Vector3d tau_high = high == a ? pd.direction : Eigen::Vector3d(-pd.direction);
-      const double l = via_length(settings.via_gain, settings.activation_margin_m,
-                                  std::min(pd.clearance_m, pd.lookahead_clearance_m));
+      const double l = std::min(settings.max_via_length_m,
+                                via_length(settings.via_gain, settings.activation_margin_m,
+                                           std::min(pd.clearance_m, pd.lookahead_clearance_m)));
       robots[static_cast<std::size_t>(high)].displacement += l * tau_high;
       pd.both_modify = true;
       modify_again[static_cast<std::size_t>(high)] = true;
@@ -222,7 +224,9 @@ struct Planner::Impl {
     if (zone_holder >= 0) {
       Robot& holder = robots[static_cast<std::size_t>(zone_holder)];
       const bool at_goal = holder.filter.status() == FilterStatus::Arrived && holder.filter.position() == holder.goal;
-      if (!in_zone[static_cast<std::size_t>(zone_holder)] && (holder.entered_zone || at_goal)) {
+      // Released once it has passed through, or once it rests at its goal (even inside the zone: it
+      // will not move again, so holding the zone would only make the others wait forever).
+      if ((!in_zone[static_cast<std::size_t>(zone_holder)] && holder.entered_zone) || at_goal) {
         holder.zone_done = true;
         zone_holder = -1;
       }
@@ -296,6 +300,9 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings) : i
                                 fmt(settings.activation_margin_m));
   if (!(std::isfinite(settings.lookahead_s) && settings.lookahead_s >= 0.0))
     throw std::invalid_argument("planner: lookahead_s must be finite and >= 0, got " + fmt(settings.lookahead_s));
+  if (!(settings.max_via_length_m > 0.0))
+    throw std::invalid_argument("planner: max_via_length_m must be > 0 (infinity: no cap), got " +
+                                fmt(settings.max_via_length_m));
   if (!(std::isfinite(settings.via_gain) && settings.via_gain > 0.0))
     throw std::invalid_argument("planner: via_gain must be finite and > 0, got " + fmt(settings.via_gain));
   if (settings.ik.max_iterations < 1)

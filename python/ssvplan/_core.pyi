@@ -204,6 +204,7 @@ class PlannerSettings:
         activation_margin_m: float = 0.0,
         via_gain: float = 1.5,
         lookahead_s: float = 0.0,
+        max_via_length_m: float = ...,
         synchronized: bool = False,
         predict_both_modify: bool = True,
         priority_rule: Literal["task_then_goal", "fixed"] = "task_then_goal",
@@ -217,6 +218,7 @@ class PlannerSettings:
     activation_margin_m: float
     via_gain: float
     lookahead_s: float
+    max_via_length_m: float
     synchronized: bool
     predict_both_modify: bool
     priority_rule: str

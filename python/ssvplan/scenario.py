@@ -47,6 +47,7 @@ _PLANNER_KEYS = {
     "activation_margin_m",
     "via_gain",
     "lookahead_s",
+    "max_via_length_m",
     "synchronized",
     "predict_both_modify",
     "priority_rule",

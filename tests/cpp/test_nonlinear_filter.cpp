@@ -16,24 +16,9 @@
 #include "ssvplan/nonlinear_filter.hpp"
 
 // ---- allocation counting: every heap allocation of this test binary goes through these ----
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
+#include "allocation_counter.hpp"
 
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+using ssvplan_test::g_allocations;
 
 namespace {
 

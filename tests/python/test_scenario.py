@@ -23,7 +23,8 @@ def summaries(tmp_path_factory):
         result[mode] = ssvplan.run_scenario(PAPER, out / mode, mode=mode, figures=(mode == "ssv"))
     result["_out"] = out
     literal = ssvplan.run_scenario(PAPER, out / "ssv_literal", mode="ssv", figures=False,
-                                   overrides={"activation_margin_m": 0.0, "lookahead_s": 0.0})
+                                   overrides={"activation_margin_m": 0.0, "lookahead_s": 0.0,
+                                              "max_via_length_m": float("inf")})
     result["ssv_literal"] = literal
     return result
 

@@ -100,6 +100,10 @@ struct PlannerSettings {
   /// sets the via length. A robot that must brake to yield needs about v/a to stop (0.2 s at 3 rad/s and
   /// 15 rad/s^2): reacting that much earlier keeps the dip of the paper's method out. 0 = the paper.
   double lookahead_s{0.0};
+  /// Largest via-point displacement l (m); infinity = the paper. A lookahead conflict can predict a deep
+  /// overlap, and a via point far from the current pose may be beyond the workspace for IK; the robot
+  /// only needs the direction and a few centimetres to brake and turn away.
+  double max_via_length_m{std::numeric_limits<double>::infinity()};
   bool synchronized{false};              ///< time-synchronized joints in the filters
   bool predict_both_modify{true};        ///< the paper's check whether the higher robot must modify too
   PriorityRule priority_rule{PriorityRule::TaskThenGoalDistance};

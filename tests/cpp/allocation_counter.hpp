@@ -1,0 +1,60 @@
+// Counting replacements of the global operator new/delete, for tests that prove "no allocation".
+//
+// Include this header in exactly one translation unit per test binary (each tests/cpp/test_*.cpp is its
+// own binary). ssvplan_test::g_allocations counts every operator new call of the process.
+#pragma once
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+// The replacements pair malloc/aligned_alloc with free by design; GCC cannot see that through inlining.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
+namespace ssvplan_test {
+
+inline std::atomic<long> g_allocations{0};
+
+inline void* counted(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+
+inline void* counted_aligned(std::size_t size, std::align_val_t al) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  const std::size_t a = static_cast<std::size_t>(al);
+  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
+  throw std::bad_alloc();
+}
+
+}  // namespace ssvplan_test
+
+void* operator new(std::size_t size) { return ssvplan_test::counted(size); }
+void* operator new[](std::size_t size) { return ssvplan_test::counted(size); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return ssvplan_test::counted(size);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return ssvplan_test::counted(size);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new(std::size_t size, std::align_val_t al) { return ssvplan_test::counted_aligned(size, al); }
+void* operator new[](std::size_t size, std::align_val_t al) { return ssvplan_test::counted_aligned(size, al); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
