@@ -89,6 +89,8 @@ pyb::dict robot_dict(const RobotDiagnostics& r) {
   d["waiting"] = r.waiting;
   d["holds_zone"] = r.holds_zone;
   d["at_goal"] = r.at_goal;
+  d["boosted"] = r.boosted;
+  d["stalled_s"] = r.stalled_s;
   d["ik_status"] = to_string(r.ik_status);
   d["ik_iterations"] = r.ik_iterations;
   d["filter_status"] = to_string(r.filter_status);
@@ -126,7 +128,7 @@ void bind_planner(pyb::module_& m) {
 
   pyb::class_<PlannerSettings>(m, "PlannerSettings", "Settings of the Planner (SI units).")
       .def(pyb::init([](double cycle_time_s, const std::string& mode, double activation_margin_m, double via_gain,
-                        double lookahead_s, double max_via_length_m, bool synchronized, bool predict_both_modify, const std::string& priority_rule,
+                        double lookahead_s, double max_via_length_m, double deadlock_swap_s, bool synchronized, bool predict_both_modify, const std::string& priority_rule,
                         const std::vector<int>& fixed_order, const pyb::handle& zone_min,
                         const pyb::handle& zone_max, int ik_max_iterations) {
              PlannerSettings s;
@@ -136,6 +138,7 @@ void bind_planner(pyb::module_& m) {
              s.via_gain = via_gain;
              s.lookahead_s = lookahead_s;
              s.max_via_length_m = max_via_length_m;
+             s.deadlock_swap_s = deadlock_swap_s;
              s.synchronized = synchronized;
              s.predict_both_modify = predict_both_modify;
              s.priority_rule = rule_from(priority_rule);
@@ -147,7 +150,7 @@ void bind_planner(pyb::module_& m) {
            }),
            pyb::kw_only(), pyb::arg("cycle_time_s") = 0.004, pyb::arg("mode") = "ssv",
            pyb::arg("activation_margin_m") = 0.0, pyb::arg("via_gain") = 1.5, pyb::arg("lookahead_s") = 0.0,
-           pyb::arg("max_via_length_m") = std::numeric_limits<double>::infinity(),
+           pyb::arg("max_via_length_m") = std::numeric_limits<double>::infinity(), pyb::arg("deadlock_swap_s") = 0.0,
            pyb::arg("synchronized") = false,
            pyb::arg("predict_both_modify") = true, pyb::arg("priority_rule") = "task_then_goal",
            pyb::arg("fixed_order") = std::vector<int>{}, pyb::arg("zone_min") = pyb::none(),
@@ -158,6 +161,7 @@ void bind_planner(pyb::module_& m) {
       .def_readonly("via_gain", &PlannerSettings::via_gain)
       .def_readonly("lookahead_s", &PlannerSettings::lookahead_s)
       .def_readonly("max_via_length_m", &PlannerSettings::max_via_length_m)
+      .def_readonly("deadlock_swap_s", &PlannerSettings::deadlock_swap_s)
       .def_readonly("synchronized", &PlannerSettings::synchronized)
       .def_readonly("predict_both_modify", &PlannerSettings::predict_both_modify)
       .def_property_readonly("priority_rule", [](const PlannerSettings& s) { return rule_name(s.priority_rule); })

@@ -67,9 +67,10 @@ std::vector<ssvplan::PlannerRobot> paper_robots() {
 void run(double cycle_time_s, bool pacing) {
   ssvplan::PlannerSettings settings;
   settings.cycle_time_s = cycle_time_s;
-  settings.activation_margin_m = 0.02;  // as scenarios/paper_kr6r700.toml: brake-aware activation
+  settings.activation_margin_m = 0.05;  // as scenarios/paper_kr6r700.toml: brake-aware activation
   settings.lookahead_s = 0.2;
   settings.max_via_length_m = 0.05;
+  settings.deadlock_swap_s = 0.5;
   ssvplan::Planner planner(paper_robots(), settings);  // setup: may throw, may allocate
   const int cycles = static_cast<int>(std::lround(3.0 / cycle_time_s));
   std::vector<double> step_us;

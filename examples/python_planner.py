@@ -27,7 +27,8 @@ robots = [
     ssvplan.PlannerRobot(b, solve(b, [0.582, -0.318, 0.5], 45, [-45, -75, 100, 0, 65, 0]),
                          solve(b, [0.45, 0, 0.5], 0, elbow_up), v_max=3.0, a_max=15.0, name="B"),
 ]
-planner = ssvplan.Planner(robots, ssvplan.PlannerSettings(cycle_time_s=0.004, activation_margin_m=0.02, lookahead_s=0.2))
+planner = ssvplan.Planner(robots, ssvplan.PlannerSettings(
+    cycle_time_s=0.004, activation_margin_m=0.05, lookahead_s=0.2, max_via_length_m=0.05, deadlock_swap_s=0.5))
 
 closest = np.inf
 for cycle in range(1000):

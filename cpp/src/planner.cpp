@@ -12,6 +12,9 @@ namespace ssvplan {
 
 namespace {
 
+/// Progress towards the goal that resets the stall timer of deadlock resolution (m).
+constexpr double kProgressM = 0.002;
+
 std::string robot_label(const std::string& name, std::size_t index) {
   return "robot " + std::to_string(index) + (name.empty() ? "" : " '" + name + "'");
 }
@@ -82,6 +85,10 @@ struct Planner::Impl {
     std::array<Capsule, kMaxCapsules> previous_checked{};
     std::array<Capsule, kMaxCapsules> extrapolated{};
     bool has_previous{false};
+    // Deadlock resolution: progress towards the goal.
+    double best_goal_distance{std::numeric_limits<double>::infinity()};
+    double stalled_s{0.0};
+    bool at_goal{false};
 
     Robot(PlannerRobot&& setup, const JointVector& v_max, const JointVector& a_max, double ts, bool sync)
         : name(std::move(setup.name)),
@@ -108,6 +115,7 @@ struct Planner::Impl {
   std::array<PriorityInput, kMaxRobots> priority_inputs{};
   std::array<int, kMaxRobots> rank{};
   int zone_holder{-1};
+  int boosted{-1};  // deadlock resolution: the robot that ranks first, or -1
   std::int64_t cycle{0};
 
   bool ik_to_displaced(Robot& robot, RobotDiagnostics& diag) noexcept {
@@ -300,6 +308,9 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings) : i
                                 fmt(settings.activation_margin_m));
   if (!(std::isfinite(settings.lookahead_s) && settings.lookahead_s >= 0.0))
     throw std::invalid_argument("planner: lookahead_s must be finite and >= 0, got " + fmt(settings.lookahead_s));
+  if (!(std::isfinite(settings.deadlock_swap_s) && settings.deadlock_swap_s >= 0.0))
+    throw std::invalid_argument("planner: deadlock_swap_s must be finite and >= 0, got " +
+                                fmt(settings.deadlock_swap_s));
   if (!(settings.max_via_length_m > 0.0))
     throw std::invalid_argument("planner: max_via_length_m must be > 0 (infinity: no cap), got " +
                                 fmt(settings.max_via_length_m));
@@ -364,8 +375,12 @@ void Planner::reset() noexcept {
     robot.zone_done = false;
     robot.entered_zone = false;
     robot.has_previous = false;
+    robot.best_goal_distance = std::numeric_limits<double>::infinity();
+    robot.stalled_s = 0.0;
+    robot.at_goal = false;
   }
   impl.zone_holder = -1;
+  impl.boosted = -1;
   impl.cycle = 0;
   impl.diagnostics = CycleDiagnostics{};
   impl.diagnostics.robot_count = static_cast<int>(impl.robots.size());
@@ -430,7 +445,42 @@ PlannerStatus Planner::step() noexcept {
     rd.goal_distance_m = (robot.data.tool_pose().translation() - robot.goal_position).norm();
     robot.reference = robot.goal;
     robot.displacement.setZero();
-    impl.priority_inputs[static_cast<std::size_t>(i)] = {robot.task_priority, rd.goal_distance_m, robot.fixed_rank};
+    if (robot.at_goal || rd.goal_distance_m < robot.best_goal_distance - kProgressM) {
+      robot.best_goal_distance = rd.goal_distance_m;
+      robot.stalled_s = 0.0;
+    } else {
+      robot.stalled_s += settings.cycle_time_s;
+    }
+    rd.stalled_s = robot.stalled_s;
+    impl.priority_inputs[static_cast<std::size_t>(i)] = {robot.task_priority, rd.goal_distance_m, robot.fixed_rank,
+                                                         false};
+  }
+
+  // Deadlock resolution: one robot at a time ranks first, from the moment it has stalled for
+  // deadlock_swap_s until it rests at its goal; if it stalls for as long again even so, it gives way.
+  if (settings.deadlock_swap_s > 0.0) {
+    if (impl.boosted >= 0) {
+      Impl::Robot& boosted = impl.robots[static_cast<std::size_t>(impl.boosted)];
+      if (boosted.at_goal || boosted.stalled_s > 2.0 * settings.deadlock_swap_s) {
+        boosted.stalled_s = 0.0;
+        impl.boosted = -1;
+      }
+    }
+    if (impl.boosted < 0) {
+      double longest = settings.deadlock_swap_s;
+      for (int i = 0; i < n; ++i) {
+        const double stalled = impl.robots[static_cast<std::size_t>(i)].stalled_s;
+        if (stalled > longest) {
+          longest = stalled;
+          impl.boosted = i;
+        }
+      }
+      if (impl.boosted >= 0) impl.robots[static_cast<std::size_t>(impl.boosted)].stalled_s = 0.0;
+    }
+    if (impl.boosted >= 0) {
+      impl.priority_inputs[static_cast<std::size_t>(impl.boosted)].boosted = true;
+      diag.robots[static_cast<std::size_t>(impl.boosted)].boosted = true;
+    }
   }
 
   // 2. Clearance of every robot pair.
@@ -504,6 +554,7 @@ PlannerStatus Planner::step() noexcept {
       return diag.status;
     }
     rd.at_goal = fs == FilterStatus::Arrived && robot.filter.position() == robot.goal;
+    robot.at_goal = rd.at_goal;
     all_at_goal &= rd.at_goal;
     avoiding |= rd.modified || rd.waiting;
   }

@@ -205,6 +205,7 @@ class PlannerSettings:
         via_gain: float = 1.5,
         lookahead_s: float = 0.0,
         max_via_length_m: float = ...,
+        deadlock_swap_s: float = 0.0,
         synchronized: bool = False,
         predict_both_modify: bool = True,
         priority_rule: Literal["task_then_goal", "fixed"] = "task_then_goal",
@@ -219,6 +220,7 @@ class PlannerSettings:
     via_gain: float
     lookahead_s: float
     max_via_length_m: float
+    deadlock_swap_s: float
     synchronized: bool
     predict_both_modify: bool
     priority_rule: str

@@ -48,6 +48,7 @@ _PLANNER_KEYS = {
     "via_gain",
     "lookahead_s",
     "max_via_length_m",
+    "deadlock_swap_s",
     "synchronized",
     "predict_both_modify",
     "priority_rule",

@@ -288,3 +288,40 @@ TEST(Planner, StepAllocatesNothing) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Planner, DeadlockResolutionLetsAStalledRobotPass) {
+  // A rests at its goal right in B's way; B (lower priority) stalls at the activation boundary. With
+  // deadlock_swap_s B ranks first after 0.5 s of no progress, A yields, and both end at their goals.
+  const auto run = [](double swap_s) {
+    std::vector<PlannerRobot> robots{robot("A", base(0, 0, 0), kForward, kForward, 1),
+                                     robot("B", base(1.4, 0.5, 180), deg({-60, -30, 30, 0, 0, 0}),
+                                           deg({15, -30, 30, 0, 0, 0}), 0)};
+    PlannerSettings settings;
+    settings.activation_margin_m = 0.05;
+    settings.lookahead_s = 0.2;
+    settings.max_via_length_m = 0.05;
+    settings.deadlock_swap_s = swap_s;
+    Planner planner(std::move(robots), settings);
+    bool boosted = false;
+    PlannerStatus status = PlannerStatus::Ok;
+    double closest = 1e9;
+    for (int k = 0; k < 2500 && status != PlannerStatus::Finished; ++k) {
+      status = planner.step();
+      boosted |= planner.diagnostics().robots[1].boosted;
+      closest = std::min(closest, planner.diagnostics().min_clearance_m);
+    }
+    return std::make_tuple(status, boosted, closest);
+  };
+  const auto [status_off, boosted_off, closest_off] = run(0.0);
+  EXPECT_NE(status_off, PlannerStatus::Finished);  // the paper's rule alone: B waits forever
+  EXPECT_FALSE(boosted_off);
+  const auto [status_on, boosted_on, closest_on] = run(0.5);
+  EXPECT_EQ(status_on, PlannerStatus::Finished);
+  EXPECT_TRUE(boosted_on);
+  EXPECT_GT(closest_on, 0.0);
+  (void)closest_off;
+}
+
+}  // namespace

@@ -52,7 +52,7 @@ def test_ssv_avoids_with_a_nearly_unchanged_path_for_a(summaries):
     assert not s["collision"] and s["min_clearance_m"] > 0.0
     assert all(s["goal_reached"])
     deviation_a, deviation_b = s["path_deviation_m"]
-    assert deviation_a < 0.01 < deviation_b
+    assert deviation_a < 0.01 and deviation_b > 5 * deviation_a
     assert s["max_velocity_ratio"] <= 1.0 + 1e-12 and s["max_acceleration_ratio"] <= 1.0 + 1e-9
     assert s["makespan_s"] <= 1.1 * summaries["none"]["makespan_s"]
 

@@ -104,6 +104,11 @@ struct PlannerSettings {
   /// overlap, and a via point far from the current pose may be beyond the workspace for IK; the robot
   /// only needs the direction and a few centimetres to brake and turn away.
   double max_via_length_m{std::numeric_limits<double>::infinity()};
+  /// Beyond the paper: deadlock resolution. A robot whose tool centre point has come no closer to its
+  /// goal (by 2 mm) for deadlock_swap_s seconds ranks above the others until it rests at its goal, so
+  /// that a robot resting at its goal in the way yields and lets it pass. One robot at a time; if it
+  /// stalls for 2 deadlock_swap_s even so, it gives way again. 0 = off (the paper).
+  double deadlock_swap_s{0.0};
   bool synchronized{false};              ///< time-synchronized joints in the filters
   bool predict_both_modify{true};        ///< the paper's check whether the higher robot must modify too
   PriorityRule priority_rule{PriorityRule::TaskThenGoalDistance};
@@ -137,6 +142,8 @@ struct RobotDiagnostics {
   bool waiting{false};      ///< holds (StopAndWait) or waits at the zone border (ZoneBlocking)
   bool holds_zone{false};   ///< ZoneBlocking: owns the shared zone
   bool at_goal{false};      ///< rests at its goal
+  bool boosted{false};      ///< ranked first because it stalled for deadlock_swap_s
+  double stalled_s{0.0};    ///< time since it last came 2 mm closer to its goal
   IkStatus ik_status{IkStatus::Converged};  ///< of this cycle's via-point IK (Converged if none ran)
   int ik_iterations{0};
   FilterStatus filter_status{FilterStatus::Arrived};

@@ -30,11 +30,14 @@ struct PriorityInput {
   int task_priority{0};          ///< larger = more important task
   double goal_distance_m{0.0};   ///< distance of the tool centre point from its goal position
   int fixed_rank{0};             ///< position in the fixed order (0 = highest); used by Fixed
+  bool boosted{false};           ///< stalled for longer than deadlock_swap_s: ranks above the others
 };
 
-/// True when robot a ranks strictly higher than robot b under the rule (ties broken by index).
+/// True when robot a ranks strictly higher than robot b under the rule (ties broken by index). A boosted
+/// robot (one that made no progress towards its goal for deadlock_swap_s) ranks above any other first.
 inline bool ranks_higher(PriorityRule rule, const PriorityInput& a, int index_a, const PriorityInput& b,
                          int index_b) noexcept {
+  if (a.boosted != b.boosted) return a.boosted;
   if (rule == PriorityRule::Fixed) {
     if (a.fixed_rank != b.fixed_rank) return a.fixed_rank < b.fixed_rank;
     return index_a < index_b;
