@@ -232,9 +232,10 @@ struct Planner::Impl {
     if (zone_holder >= 0) {
       Robot& holder = robots[static_cast<std::size_t>(zone_holder)];
       const bool at_goal = holder.filter.status() == FilterStatus::Arrived && holder.filter.position() == holder.goal;
-      // Released once it has passed through, or once it rests at its goal (even inside the zone: it
-      // will not move again, so holding the zone would only make the others wait forever).
-      if ((!in_zone[static_cast<std::size_t>(zone_holder)] && holder.entered_zone) || at_goal) {
+      // Released once it has passed through, or once it rests at a goal outside the zone. A robot that
+      // rests at its goal inside the zone keeps it: letting another robot in next to it is what zone
+      // blocking exists to prevent, so the others wait (a deadlock the task suite reports).
+      if (!in_zone[static_cast<std::size_t>(zone_holder)] && (holder.entered_zone || at_goal)) {
         holder.zone_done = true;
         zone_holder = -1;
       }

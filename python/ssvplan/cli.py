@@ -75,6 +75,30 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_tasks(args: argparse.Namespace) -> int:
+    from .bench import LAYOUTS, run_suite
+
+    layouts = list(LAYOUTS) if args.layout == "all" else [args.layout]
+    for layout in layouts:
+        out = Path(args.out) / layout if len(layouts) > 1 else Path(args.out)
+        result = run_suite(args.robots, layout, args.count, args.seed, out, jobs=args.jobs,
+                           modes=args.modes.split(","), progress=not args.quiet and sys.stderr.isatty(),
+                           overrides=_overrides(args.set))
+        if not args.quiet:
+            print(f"{layout}: {result['tasks']} tasks in {result['elapsed_s']:.1f} s -> {out / 'report.md'}")
+            print((out / "report.md").read_text())
+    return 0
+
+
+def _bench_peers(args: argparse.Namespace) -> int:
+    from .peers import run_peers
+
+    report = run_peers(Path(args.out), quick=args.quick)
+    if not args.quiet:
+        print(report)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ssvplan",
@@ -108,6 +132,40 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--quiet", action="store_true", help="no progress and no result line")
     run.set_defaults(func=_run)
+
+    bench = sub.add_parser("bench", help="the randomized task suite and the peer comparison")
+    bench_sub = bench.add_subparsers(dest="bench_command", required=True)
+    tasks = bench_sub.add_parser(
+        "tasks",
+        help="seeded random multi-robot tasks, every mode on the same tasks, in parallel",
+        description="Samples COUNT seeded tasks in a layout, runs every mode on each (a process pool over "
+        "the machine's cores) and writes tasks.csv, report.md, makespan.png and clearance.png into --out.",
+    )
+    tasks.add_argument("--robots", default="kr6r700sixx", help="shipped robot name or description TOML")
+    tasks.add_argument(
+        "--layout",
+        default="paper",
+        choices=["paper", "facing700", "facing900", "facing1100", "side900", "row3", "all"],
+        help="robot arrangement (paper = facing, 900 mm apart); 'all' runs every layout into OUT/<layout>/",
+    )
+    tasks.add_argument("--count", type=int, default=100, help="number of tasks (default 100)")
+    tasks.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    tasks.add_argument("--out", required=True, help="output directory")
+    tasks.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    tasks.add_argument("--modes", default="ssv,none,zone_blocking,stop_and_wait",
+                       help="comma-separated modes (none is always run: it defines conflicts)")
+    tasks.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override a planner setting of every mode, e.g. --set lookahead_s=0")
+    tasks.add_argument("--quiet", action="store_true", help="no progress bar and no report on stdout")
+    tasks.set_defaults(func=_bench_tasks)
+    peers = bench_sub.add_parser(
+        "peers",
+        help="our distance, filter and FK side by side with coal, Ruckig and pinocchio (pip install .[bench])",
+    )
+    peers.add_argument("--out", required=True, help="output directory for peers.md and peers.json")
+    peers.add_argument("--quick", action="store_true", help="fewer samples (a smoke run)")
+    peers.add_argument("--quiet", action="store_true", help="do not print the table")
+    peers.set_defaults(func=_bench_peers)
     return parser
 
 

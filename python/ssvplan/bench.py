@@ -1,0 +1,446 @@
+"""The randomized multi-robot task suite: seeded tasks in a layout, every mode on the same tasks.
+
+``ssvplan bench tasks --layout paper --count 1000 --seed 1 --out DIR`` writes ``tasks.csv`` (one row
+per task and mode), ``report.md`` (the table per mode and the targets) and ``makespan.png``,
+``clearance.png``. Goals are sampled in the shared workspace so that many tasks conflict, starts in the
+same box but on the robot's own side of the zone-blocking zone; a task is kept only if its start and
+goal configurations are collision-free among the robots (otherwise no method could solve it) and at
+most one robot starts inside the zone.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _core
+from .scenario import MODES, pose_matrix, rpy_matrix, tool_down
+
+V_MAX = 3.0  # rad/s, as in the paper scenario
+A_MAX = 15.0  # rad/s^2
+CYCLE_TIME_S = 0.004
+DURATION_S = 12.0
+DEADLOCK_WINDOW_S = 2.0
+PROGRESS_EPS_RAD = 1e-3
+ENDPOINT_CLEARANCE_M = 0.05
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Robot bases, the boxes their tasks are sampled in, and the shared zone of zone_blocking: a 100 mm
+    slab midway between neighbouring bases (two robots outside it are at least 100 mm apart, since the
+    occupancy test inflates the zone by each capsule's radius)."""
+
+    name: str
+    bases: Tuple[Tuple[float, float, float], ...]  # (x, y, yaw_deg) per robot
+    boxes: Tuple[Tuple[Tuple[float, float, float], Tuple[float, float, float]], ...]  # per robot (min, max)
+    zone: Tuple[Tuple[float, float, float], Tuple[float, float, float]]
+    description: str
+
+
+def _facing(spacing: float) -> Layout:
+    box = ((max(spacing - 0.62, 0.15), -0.40, 0.25), (min(0.62, spacing - 0.15), 0.40, 0.65))
+    return Layout(
+        name=f"facing{int(round(spacing * 1000))}",
+        bases=((0.0, 0.0, 0.0), (spacing, 0.0, 180.0)),
+        boxes=(box, box),
+        zone=((spacing / 2 - 0.05, -0.6, 0.0), (spacing / 2 + 0.05, 0.6, 1.2)),
+        description=f"two robots facing each other, bases {spacing * 1000:.0f} mm apart",
+    )
+
+
+LAYOUTS: Dict[str, Layout] = {
+    "paper": replace(_facing(0.9), name="paper", description="the paper's layout: two robots facing each other, 900 mm apart"),
+    "facing700": _facing(0.7),
+    "facing900": _facing(0.9),
+    "facing1100": _facing(1.1),
+    "side900": Layout(
+        "side900",
+        bases=((0.0, 0.0, 90.0), (0.9, 0.0, 90.0)),
+        boxes=(((0.05, 0.25, 0.25), (0.75, 0.6, 0.65)), ((0.15, 0.25, 0.25), (0.85, 0.6, 0.65))),
+        zone=((0.40, -0.2, 0.0), (0.50, 1.0, 1.2)),
+        description="two robots side by side facing +y, bases 900 mm apart",
+    ),
+    "row3": Layout(
+        "row3",
+        bases=((0.0, 0.0, 90.0), (0.9, 0.0, 90.0), (1.8, 0.0, 90.0)),
+        boxes=(((-0.2, 0.25, 0.25), (0.7, 0.6, 0.65)), ((0.45, 0.25, 0.25), (1.35, 0.6, 0.65)),
+               ((1.1, 0.25, 0.25), (2.0, 0.6, 0.65))),
+        zone=((0.40, -0.2, 0.0), (1.40, 1.0, 1.2)),
+        description="three robots in a row facing +y, 900 mm apart (one shared zone for zone_blocking)",
+    ),
+}
+
+
+def base_pose(x: float, y: float, yaw_deg: float) -> np.ndarray:
+    return pose_matrix([x, y, 0.0], rpy_matrix(0.0, 0.0, math.radians(yaw_deg)))
+
+
+def _models(robot: str, layout: Layout) -> List[Any]:
+    from . import load_robot
+
+    return [load_robot(robot, base_pose=base_pose(*b)) for b in layout.bases]
+
+
+def _solve(model: Any, base: np.ndarray, position: np.ndarray, yaw_offset: float) -> Optional[np.ndarray]:
+    """IK for the tool pointing down at `position` (world), from the elbow-up seed that faces the point."""
+    local = np.linalg.inv(base) @ np.append(position, 1.0)
+    q1 = -math.atan2(local[1], local[0])  # joint_a1 turns about -z
+    seed = np.radians([0.0, -75.0, 100.0, 0.0, 65.0, 0.0])
+    seed[0] = q1
+    seed[5] = -yaw_offset
+    yaw_world = math.atan2(base[1, 0], base[0, 0]) - q1 + math.pi + yaw_offset
+    q, ok, _ = model.ik(pose_matrix(position, tool_down(yaw_world)), np.clip(seed, model.lower, model.upper))
+    if not ok:
+        return None
+    return np.asarray(q)
+
+
+def _endpoint_clearance(models: Sequence[Any], qs: Sequence[np.ndarray]) -> float:
+    best = math.inf
+    caps = [m.capsules(q) for m, q in zip(models, qs)]
+    checked = [np.asarray(m.capsule_checked) for m in models]
+    for i in range(len(models)):
+        for j in range(i + 1, len(models)):
+            si, ri = caps[i][0][checked[i]], caps[i][1][checked[i]]
+            sj, rj = caps[j][0][checked[j]], caps[j][1][checked[j]]
+            best = min(best, _core.min_clearance(si, ri, sj, rj).clearance)
+    return best
+
+
+def _start_box(layout: Layout, i: int, lo: np.ndarray, hi: np.ndarray):
+    """Starts lie on the robot's own side of the shared zone (along x), so that zone blocking is defined;
+    a robot whose base is inside the zone (the middle one of row3) starts anywhere in its box."""
+    base_x = layout.bases[i][0]
+    zone_lo, zone_hi = layout.zone[0][0], layout.zone[1][0]
+    lo, hi = lo.copy(), hi.copy()
+    # Up to 0.2 m beyond the shared box towards the own base, so that narrow layouts keep room.
+    if base_x < zone_lo:
+        lo[0], hi[0] = lo[0] - 0.2, min(hi[0], zone_lo)
+    elif base_x > zone_hi:
+        lo[0], hi[0] = max(lo[0], zone_hi), hi[0] + 0.2
+    return lo, hi
+
+
+def _in_zone(model: Any, q: np.ndarray, zone) -> bool:
+    """Whether a checked capsule meets the zone box inflated by its radius (as the C++ zone test)."""
+    segments, radii = model.capsules(q)
+    checked = np.asarray(model.capsule_checked)
+    lo, hi = np.asarray(zone[0]), np.asarray(zone[1])
+    for seg, r in zip(segments[checked], radii[checked]):
+        # Sample the segment densely; the zone is a baseline, a conservative test is enough.
+        points = seg[0] + np.linspace(0, 1, 17)[:, None] * (seg[1] - seg[0])
+        if np.any(np.all((points >= lo - r) & (points <= hi + r), axis=1)):
+            return True
+    return False
+
+
+def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict[str, Any]]:
+    """`count` seeded tasks: start and goal joint vectors per robot."""
+    rng = np.random.default_rng(seed)
+    models = _models(robot, layout)
+    bases = [base_pose(*b) for b in layout.bases]
+    tasks: List[Dict[str, Any]] = []
+    attempts = 0
+    while len(tasks) < count:
+        attempts += 1
+        if attempts > 200 * count + 1000:
+            raise RuntimeError(f"layout {layout.name}: could not sample {count} feasible tasks")
+        qs: Dict[str, List[np.ndarray]] = {"start": [], "goal": []}
+        ok = True
+        for key in ("start", "goal"):
+            for i, model in enumerate(models):
+                lo, hi = (np.asarray(v, dtype=float) for v in layout.boxes[i])
+                if key == "start":
+                    lo, hi = _start_box(layout, i, lo, hi)
+                q = _solve(model, bases[i], rng.uniform(lo, hi), math.radians(rng.uniform(-60.0, 60.0)))
+                if q is None:
+                    ok = False
+                    break
+                qs[key].append(q)
+            if not ok or _endpoint_clearance(models, qs[key]) < ENDPOINT_CLEARANCE_M:
+                ok = False
+                break
+        # Zone blocking is only defined when at most one robot starts inside the shared zone.
+        if ok and sum(_in_zone(m, q, layout.zone) for m, q in zip(models, qs["start"])) > 1:
+            ok = False
+        if ok:
+            tasks.append({"index": len(tasks), "start": qs["start"], "goal": qs["goal"]})
+    return tasks
+
+
+# The settings of every mode, as in scenarios/paper_kr6r700.toml: ssv with the brake-aware activation,
+# stop_and_wait with the braking margin it needs; overrides (--set) go on top.
+MODE_SETTINGS: Dict[str, Dict[str, Any]] = {
+    "ssv": {"activation_margin_m": 0.05, "lookahead_s": 0.2, "max_via_length_m": 0.05, "deadlock_swap_s": 0.5},
+    "none": {},
+    "zone_blocking": {},
+    "stop_and_wait": {"activation_margin_m": 0.15},
+}
+
+
+SETTING_KEYS = ("activation_margin_m", "via_gain", "lookahead_s", "max_via_length_m", "deadlock_swap_s",
+                "synchronized", "predict_both_modify", "ik_max_iterations")
+
+
+def _settings(mode: str, layout: Layout, overrides: Dict[str, Any]) -> Any:
+    for key in overrides:
+        if key not in SETTING_KEYS:
+            raise ValueError(f"--set: unknown planner setting '{key}' (known: {', '.join(SETTING_KEYS)})")
+    values = {**MODE_SETTINGS[mode], **overrides}
+    return _core.PlannerSettings(cycle_time_s=CYCLE_TIME_S, mode=mode, zone_min=layout.zone[0],
+                                 zone_max=layout.zone[1], **values)
+
+
+_WORKER_MODELS: Dict[Tuple[str, str], List[Any]] = {}
+
+
+def _metrics(log: Dict[str, Any], goals: List[np.ndarray], duration_s: float) -> Dict[str, Any]:
+    t = log["t"]
+    at_goal = log["at_goal"]
+    R = at_goal.shape[1]
+    finished = bool(np.all(at_goal[-1]))
+    goal_times = []
+    for i in range(R):
+        not_at = np.nonzero(~at_goal[:, i])[0]
+        goal_times.append(float(t[not_at[-1] + 1]) if at_goal[-1, i] and not_at.size else (0.0 if at_goal[-1, i] else None))
+    # Deadlock: for DEADLOCK_WINDOW_S no robot that is not at its goal came closer to it.
+    q = log["q"]
+    distance = np.stack([np.max(np.abs(q[:, i, : len(goals[i])] - goals[i]), axis=1) for i in range(R)], axis=1)
+    last_progress = np.zeros(R)
+    best = distance[0].copy()
+    deadlock = False
+    for k in range(1, len(t)):
+        improved = distance[k] < best - PROGRESS_EPS_RAD
+        best = np.where(improved, distance[k], best)
+        last_progress = np.where(improved | at_goal[k], t[k], last_progress)
+        waiting = ~at_goal[k]
+        if waiting.any() and np.all(t[k] - last_progress[waiting] >= DEADLOCK_WINDOW_S):
+            deadlock = True
+            break
+    steps = log["step_time_s"] * 1e6
+    return {
+        "collision": bool(np.min(log["min_clearance"]) < 0.0),
+        "min_clearance_m": float(np.min(log["min_clearance"])),
+        "goals_reached": finished,
+        "makespan_s": max(goal_times) if finished else math.nan,
+        "deadlock": deadlock,
+        "step_us_mean": float(np.mean(steps)) if steps.size else math.nan,
+        "step_us_p99": float(np.percentile(steps, 99)) if steps.size else math.nan,
+        "step_us_max": float(np.max(steps)) if steps.size else math.nan,
+        "max_velocity_ratio": float(np.max(np.abs(log["qd"])) / V_MAX),
+        "max_acceleration_ratio": float(np.max(np.abs(log["qdd"])) / A_MAX),
+        "avoiding_cycles": int(np.sum(np.any(log["modified"] | log["waiting"], axis=1))),
+    }
+
+
+def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any]]) -> List[Dict[str, Any]]:
+    robot, layout_name, task, modes, overrides = args
+    layout = LAYOUTS[layout_name]
+    key = (robot, layout_name)
+    if key not in _WORKER_MODELS:
+        _WORKER_MODELS[key] = _models(robot, layout)
+    models = _WORKER_MODELS[key]
+    rows = []
+    for mode in modes:
+        robots = [
+            _core.PlannerRobot(m, task["start"][i], task["goal"][i], v_max=V_MAX, a_max=A_MAX,
+                               task_priority=0, name=f"R{i}")
+            for i, m in enumerate(models)
+        ]
+        planner = _core.Planner(robots, _settings(mode, layout, overrides))
+        log = planner.run(int(DURATION_S / CYCLE_TIME_S), stop_when_finished=True)
+        row = {"task": task["index"], "mode": mode}
+        row.update(_metrics(log, task["goal"], DURATION_S))
+        rows.append(row)
+    none_rows = [r for r in rows if r["mode"] == "none"]
+    conflict = bool(none_rows and none_rows[0]["min_clearance_m"] < 0.0)
+    for r in rows:
+        r["conflict"] = conflict
+    return rows
+
+
+def run_suite(robot: str, layout_name: str, count: int, seed: int, out: Path, jobs: Optional[int] = None,
+              modes: Sequence[str] = MODES, overrides: Optional[Dict[str, Any]] = None,
+              progress: bool = True) -> Dict[str, Any]:
+    if layout_name not in LAYOUTS:
+        raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got '{layout_name}'")
+    if count < 1:
+        raise ValueError(f"count: must be >= 1, got {count}")
+    for mode in modes:
+        if mode not in MODES:
+            raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(MODES)})")
+    modes = list(dict.fromkeys(["none", *modes]))  # 'none' defines conflicts and the makespan baseline
+    overrides = dict(overrides or {})
+    _settings("ssv", LAYOUTS.get(layout_name, LAYOUTS["paper"]), overrides)  # unknown keys fail here, loudly
+    layout = LAYOUTS[layout_name]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    tasks = sample_tasks(robot, layout, count, seed)
+    jobs = jobs or os.cpu_count() or 1
+    rows: List[Dict[str, Any]] = []
+    work = [(robot, layout_name, task, modes, overrides) for task in tasks]
+    if jobs == 1:
+        results = map(_run_task, work)
+        for k, result in enumerate(results):
+            rows.extend(result)
+            _bar(progress, k + 1, len(work), started)
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            for k, result in enumerate(pool.map(_run_task, work, chunksize=4)):
+                rows.extend(result)
+                _bar(progress, k + 1, len(work), started)
+    if progress:
+        sys.stderr.write("\n")
+    elapsed = time.perf_counter() - started
+    _write_csv(rows, out / "tasks.csv")
+    table = summarize_rows(rows, modes)
+    _write_report(table, rows, out / "report.md", robot, layout, count, seed, jobs, elapsed, overrides)
+    _figures(rows, modes, out)
+    return {"table": table, "elapsed_s": elapsed, "tasks": len(tasks)}
+
+
+def _bar(show: bool, done: int, total: int, started: float) -> None:
+    if not show:
+        return
+    width = 30
+    filled = int(width * done / total)
+    rate = done / max(time.perf_counter() - started, 1e-9)
+    sys.stderr.write(f"\rtasks [{'#' * filled}{'.' * (width - filled)}] {done}/{total} ({rate:.1f} tasks/s)")
+    sys.stderr.flush()
+
+
+CSV_FIELDS = ["task", "mode", "conflict", "collision", "min_clearance_m", "goals_reached", "makespan_s",
+              "deadlock", "step_us_mean", "step_us_p99", "step_us_max", "max_velocity_ratio",
+              "max_acceleration_ratio", "avoiding_cycles"]
+
+
+def _write_csv(rows: List[Dict[str, Any]], path: Path) -> None:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        for row in sorted(rows, key=lambda r: (r["task"], MODES.index(r["mode"]))):
+            writer.writerow({k: row[k] for k in CSV_FIELDS})
+
+
+def summarize_rows(rows: List[Dict[str, Any]], modes: Sequence[str]) -> Dict[str, Dict[str, float]]:
+    by_task_none = {r["task"]: r for r in rows if r["mode"] == "none"}
+    table = {}
+    for mode in modes:
+        mine = [r for r in rows if r["mode"] == mode]
+        n = len(mine)
+        success = [r for r in mine if r["goals_reached"] and not r["collision"]]
+        ratios = [r["makespan_s"] / by_task_none[r["task"]]["makespan_s"] for r in mine
+                  if r["goals_reached"] and by_task_none[r["task"]]["goals_reached"]
+                  and by_task_none[r["task"]]["makespan_s"] > 0]
+        clearance = np.array([r["min_clearance_m"] for r in mine])
+        p99 = np.array([r["step_us_p99"] for r in mine])
+        table[mode] = {
+            "tasks": n,
+            "conflict_rate": float(np.mean([r["conflict"] for r in mine])),
+            "collision_rate": float(np.mean([r["collision"] for r in mine])),
+            "success_rate": len(success) / n,
+            "deadlock_rate": float(np.mean([r["deadlock"] for r in mine])),
+            "makespan_ratio_median": float(np.median(ratios)) if ratios else math.nan,
+            "makespan_ratio_p95": float(np.percentile(ratios, 95)) if ratios else math.nan,
+            "clearance_p1_m": float(np.percentile(clearance, 1)),
+            "clearance_p5_m": float(np.percentile(clearance, 5)),
+            "clearance_median_m": float(np.median(clearance)),
+            "step_us_mean": float(np.mean([r["step_us_mean"] for r in mine])),
+            "step_us_p99": float(np.percentile(p99, 99)),
+            "step_us_max": float(np.max([r["step_us_max"] for r in mine])),
+            "max_velocity_ratio": float(np.max([r["max_velocity_ratio"] for r in mine])),
+            "max_acceleration_ratio": float(np.max([r["max_acceleration_ratio"] for r in mine])),
+        }
+    return table
+
+
+def _write_report(table, rows, path: Path, robot: str, layout: Layout, count: int, seed: int, jobs: int,
+                  elapsed: float, overrides: Dict[str, Any]) -> None:
+    import platform
+
+    lines = [
+        f"# Task suite: {layout.name} ({layout.description})",
+        "",
+        f"{count} seeded tasks (seed {seed}), robot `{robot}`, Ts = {CYCLE_TIME_S * 1000:.0f} ms, "
+        f"v_max = {V_MAX} rad/s, a_max = {A_MAX} rad/s², time limit {DURATION_S} s. Settings: "
+        + "; ".join(f"{m} {({**MODE_SETTINGS[m], **overrides}) or 'defaults'}" for m in table)
+        + f". Ran in {elapsed:.1f} s on {jobs} processes ({platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores).",
+        "",
+        "| mode | conflict | collision | success | deadlock | makespan/none median | p95 | min clearance p1 | p5 | median | step µs mean | p99 | max |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for mode, t in table.items():
+        lines.append(
+            f"| {mode} | {100 * t['conflict_rate']:.1f} % | {100 * t['collision_rate']:.1f} % | "
+            f"{100 * t['success_rate']:.1f} % | {100 * t['deadlock_rate']:.1f} % | "
+            f"{t['makespan_ratio_median']:.3f} | {t['makespan_ratio_p95']:.3f} | "
+            f"{1000 * t['clearance_p1_m']:.1f} mm | {1000 * t['clearance_p5_m']:.1f} mm | "
+            f"{1000 * t['clearance_median_m']:.1f} mm | {t['step_us_mean']:.2f} | {t['step_us_p99']:.2f} | "
+            f"{t['step_us_max']:.1f} |"
+        )
+    lines += ["", "Conflict: the task collides without avoidance (`none`). Success: every goal reached within "
+              "the time limit and no capsule overlap. Deadlock: for 2 s no robot that is not at its goal came "
+              "closer to it. Makespan ratios over tasks where both the mode and `none` reached the goals.", ""]
+    if "ssv" in table:
+        t = table["ssv"]
+        zb = table.get("zone_blocking", {}).get("makespan_ratio_median", math.nan)
+        checks = [
+            ("collision rate 0 %", t["collision_rate"] == 0.0, f"{100 * t['collision_rate']:.1f} %"),
+            ("success ≥ 99 %", t["success_rate"] >= 0.99, f"{100 * t['success_rate']:.1f} %"),
+            ("deadlock ≤ 1 %", t["deadlock_rate"] <= 0.01, f"{100 * t['deadlock_rate']:.1f} %"),
+            ("median makespan within 15 % of none", t["makespan_ratio_median"] <= 1.15,
+             f"{100 * (t['makespan_ratio_median'] - 1):+.1f} %"),
+            ("median makespan ≥ 25 % below zone_blocking", t["makespan_ratio_median"] <= 0.75 * zb,
+             f"{100 * (1 - t['makespan_ratio_median'] / zb):.1f} % below" if math.isfinite(zb) else "n/a"),
+        ]
+        lines += ["## Targets for `ssv`", "", "| target | met | measured |", "|---|---|---|"]
+        lines += [f"| {name} | {'yes' if ok else 'NO'} | {value} |" for name, ok, value in checks]
+        lines.append("")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _figures(rows: List[Dict[str, Any]], modes: Sequence[str], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    by_none = {r["task"]: r for r in rows if r["mode"] == "none"}
+    fig, ax = plt.subplots(figsize=(7, 4))
+    data, labels = [], []
+    for mode in modes:
+        ratios = [r["makespan_s"] / by_none[r["task"]]["makespan_s"] for r in rows
+                  if r["mode"] == mode and r["goals_reached"] and by_none[r["task"]]["makespan_s"] > 0]
+        if ratios:
+            data.append(ratios)
+            labels.append(mode)
+    ax.boxplot(data, showfliers=True)
+    ax.set_xticks(range(1, len(labels) + 1), labels)
+    ax.set_ylabel("makespan / makespan without avoidance")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "makespan.png", dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for mode in modes:
+        values = np.sort([1000 * r["min_clearance_m"] for r in rows if r["mode"] == mode])
+        ax.plot(values, np.linspace(0, 1, len(values)), label=mode)
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set(xlabel="minimal clearance over the task (mm)", ylabel="fraction of tasks")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "clearance.png", dpi=120)
+    plt.close(fig)

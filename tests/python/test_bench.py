@@ -1,0 +1,61 @@
+"""The randomized task suite, small: honest invariants only (no tuned outcomes)."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from ssvplan.bench import LAYOUTS, run_suite
+from ssvplan.cli import main
+
+
+@pytest.fixture(scope="module")
+def suite(tmp_path_factory):
+    out = tmp_path_factory.mktemp("suite")
+    result = run_suite("kr6r700sixx", "paper", 50, 7, out, jobs=2, progress=False)
+    with (out / "tasks.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    return out, result, rows
+
+
+def test_files_and_rows(suite):
+    out, result, rows = suite
+    for name in ("tasks.csv", "report.md", "makespan.png", "clearance.png"):
+        assert (out / name).stat().st_size > 0
+    assert len(rows) == 50 * 4
+    assert {r["mode"] for r in rows} == {"ssv", "none", "zone_blocking", "stop_and_wait"}
+    assert "## Targets for `ssv`" in (out / "report.md").read_text()
+
+
+def test_no_avoidance_collides_on_some_tasks(suite):
+    _, _, rows = suite
+    none = [r for r in rows if r["mode"] == "none"]
+    assert any(r["collision"] == "True" for r in none)
+    # 'conflict' is defined by the no-avoidance run.
+    assert all((r["conflict"] == "True") == (r["collision"] == "True") for r in none)
+
+
+def test_no_mode_exceeds_the_joint_limits(suite):
+    _, _, rows = suite
+    for r in rows:
+        assert float(r["max_velocity_ratio"]) <= 1.0 + 1e-12
+        assert float(r["max_acceleration_ratio"]) <= 1.0 + 1e-9
+
+
+def test_ssv_collides_less_than_no_avoidance(suite):
+    _, result, _ = suite
+    table = result["table"]
+    assert table["ssv"]["collision_rate"] < table["none"]["collision_rate"]
+
+
+def test_every_layout_samples_tasks(tmp_path):
+    for layout in LAYOUTS:
+        result = run_suite("kr6r700sixx", layout, 3, 1, tmp_path / layout, jobs=1, progress=False, modes=["ssv"])
+        assert result["tasks"] == 3
+
+
+def test_cli_rejects_bad_input(tmp_path, capsys):
+    assert main(["bench", "tasks", "--count", "0", "--out", str(tmp_path), "--quiet"]) == 2
+    assert "count: must be >= 1" in capsys.readouterr().err
+    assert main(["bench", "tasks", "--count", "2", "--out", str(tmp_path), "--quiet", "--set", "speed=3"]) == 2
