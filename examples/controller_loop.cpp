@@ -16,62 +16,13 @@
 #include <thread>
 #include <vector>
 
-#include "ssvplan/planner.hpp"
+#include "paper_scenario.hpp"
 
 namespace {
 
-Eigen::Isometry3d base(double x, double yaw_deg) {
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.translation() = Eigen::Vector3d(x, 0.0, 0.0);
-  pose.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return pose;
-}
-
-// Tool z axis down, tool x axis at `yaw_deg` about the world z axis.
-Eigen::Isometry3d tool_down(const Eigen::Vector3d& position, double yaw_deg) {
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
-                  Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
-  pose.translation() = position;
-  return pose;
-}
-
-ssvplan::JointVector solve(const ssvplan::RobotModel& model, const Eigen::Isometry3d& target,
-                           std::initializer_list<double> seed_deg) {
-  ssvplan::JointVector seed(6);
-  int i = 0;
-  for (double v : seed_deg) seed[i++] = v * M_PI / 180.0;
-  ssvplan::RobotData data(model);
-  ssvplan::JointVector q(6);
-  const ssvplan::IkResult result = ssvplan::inverse_kinematics(model, data, target, seed, q);
-  if (result.status != ssvplan::IkStatus::Converged) throw std::runtime_error("IK of a scenario pose failed");
-  return q;
-}
-
-std::vector<ssvplan::PlannerRobot> paper_robots() {
-  const std::string file = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
-  ssvplan::RobotModel a = ssvplan::RobotModel::from_description_file(file, base(0.0, 0.0));
-  ssvplan::RobotModel b = ssvplan::RobotModel::from_description_file(file, base(0.9, 180.0));
-  a.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.1), 0.04);  // A holds a workpiece
-  const ssvplan::JointVector v = ssvplan::JointVector::Constant(6, 3.0);
-  const ssvplan::JointVector acc = ssvplan::JointVector::Constant(6, 15.0);
-  ssvplan::PlannerRobot ra{"A", a,
-                           solve(a, tool_down({0.45, 0.0, 0.5}, 180.0), {0, -75, 100, 0, 65, 0}),
-                           solve(a, tool_down({0.0, -0.45, 0.5}, 90.0), {90, -75, 100, 0, 65, 0}), v, acc, 1};
-  ssvplan::PlannerRobot rb{"B", b,
-                           solve(b, tool_down({0.582, -0.318, 0.5}, 45.0), {-45, -75, 100, 0, 65, 0}),
-                           solve(b, tool_down({0.45, 0.0, 0.5}, 0.0), {0, -75, 100, 0, 65, 0}), v, acc, 0};
-  return {ra, rb};
-}
-
 void run(double cycle_time_s, bool pacing) {
-  ssvplan::PlannerSettings settings;
-  settings.cycle_time_s = cycle_time_s;
-  settings.activation_margin_m = 0.05;  // as scenarios/paper_kr6r700.toml: brake-aware activation
-  settings.lookahead_s = 0.2;
-  settings.max_via_length_m = 0.05;
-  settings.deadlock_swap_s = 0.5;
-  ssvplan::Planner planner(paper_robots(), settings);  // setup: may throw, may allocate
+  // Setup: may throw, may allocate. The settings are those of scenarios/paper_kr6r700.toml.
+  ssvplan::Planner planner(paper_scenario::paper_robots(), paper_scenario::settings(cycle_time_s));
   const int cycles = static_cast<int>(std::lround(3.0 / cycle_time_s));
   std::vector<double> step_us;
   step_us.reserve(static_cast<std::size_t>(cycles));  // no allocation inside the loop

@@ -6,7 +6,8 @@
 // * Everything is computed from the difference vectors d1 = a1 - a0, d2 = b1 - b0, r = a0 - b0 and the
 //   distance from w = r + s*d1 - t*d2, never from points in absolute coordinates, so segments 1000 m away
 //   from the origin keep their sub-nanometre accuracy.
-// * The line-line parameter uses the cross-product form s = ((b0 - a0) x d2).n / |n|^2 with n = d1 x d2,
+// * Below 0.01 rad between the segments, the line-line parameter uses the cross-product form
+//   s = ((b0 - a0) x d2).n / |n|^2 with n = d1 x d2 (above, the cheaper textbook form is accurate).
 //   Its error is of the order eps/sin(angle) instead of eps/sin^2(angle) for the textbook
 //   (b f - c e)/(a e - b^2), and since the valley of nearly parallel segments is only sin(angle) steep,
 //   the distance it costs is of the order eps * scale.
@@ -59,10 +60,8 @@ inline Eigen::Vector3d accurate_cross(const Eigen::Vector3d& u, const Eigen::Vec
 }
 
 /// Clamp to [0, 1]; NaN maps to 0 so that a degenerate input never propagates into the parameters.
-inline double clamp_unit(double x) noexcept {
-  if (!(x > 0.0)) return 0.0;
-  return x < 1.0 ? x : 1.0;
-}
+/// Written with min/max (argument order matters for NaN) so that it compiles without branches.
+inline double clamp_unit(double x) noexcept { return std::min(std::max(0.0, x), 1.0); }
 
 /// Squared relative length below which a segment is treated as a point: the error this costs is at most
 /// sqrt(kDegenerate) * scale, far below the accuracy the rest of the computation delivers.
@@ -70,50 +69,48 @@ constexpr double kDegenerateSquared = 1e-30;
 /// sin^2 of the angle below which two segments are treated as parallel. Treating them as parallel costs at
 /// most length * sin(angle) = 1e-16 * length of distance, so the threshold only guards the division.
 constexpr double kParallelSinSquared = 1e-32;
+/// sin^2 of the angle above which the textbook line parameter (b f - c e) / (a e - b^2) is used; below
+/// it, the cross-product form. At 1e-4 (0.01 rad) the textbook error eps / sin^2 is about 1e-12.
+constexpr double kTextbookSinSquared = 1e-4;
 
 /// Core of the segment query on difference vectors: r = a0 - b0, d1 = a1 - a0, d2 = b1 - b0.
 /// Returns (s, t); the caller forms w = r + s d1 - t d2.
+///
+/// The common path has no data-dependent branch: the reciprocals are formed up front (off the
+/// dependency chain), and the "t left [0, 1], project back onto segment a" step is computed always and
+/// selected, because on random input that branch is taken half of the time and mispredicts.
 inline void closest_parameters(const Eigen::Vector3d& r, const Eigen::Vector3d& d1,
                                const Eigen::Vector3d& d2, double& s, double& t) noexcept {
   const double aa = d1.squaredNorm();
   const double ee = d2.squaredNorm();
-  const double scale_squared = std::max({aa, ee, r.squaredNorm()});
-  const double degenerate = kDegenerateSquared * scale_squared;
-  const bool a_is_point = aa <= degenerate;
-  const bool b_is_point = ee <= degenerate;
   const double c = d1.dot(r);
   const double f = d2.dot(r);
-  if (a_is_point && b_is_point) {
-    s = 0.0;
-    t = 0.0;
+  const double degenerate = kDegenerateSquared * std::max(std::max(aa, ee), r.squaredNorm());
+  if (!(aa > degenerate) || !(ee > degenerate)) {  // a point on either side (rare, predictable)
+    const bool a_is_point = !(aa > degenerate);
+    const bool b_is_point = !(ee > degenerate);
+    s = a_is_point ? 0.0 : clamp_unit(-c / aa);
+    t = b_is_point ? 0.0 : clamp_unit(f / ee);
     return;
   }
-  if (a_is_point) {
-    s = 0.0;
-    t = clamp_unit(f / ee);
-    return;
-  }
-  if (b_is_point) {
-    t = 0.0;
-    s = clamp_unit(-c / aa);
-    return;
-  }
+  const double inv_aa = 1.0 / aa;
+  const double inv_ee = 1.0 / ee;
   const double b = d1.dot(d2);
-  const Eigen::Vector3d n = accurate_cross(d1, d2);
-  const double nn = n.squaredNorm();
-  if (nn > kParallelSinSquared * aa * ee) {
-    s = clamp_unit(accurate_cross(-r, d2).dot(n) / nn);
+  const double determinant = aa * ee - b * b;  // |d1 x d2|^2, with cancellation when nearly parallel
+  double s_line = 0.0;
+  if (determinant > kTextbookSinSquared * aa * ee) {
+    // Well away from parallel the textbook form is accurate (error eps / sin^2 < 1e-12) and cheaper.
+    s_line = clamp_unit((b * f - c * ee) / determinant);
   } else {
-    s = 0.0;  // parallel: every s on the overlap is optimal; the projections below pick a valid one
+    const Eigen::Vector3d n = accurate_cross(d1, d2);
+    const double nn = n.squaredNorm();
+    // Parallel: every s on the overlap is optimal; s = 0 and the projections below pick a valid pair.
+    if (nn > kParallelSinSquared * aa * ee) s_line = clamp_unit(accurate_cross(-r, d2).dot(n) / nn);
   }
-  t = (b * s + f) / ee;
-  if (t < 0.0) {
-    t = 0.0;
-    s = clamp_unit(-c / aa);
-  } else if (t > 1.0) {
-    t = 1.0;
-    s = clamp_unit((b - c) / aa);
-  }
+  const double t_line = (b * s_line + f) * inv_ee;
+  t = clamp_unit(t_line);
+  const double s_back = clamp_unit((b * t - c) * inv_aa);
+  s = t_line == t ? s_line : s_back;
 }
 
 }  // namespace internal

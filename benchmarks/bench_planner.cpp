@@ -1,0 +1,53 @@
+// Planner::step for the paper scenario (2 robots x 6 joints): mean, p99 and max, split into cycles
+// with and without a conflict (IK runs only in a conflict).
+//
+//   ./build/bench/benchmarks/bench_planner --benchmark_repetitions=3
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <vector>
+
+#include "../examples/paper_scenario.hpp"
+
+namespace {
+
+struct Split {
+  std::vector<double> conflict_ns, free_ns;
+};
+
+// Runs the scenario from the start to the end again and again, timing each step() with steady_clock.
+void BM_PlannerStep(benchmark::State& state) {
+  ssvplan::Planner planner(paper_scenario::paper_robots(), paper_scenario::settings(0.004));
+  Split split;
+  split.conflict_ns.reserve(1 << 20);
+  split.free_ns.reserve(1 << 20);
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const ssvplan::PlannerStatus status = planner.step();
+    const auto t1 = std::chrono::steady_clock::now();
+    const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count();
+    bool conflict = false;
+    for (int p = 0; p < planner.pair_count(); ++p) conflict |= planner.diagnostics().pairs[static_cast<std::size_t>(p)].conflict;
+    if (split.conflict_ns.size() < split.conflict_ns.capacity() && split.free_ns.size() < split.free_ns.capacity())
+      (conflict ? split.conflict_ns : split.free_ns).push_back(ns);
+    if (status == ssvplan::PlannerStatus::Finished) planner.reset();
+  }
+  const auto stats = [&](std::vector<double>& v, const char* name) {
+    if (v.empty()) return;
+    std::sort(v.begin(), v.end());
+    double mean = 0.0;
+    for (double x : v) mean += x / static_cast<double>(v.size());
+    state.counters[std::string(name) + "_mean_us"] = mean * 1e-3;
+    state.counters[std::string(name) + "_p99_us"] = v[static_cast<std::size_t>(0.99 * static_cast<double>(v.size() - 1))] * 1e-3;
+    state.counters[std::string(name) + "_max_us"] = v.back() * 1e-3;
+    state.counters[std::string(name) + "_cycles"] = static_cast<double>(v.size());
+  };
+  stats(split.conflict_ns, "conflict");
+  stats(split.free_ns, "free");
+}
+BENCHMARK(BM_PlannerStep)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
