@@ -90,6 +90,16 @@ def distance_vs_coal(quick: bool) -> Dict[str, Any]:
     calls = 2000 if quick else 20000
     t_ours = _time_per_call(ours_call, calls)
     t_coal = _time_per_call(coal_call, calls)
+    # A robot pair is one call over two capsule sets: 6 x 6 pairs per call amortise the Python overhead.
+    sets = [(segs_a[6 * j : 6 * j + 6], ra[6 * j : 6 * j + 6], segs_b[6 * j : 6 * j + 6], rb[6 * j : 6 * j + 6])
+            for j in range(n // 6)]
+    k6 = [0]
+
+    def ours_batch():
+        j = k6[0] = (k6[0] + 1) % len(sets)
+        return min_clearance(*sets[j])
+
+    t_ours_batch = _time_per_call(ours_batch, calls // 4) / 36
     # Short, nearly parallel links (1-10 mm long, 1e-7..1e-4 rad apart): error against 50-digit arithmetic.
     worst_ours = worst_coal = 0.0
     for _ in range(100 if quick else 400):
@@ -113,6 +123,7 @@ def distance_vs_coal(quick: bool) -> Dict[str, Any]:
         "pairs": n,
         "ours_ns_per_pair": 1e9 * t_ours,
         "coal_ns_per_pair": 1e9 * t_coal,
+        "ours_ns_per_pair_6x6_batch": 1e9 * t_ours_batch,
         "max_abs_difference_separated_m": float(np.max(np.abs(ours[separated] - theirs[separated]))),
         "max_abs_difference_overlapping_m": float(np.max(np.abs(ours[~separated] - theirs[~separated])))
         if np.any(~separated) else None,
@@ -135,9 +146,11 @@ def filter_vs_ruckig(quick: bool) -> Dict[str, Any]:
         f = NonlinearFilter(np.full(dof, v), np.full(dof, a), ts)
         f.reset(q0, v0)
         samples = 0
-        while f.status != "arrived" and samples < 100000:
+        while samples < 100000:  # reset() reports "arrived" for a state at rest: step at least once
             f.step(target)
             samples += 1
+            if f.status == "arrived":
+                break
         otg = ruckig.Ruckig(dof, ts)
         inp, out = ruckig.InputParameter(dof), ruckig.OutputParameter(dof)
         inp.current_position, inp.current_velocity = q0.tolist(), v0.tolist()
@@ -146,6 +159,9 @@ def filter_vs_ruckig(quick: bool) -> Dict[str, Any]:
         inp.max_velocity, inp.max_acceleration = [v] * dof, [a] * dof
         inp.max_jerk = [math.inf] * dof
         inp.duration_discretization = ruckig.DurationDiscretization.Discrete
+        # Each joint on its own (as our unsynchronized filter): with time synchronization Ruckig may
+        # have to stretch every joint to a common duration outside blocked intervals.
+        inp.synchronization = ruckig.Synchronization.No
         otg.update(inp, out)
         differences.append(samples - int(round(out.trajectory.duration / ts)))
     # Time per update on the same kind of motion.
@@ -174,6 +190,7 @@ def filter_vs_ruckig(quick: bool) -> Dict[str, Any]:
         "ours_us_per_update": 1e6 * t_ours,
         "ruckig_us_per_update": 1e6 * t_ruckig,
         "arrival_difference_samples": {str(int(k)): int(np.sum(d == k)) for k in np.unique(d)},
+        "arrival_difference_rule": "ours - Ruckig (Synchronization.No, discrete durations), last joint",
     }
 
 
@@ -233,8 +250,9 @@ def run_peers(out: Path, quick: bool = False) -> str:
         lines += [
             "| distance (capsule pair) | ns per pair | agreement |",
             "|---|---|---|",
-            f"| ssvplan.min_clearance | {d['ours_ns_per_pair']:.0f} | max diff to coal, separated: "
-            f"{d['max_abs_difference_separated_m']:.2e} m |",
+            f"| ssvplan.min_clearance, one pair per call | {d['ours_ns_per_pair']:.0f} | max diff to coal, "
+            f"separated: {d['max_abs_difference_separated_m']:.2e} m |",
+            f"| ssvplan.min_clearance, 6 x 6 sets per call | {d['ours_ns_per_pair_6x6_batch']:.0f} | same kernel |",
             f"| coal.distance | {d['coal_ns_per_pair']:.0f} | short near-parallel links, max error vs 50 digits: "
             f"ours {d['near_parallel_max_error_ours_m']:.1e} m, coal {d['near_parallel_max_error_coal_m']:.1e} m |",
             "",
@@ -247,7 +265,8 @@ def run_peers(out: Path, quick: bool = False) -> str:
             f"| ssvplan.NonlinearFilter | {f['ours_us_per_update']:.2f} | "
             + ", ".join(f"{k:+}: {v}" for k, v in ((int(a), b) for a, b in f["arrival_difference_samples"].items()))
             + " |",
-            f"| Ruckig (infinite jerk, discrete durations) | {f['ruckig_us_per_update']:.2f} | reference |",
+            f"| Ruckig (infinite jerk, discrete durations, no synchronization) | {f['ruckig_us_per_update']:.2f} | "
+            "reference |",
             "",
         ]
     k = results["kinematics"]
