@@ -178,13 +178,13 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
     return tasks
 
 
-# The settings of every mode, as in scenarios/paper_kr6r700.toml: ssv with the brake-aware activation,
-# stop_and_wait with the braking margin it needs; overrides (--set) go on top.
+# The settings of every mode, as in scenarios/paper_kr6r700.toml; overrides (--set) go on top.
 MODE_SETTINGS: Dict[str, Dict[str, Any]] = {
     "ssv": {"activation_margin_m": 0.05, "lookahead_s": 0.2, "max_via_length_m": 0.05, "deadlock_swap_s": 0.5},
     "none": {},
     "zone_blocking": {},
-    "stop_and_wait": {"activation_margin_m": 0.15},
+    # Same brake-aware detection as ssv, so that the two differ only in how they react.
+    "stop_and_wait": {"activation_margin_m": 0.05, "lookahead_s": 0.2},
 }
 
 
