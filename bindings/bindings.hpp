@@ -32,6 +32,9 @@ struct PyRobot {
 pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast> checked_array(
     const pyb::handle& value, const char* name, std::initializer_list<pyb::ssize_t> shape);
 
+/// A finite joint vector of exactly n values; else ValueError naming the argument ("expected n, got m").
+JointVector joint_vector_from(const pyb::handle& value, const char* name, int n);
+
 /// A finite 3-vector from any sequence of three numbers; else ValueError naming the argument.
 Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name);
 

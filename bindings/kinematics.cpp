@@ -35,16 +35,6 @@ Eigen::Isometry3d pose_from(const pyb::handle& value, const char* name) {
   return pose;
 }
 
-JointVector joint_vector_from(const pyb::handle& value, const char* name, int n) {
-  const auto array = checked_array(value, name, {-1});
-  if (array.shape(0) != n)
-    throw pyb::value_error(std::string(name) + ": expected " + std::to_string(n) + " joint values, got " +
-                           std::to_string(array.shape(0)));
-  JointVector q(n);
-  for (int j = 0; j < n; ++j) q[j] = array.data()[j];
-  return q;
-}
-
 pyb::array_t<double> vector_array(const JointVector& v) {
   pyb::array_t<double> out(v.size());
   for (Eigen::Index i = 0; i < v.size(); ++i) out.mutable_data()[i] = v[i];

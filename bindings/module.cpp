@@ -48,6 +48,16 @@ pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast> checked_array(
   return array;
 }
 
+JointVector joint_vector_from(const pyb::handle& value, const char* name, int n) {
+  const auto array = checked_array(value, name, {-1});
+  if (array.shape(0) != n)
+    throw pyb::value_error(std::string(name) + ": expected " + std::to_string(n) + " joint values, got " +
+                           std::to_string(array.shape(0)));
+  JointVector q(n);
+  for (int j = 0; j < n; ++j) q[j] = array.data()[j];
+  return q;
+}
+
 Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name) {
   const auto array = checked_array(value, name, {3});
   const double* d = array.data();

@@ -36,13 +36,7 @@ const char* rule_name(PriorityRule rule) {
 
 JointVector joint_vector(const pyb::handle& value, const char* name, int expected) {
   if (value.is_none()) return JointVector{};
-  const auto array = checked_array(value, name, {-1});
-  if (array.shape(0) != expected)
-    throw pyb::value_error(std::string(name) + ": expected " + std::to_string(expected) + " joint values, got " +
-                           std::to_string(array.shape(0)));
-  JointVector q(expected);
-  for (int j = 0; j < expected; ++j) q[j] = array.data()[j];
-  return q;
+  return joint_vector_from(value, name, expected);
 }
 
 JointVector limit_vector(const pyb::handle& value, const char* name, int expected) {

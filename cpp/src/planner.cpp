@@ -118,6 +118,14 @@ struct Planner::Impl {
   int boosted{-1};  // deadlock resolution: the robot that ranks first, or -1
   std::int64_t cycle{0};
 
+  /// l = k |d_act - clearance| for a conflicting pair, with the worse of the current and the lookahead
+  /// clearance, capped at max_via_length_m.
+  double via_length_of(const PairDiagnostics& pd) const noexcept {
+    return std::min(settings.max_via_length_m,
+                    via_length(settings.via_gain, settings.activation_margin_m,
+                               std::min(pd.clearance_m, pd.lookahead_clearance_m)));
+  }
+
   bool ik_to_displaced(Robot& robot, RobotDiagnostics& diag) noexcept {
     Eigen::Isometry3d target = robot.data.tool_pose();
     target.translation() += robot.displacement;
@@ -146,9 +154,7 @@ struct Planner::Impl {
       const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
       const int low = a_higher ? b : a;
       const Eigen::Vector3d tau_low = low == a ? pd.direction : Eigen::Vector3d(-pd.direction);
-      const double l = std::min(settings.max_via_length_m,
-                                via_length(settings.via_gain, settings.activation_margin_m,
-                                           std::min(pd.clearance_m, pd.lookahead_clearance_m)));
+      const double l = via_length_of(pd);
       robots[static_cast<std::size_t>(low)].displacement += l * tau_low;
       diagnostics.robots[static_cast<std::size_t>(low)].yielded = true;
       diagnostics.robots[static_cast<std::size_t>(low)].modified = true;
@@ -188,9 +194,7 @@ struct Planner::Impl {
       const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
       const int high = a_higher ? a : b;
       const Eigen::Vector3d tau_high = high == a ? pd.direction : Eigen::Vector3d(-pd.direction);
-      const double l = std::min(settings.max_via_length_m,
-                                via_length(settings.via_gain, settings.activation_margin_m,
-                                           std::min(pd.clearance_m, pd.lookahead_clearance_m)));
+      const double l = via_length_of(pd);
       robots[static_cast<std::size_t>(high)].displacement += l * tau_high;
       pd.both_modify = true;
       modify_again[static_cast<std::size_t>(high)] = true;
