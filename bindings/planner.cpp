@@ -84,6 +84,7 @@ pyb::dict robot_dict(const RobotDiagnostics& r) {
   d["holds_zone"] = r.holds_zone;
   d["at_goal"] = r.at_goal;
   d["boosted"] = r.boosted;
+  d["braking"] = r.braking;
   d["stalled_s"] = r.stalled_s;
   d["ik_status"] = to_string(r.ik_status);
   d["ik_iterations"] = r.ik_iterations;
@@ -122,7 +123,8 @@ void bind_planner(pyb::module_& m) {
 
   pyb::class_<PlannerSettings>(m, "PlannerSettings", "Settings of the Planner (SI units).")
       .def(pyb::init([](double cycle_time_s, const std::string& mode, double activation_margin_m, double via_gain,
-                        double lookahead_s, double max_via_length_m, double deadlock_swap_s, bool synchronized, bool predict_both_modify, const std::string& priority_rule,
+                        double lookahead_s, double max_via_length_m, double deadlock_swap_s, bool guard, double guard_margin_m,
+                        int guard_max_evaluations, bool synchronized, bool predict_both_modify, const std::string& priority_rule,
                         const std::vector<int>& fixed_order, const pyb::handle& zone_min,
                         const pyb::handle& zone_max, int ik_max_iterations) {
              PlannerSettings s;
@@ -133,6 +135,9 @@ void bind_planner(pyb::module_& m) {
              s.lookahead_s = lookahead_s;
              s.max_via_length_m = max_via_length_m;
              s.deadlock_swap_s = deadlock_swap_s;
+             s.guard = guard;
+             s.guard_margin_m = guard_margin_m;
+             s.guard_max_evaluations = guard_max_evaluations;
              s.synchronized = synchronized;
              s.predict_both_modify = predict_both_modify;
              s.priority_rule = rule_from(priority_rule);
@@ -145,6 +150,8 @@ void bind_planner(pyb::module_& m) {
            pyb::kw_only(), pyb::arg("cycle_time_s") = 0.004, pyb::arg("mode") = "ssv",
            pyb::arg("activation_margin_m") = 0.0, pyb::arg("via_gain") = 1.5, pyb::arg("lookahead_s") = 0.0,
            pyb::arg("max_via_length_m") = std::numeric_limits<double>::infinity(), pyb::arg("deadlock_swap_s") = 0.0,
+           pyb::arg("guard") = false, pyb::arg("guard_margin_m") = PlannerSettings{}.guard_margin_m,
+           pyb::arg("guard_max_evaluations") = PlannerSettings{}.guard_max_evaluations,
            pyb::arg("synchronized") = false,
            pyb::arg("predict_both_modify") = true, pyb::arg("priority_rule") = "task_then_goal",
            pyb::arg("fixed_order") = std::vector<int>{}, pyb::arg("zone_min") = pyb::none(),
@@ -156,6 +163,9 @@ void bind_planner(pyb::module_& m) {
       .def_readonly("lookahead_s", &PlannerSettings::lookahead_s)
       .def_readonly("max_via_length_m", &PlannerSettings::max_via_length_m)
       .def_readonly("deadlock_swap_s", &PlannerSettings::deadlock_swap_s)
+      .def_readonly("guard", &PlannerSettings::guard)
+      .def_readonly("guard_margin_m", &PlannerSettings::guard_margin_m)
+      .def_readonly("guard_max_evaluations", &PlannerSettings::guard_max_evaluations)
       .def_readonly("synchronized", &PlannerSettings::synchronized)
       .def_readonly("predict_both_modify", &PlannerSettings::predict_both_modify)
       .def_property_readonly("priority_rule", [](const PlannerSettings& s) { return rule_name(s.priority_rule); })
@@ -266,7 +276,7 @@ void bind_planner(pyb::module_& m) {
             int dof = 0;
             for (int i = 0; i < robots; ++i) dof = std::max(dof, p.model(i).dof());
             std::vector<double> t, q, qd, qdd, tcp, min_clear, step_time;
-            std::vector<std::uint8_t> at_goal, yielded, modified, waiting;
+            std::vector<std::uint8_t> at_goal, yielded, modified, waiting, braking;
             std::vector<int> status;
             std::vector<std::vector<double>> pairs(static_cast<std::size_t>(p.pair_count()));
             std::vector<std::pair<int, int>> pair_shape;
@@ -319,6 +329,7 @@ void bind_planner(pyb::module_& m) {
                   yielded.push_back(rd.yielded);
                   modified.push_back(rd.modified);
                   waiting.push_back(rd.waiting);
+                  braking.push_back(rd.braking);
                   at_goal.push_back(rd.at_goal);
                 }
                 if (st == PlannerStatus::ErrorInvalidInput) break;
@@ -352,6 +363,7 @@ void bind_planner(pyb::module_& m) {
             out["yielded"] = flags(yielded, {cycles, robots});
             out["modified"] = flags(modified, {cycles, robots});
             out["waiting"] = flags(waiting, {cycles, robots});
+            out["braking"] = flags(braking, {cycles, robots});
             pyb::array_t<int> status_array(cycles);
             std::copy(status.begin(), status.end(), status_array.mutable_data());
             out["status"] = status_array;
@@ -364,7 +376,7 @@ void bind_planner(pyb::module_& m) {
           pyb::arg("max_cycles"), pyb::arg("stop_when_finished") = true,
           "Runs up to max_cycles cycles in C++ and returns the log as numpy arrays: t (K,), q/qd/qdd "
           "(K, robots, dof), tcp (K, robots, 3), min_clearance (K,), at_goal (K, robots), per cycle "
-          "step_time_s, status (codes), yielded/modified/waiting (cycles, robots), and pair_clearances "
+          "step_time_s, status (codes), yielded/modified/waiting/braking (cycles, robots), and pair_clearances "
           "(per robot pair (K, na, nb), checked capsules). State k is the one after k cycles.")
       .def_property_readonly(
           "diagnostics",
@@ -376,6 +388,7 @@ void bind_planner(pyb::module_& m) {
             d["status"] = to_string(c.status);
             d["min_clearance_m"] = c.min_clearance_m;
             d["step_time_s"] = c.step_time_s;
+            d["guard_evaluations"] = c.guard_evaluations;
             pyb::list pairs, robots;
             for (int k = 0; k < c.pair_count; ++k) pairs.append(pair_dict(p, c.pairs[static_cast<std::size_t>(k)]));
             for (int k = 0; k < c.robot_count; ++k) robots.append(robot_dict(c.robots[static_cast<std::size_t>(k)]));

@@ -1,6 +1,8 @@
 // The planner's setup (validation, zone-border precomputation) and its real-time cycle.
 #include "ssvplan/planner.hpp"
 
+#include "ssvplan/swept_bound.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -66,6 +68,15 @@ struct Planner::Impl {
     RobotData scratch;    // IK and prediction workspace
     DynamicNonlinearFilter filter;
     DynamicNonlinearFilter predicted;  // copy of filter stepped one cycle ahead
+    // Guard: the state before this cycle's step, the stepped state, and the joint box of an interval.
+    DynamicNonlinearFilter before;
+    DynamicNonlinearFilter candidate;
+    std::array<JointVector, kMaxCapsules> lever{};  // per checked capsule: lever arm of every joint
+    JointVector box_lo{};
+    JointVector box_hi{};
+    JointVector box_centre{};
+    std::array<Capsule, kMaxCapsules> inflated{};
+    int checked_count{0};
     JointVector start{};
     JointVector goal{};
     JointVector reference{};
@@ -97,6 +108,8 @@ struct Planner::Impl {
           scratch(model),
           filter(v_max, a_max, ts, sync),
           predicted(filter),
+          before(filter),
+          candidate(filter),
           start(setup.start),
           goal(setup.goal),
           reference(setup.goal),
@@ -104,7 +117,70 @@ struct Planner::Impl {
           via(setup.start),
           zero(JointVector::Zero(setup.start.size())),
           task_priority(setup.task_priority),
-          zone_border(setup.start) {}
+          zone_border(setup.start) {
+      int k = 0;
+      for (int i = 0; i < model.capsule_count(); ++i) {
+        if (!model.capsule_checked(i)) continue;
+        JointVector& arms = lever[static_cast<std::size_t>(k++)];
+        arms = JointVector::Zero(model.dof());
+        for (int j = 0; j < model.dof(); ++j) arms[j] = capsule_lever_arm(model, i, j);
+      }
+      checked_count = k;
+      box_lo = box_hi = box_centre = start;
+    }
+
+    /// Joint position at guard time index n: -1 before this cycle's step, 0 after it, n > 0 after n
+    /// cycles of braking from the stepped state.
+    double guarded_position(int j, int n) const noexcept {
+      if (n < 0) return before.position()[j];
+      return brake_axis_position(filter.position()[j], filter.velocity()[j], filter.cycle_time_s(),
+                                 filter.a_max()[j], n);
+    }
+
+    int brake_cycles() const noexcept {
+      int cycles = 0;
+      for (int j = 0; j < filter.dof(); ++j)
+        cycles = std::max(cycles, brake_axis_cycles(filter.velocity()[j], filter.cycle_time_s(), filter.a_max()[j]));
+      return cycles;
+    }
+
+    /// The joint box of the guarded motion over [n0, n1] (n0 >= -1): braking is monotone in every joint,
+    /// so its end points bound it; the step itself may turn round (its velocity changes sign), and its
+    /// extreme then joins the box.
+    void motion_box(int n0, int n1) noexcept {
+      for (int j = 0; j < filter.dof(); ++j) {
+        const double x0 = guarded_position(j, n0);
+        const double x1 = guarded_position(j, n1);
+        double lo = std::min(x0, x1);
+        double hi = std::max(x0, x1);
+        if (n0 < 0) {
+          const double q0 = before.position()[j];
+          const double v0 = before.velocity()[j];
+          const double v1 = filter.velocity()[j];
+          const double q1 = filter.position()[j];
+          lo = std::min(lo, q1);
+          hi = std::max(hi, q1);
+          if (v0 * v1 < 0.0) {
+            const double turn = q0 + 0.5 * v0 * (filter.cycle_time_s() * v0 / (v0 - v1));
+            lo = std::min(lo, turn);
+            hi = std::max(hi, turn);
+          }
+        }
+        box_lo[j] = lo;
+        box_hi[j] = hi;
+      }
+    }
+
+    /// FK at the centre of the current box and every checked capsule inflated by its swept bound.
+    void inflate_box() noexcept {
+      box_centre = 0.5 * (box_lo + box_hi);
+      forward_kinematics(model, scratch, box_centre);
+      for (int k = 0; k < checked_count; ++k) {
+        Capsule c = scratch.checked_capsules()[k];
+        c.radius += 0.5 * lever[static_cast<std::size_t>(k)].dot(box_hi - box_lo);
+        inflated[static_cast<std::size_t>(k)] = c;
+      }
+    }
   };
 
   PlannerSettings settings;
@@ -276,6 +352,99 @@ struct Planner::Impl {
     }
   }
 
+  /// Whether robots a and b, each in its current filter state (stepped or braking), can both brake to rest
+  /// from it without coming closer than guard_margin_m, this cycle's step included. Depth-first over time
+  /// intervals: an interval whose inflated clearance is too small is halved, down to single cycles.
+  bool pair_safe(int a, int b, int& evaluations) noexcept {
+    Robot& ra = robots[static_cast<std::size_t>(a)];
+    Robot& rb = robots[static_cast<std::size_t>(b)];
+    const int last = std::max({ra.brake_cycles(), rb.brake_cycles(), 0});
+    std::array<std::pair<int, int>, 64> stack{};
+    std::size_t top = 0;
+    stack[top++] = {-1, last};
+    int used = 0;
+    while (top > 0) {
+      const auto [n0, n1] = stack[--top];
+      if (used >= settings.guard_max_evaluations) {
+        evaluations += used;
+        return false;
+      }
+      ++used;
+      ra.motion_box(n0, n1);
+      rb.motion_box(n0, n1);
+      ra.inflate_box();
+      rb.inflate_box();
+      ClearanceResult result;
+      if (min_clearance(ra.inflated.data(), static_cast<std::size_t>(ra.checked_count), rb.inflated.data(),
+                        static_cast<std::size_t>(rb.checked_count), result) != Result::Ok)
+        continue;  // nothing checked on one side
+      if (result.clearance >= settings.guard_margin_m) continue;
+      if (n1 - n0 <= 1 || top + 2 > stack.size()) {
+        evaluations += used;
+        return false;
+      }
+      const int mid = n0 + (n1 - n0) / 2;
+      stack[top++] = {mid, n1};
+      stack[top++] = {n0, mid};  // the earlier half first: a failure is likelier soon
+    }
+    evaluations += used;
+    return true;
+  }
+
+  void brake(int i, std::array<bool, kMaxRobots>& braking) noexcept {
+    Robot& robot = robots[static_cast<std::size_t>(i)];
+    robot.filter = robot.before;
+    robot.filter.brake();
+    braking[static_cast<std::size_t>(i)] = true;
+  }
+
+  /// Replaces unsafe steps by braking until every pair is verified safe, or brakes on both sides (which
+  /// the previous cycle's check made safe). Decisions only add braking robots, and a pair is checked again
+  /// only when one of its robots changed to braking since, so this ends after at most n changes.
+  void guard(std::array<bool, kMaxRobots>& braking) noexcept {
+    int evaluations = 0;
+    std::array<bool, kMaxRobotPairs> verified{};
+    const auto start_braking = [&](int i, std::size_t pair) {
+      brake(i, braking);
+      for (std::size_t q = 0; q < pairs.size(); ++q)
+        if (q != pair && (pairs[q].first == i || pairs[q].second == i)) verified[q] = false;
+    };
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (std::size_t p = 0; p < pairs.size(); ++p) {
+        if (verified[p]) continue;
+        verified[p] = true;
+        const auto [a, b] = pairs[p];
+        const bool brake_a = braking[static_cast<std::size_t>(a)];
+        const bool brake_b = braking[static_cast<std::size_t>(b)];
+        if ((brake_a && brake_b) || pair_safe(a, b, evaluations)) continue;
+        changed = true;
+        if (brake_a || brake_b) {
+          start_braking(brake_a ? b : a, p);
+          continue;
+        }
+        // Neither brakes yet: the higher-priority robot first (the lower one is the one that evades),
+        // then the lower one alone, then both.
+        const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
+        const int high = a_higher ? a : b;
+        const int low = a_higher ? b : a;
+        Robot& rh = robots[static_cast<std::size_t>(high)];
+        rh.candidate = rh.filter;
+        brake(high, braking);
+        if (pair_safe(a, b, evaluations)) {
+          start_braking(high, p);  // already braking: only the other pairs of `high` are checked again
+          continue;
+        }
+        rh.filter = rh.candidate;
+        braking[static_cast<std::size_t>(high)] = false;
+        start_braking(low, p);
+        if (pair_safe(a, b, evaluations)) continue;
+        start_braking(high, p);
+      }
+    }
+    diagnostics.guard_evaluations = evaluations;
+  }
+
   void precompute_zone_borders() {
     for (Robot& robot : robots) {
       robot.needs_zone = false;
@@ -321,6 +490,12 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings) : i
                                 fmt(settings.max_via_length_m));
   if (!(std::isfinite(settings.via_gain) && settings.via_gain > 0.0))
     throw std::invalid_argument("planner: via_gain must be finite and > 0, got " + fmt(settings.via_gain));
+  if (!(std::isfinite(settings.guard_margin_m) && settings.guard_margin_m >= 0.0))
+    throw std::invalid_argument("planner: guard_margin_m must be finite and >= 0, got " +
+                                fmt(settings.guard_margin_m));
+  if (settings.guard_max_evaluations < 1)
+    throw std::invalid_argument("planner: guard_max_evaluations must be >= 1, got " +
+                                std::to_string(settings.guard_max_evaluations));
   if (settings.ik.max_iterations < 1)
     throw std::invalid_argument("planner: ik.max_iterations must be >= 1, got " +
                                 std::to_string(settings.ik.max_iterations));
@@ -547,21 +722,35 @@ PlannerStatus Planner::step() noexcept {
 
   // 5. Filters: each reference is a point to reach and rest at (reference velocity 0), as in the paper:
   // a via point recomputed every cycle from the current position must pull the robot, not be chased.
+  for (int i = 0; i < n; ++i) {
+    Impl::Robot& robot = impl.robots[static_cast<std::size_t>(i)];
+    robot.before = robot.filter;
+    const FilterStatus fs = robot.filter.step(robot.reference, robot.zero);
+    if (is_error(fs)) {
+      for (int k = 0; k < i; ++k)  // leave the state unchanged
+        impl.robots[static_cast<std::size_t>(k)].filter = impl.robots[static_cast<std::size_t>(k)].before;
+      diag.status = PlannerStatus::ErrorInvalidInput;
+      return diag.status;
+    }
+  }
+
+  // 6. Guard: commanded only what every robot can still brake from.
+  std::array<bool, kMaxRobots> braking{};
+  diag.guard_evaluations = 0;
+  if (settings.guard) impl.guard(braking);
+
   bool all_at_goal = true;
   bool avoiding = false;
   for (int i = 0; i < n; ++i) {
     Impl::Robot& robot = impl.robots[static_cast<std::size_t>(i)];
     RobotDiagnostics& rd = diag.robots[static_cast<std::size_t>(i)];
-    const FilterStatus fs = robot.filter.step(robot.reference, robot.zero);
+    const FilterStatus fs = robot.filter.status();
     rd.filter_status = fs;
-    if (is_error(fs)) {
-      diag.status = PlannerStatus::ErrorInvalidInput;
-      return diag.status;
-    }
+    rd.braking = braking[static_cast<std::size_t>(i)];
     rd.at_goal = fs == FilterStatus::Arrived && robot.filter.position() == robot.goal;
     robot.at_goal = rd.at_goal;
     all_at_goal &= rd.at_goal;
-    avoiding |= rd.modified || rd.waiting;
+    avoiding |= rd.modified || rd.waiting || rd.braking;
   }
 
   ++impl.cycle;

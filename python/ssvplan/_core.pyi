@@ -206,6 +206,9 @@ class PlannerSettings:
         lookahead_s: float = 0.0,
         max_via_length_m: float = ...,
         deadlock_swap_s: float = 0.0,
+        guard: bool = False,
+        guard_margin_m: float = 0.005,
+        guard_max_evaluations: int = 48,
         synchronized: bool = False,
         predict_both_modify: bool = True,
         priority_rule: Literal["task_then_goal", "fixed"] = "task_then_goal",
@@ -221,6 +224,9 @@ class PlannerSettings:
     lookahead_s: float
     max_via_length_m: float
     deadlock_swap_s: float
+    guard: bool
+    guard_margin_m: float
+    guard_max_evaluations: int
     synchronized: bool
     predict_both_modify: bool
     priority_rule: str

@@ -49,6 +49,9 @@ _PLANNER_KEYS = {
     "lookahead_s",
     "max_via_length_m",
     "deadlock_swap_s",
+    "guard",
+    "guard_margin_m",
+    "guard_max_evaluations",
     "synchronized",
     "predict_both_modify",
     "priority_rule",
@@ -369,7 +372,7 @@ def simulate(scenario: Scenario, mode: Optional[str] = None, progress: Optional[
     pair_clearance = [np.concatenate([log["pair_clearances"][p] for log in logs]) for p in range(planner.pair_count)]
     names = planner.robot_names
     events: List[tuple] = []
-    for flag in ("yielded", "modified", "waiting"):
+    for flag in ("yielded", "modified", "waiting", "braking"):
         values_flag = cat(flag)
         for i in range(R):
             column = values_flag[:, i].astype(int)

@@ -43,10 +43,14 @@ def test_no_mode_exceeds_the_joint_limits(suite):
         assert float(r["max_acceleration_ratio"]) <= 1.0 + 1e-9
 
 
-def test_ssv_collides_less_than_no_avoidance(suite):
-    _, result, _ = suite
-    table = result["table"]
-    assert table["ssv"]["collision_rate"] < table["none"]["collision_rate"]
+def test_ssv_with_the_guard_never_collides(suite):
+    # The suite runs ssv with the guard: separation is guaranteed, so no task may collide, while `none`
+    # collides on some of the same tasks (test_no_avoidance_collides_on_some_tasks).
+    _, result, rows = suite
+    ssv = [r for r in rows if r["mode"] == "ssv"]
+    assert all(r["collision"] == "False" for r in ssv)
+    assert min(float(r["min_clearance_m"]) for r in ssv) >= 0.005 - 1e-9
+    assert result["table"]["ssv"]["collision_rate"] == 0.0
 
 
 def test_every_layout_samples_tasks(tmp_path):

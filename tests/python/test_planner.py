@@ -21,12 +21,12 @@ def base(x: float, y: float, yaw_deg: float) -> np.ndarray:
     return pose
 
 
-def robots(b_pose, priorities=(1, 0), goal_a=ASIDE, goal_b=ASIDE):
+def robots(b_pose, priorities=(1, 0), goal_a=ASIDE, goal_b=ASIDE, start_a=FORWARD, start_b=FORWARD):
     a = ssvplan.load_robot("kr6r700sixx", base_pose=base(0, 0, 0))
     b = ssvplan.load_robot("kr6r700sixx", base_pose=b_pose)
     return [
-        ssvplan.PlannerRobot(a, FORWARD, goal_a, v_max=3.0, a_max=15.0, task_priority=priorities[0], name="A"),
-        ssvplan.PlannerRobot(b, FORWARD, goal_b, v_max=3.0, a_max=15.0, task_priority=priorities[1], name="B"),
+        ssvplan.PlannerRobot(a, start_a, goal_a, v_max=3.0, a_max=15.0, task_priority=priorities[0], name="A"),
+        ssvplan.PlannerRobot(b, start_b, goal_b, v_max=3.0, a_max=15.0, task_priority=priorities[1], name="B"),
     ]
 
 
@@ -90,6 +90,24 @@ def test_three_robots():
     assert pairs[0]["conflict"] and not pairs[1]["conflict"] and not pairs[2]["conflict"]
 
 
+def test_guard_stops_robots_sent_straight_at_each_other():
+    # Mode none drives both robots to their goals through each other; the guard brakes in time and keeps
+    # guard_margin_m at every logged state. Starts apart: B's arm swings into A's path.
+    start_b, goal_b = np.radians([-60, -30, 30, 0, 0, 0]), np.radians([15, -30, 30, 0, 0, 0])
+
+    def run(guard: bool):
+        planner = ssvplan.Planner(robots(base(1.4, 0.5, 180), start_b=start_b, goal_b=goal_b, start_a=FORWARD,
+                                         goal_a=FORWARD),
+                                  ssvplan.PlannerSettings(mode="none", guard=guard, guard_margin_m=0.01))
+        return planner.run(500)
+
+    assert run(False)["min_clearance"].min() < 0.0
+    log = run(True)
+    assert log["min_clearance"].min() >= 0.01 - 1e-9
+    assert log["braking"].shape == log["modified"].shape and log["braking"].any()
+    assert np.all(np.abs(log["qdd"]) <= 15.0 + 1e-9)
+
+
 @pytest.mark.parametrize(
     "make, message",
     [
@@ -104,6 +122,8 @@ def test_three_robots():
         (lambda: ssvplan.PlannerRobot(ssvplan.load_robot("kr6r700sixx"), np.zeros(5), ASIDE), "start: expected 6"),
         (lambda: ssvplan.PlannerRobot(ssvplan.load_robot("kr6r700sixx"), FORWARD, [np.nan] * 6), "goal: contains NaN"),
         (lambda: ssvplan.Planner([]), "at least one robot"),
+        (lambda: ssvplan.Planner(robots(base(4, 0, 180)), ssvplan.PlannerSettings(guard_margin_m=-1.0)),
+         "guard_margin_m must be finite and >= 0"),
     ],
 )
 def test_bad_configuration_raises_value_error(make, message):

@@ -152,6 +152,45 @@ inline AxisFilterOutput nonlinear_filter_axis_step(double position_rad, double v
   return out;
 }
 
+/// One cycle of full braking for one joint: decelerate at a_max towards rest; a joint that would come to
+/// rest within the cycle stops exactly at its end (u = -v / T, |u| <= a_max). Position by the trapezoidal
+/// rule, as the filter. Braking from the state after a step continues the same trajectory (it depends on
+/// the state only), which is what makes a checked braking trajectory a guarantee: see brake_axis_position.
+inline AxisFilterOutput brake_axis_step(double position_rad, double velocity_rad_s, double cycle_time_s,
+                                        double a_max_rad_s2) noexcept {
+  AxisFilterOutput out;
+  const double T = cycle_time_s;
+  const bool full = std::abs(velocity_rad_s) > a_max_rad_s2 * T;
+  out.acceleration = full ? -std::copysign(a_max_rad_s2, velocity_rad_s) : -velocity_rad_s / T;
+  out.velocity = full ? velocity_rad_s + out.acceleration * T : 0.0;
+  out.position = position_rad + 0.5 * T * (velocity_rad_s + out.velocity);
+  out.arrived = out.velocity == 0.0;
+  return out;
+}
+
+/// Number of brake_axis_step cycles from velocity v to rest (0 at rest), capped at 2^20.
+inline int brake_axis_cycles(double velocity_rad_s, double cycle_time_s, double a_max_rad_s2) noexcept {
+  const double w = std::abs(velocity_rad_s);
+  if (w == 0.0) return 0;
+  const double full = std::max(0.0, std::ceil(w / (a_max_rad_s2 * cycle_time_s) - 1.0));
+  return static_cast<int>(std::min(full, double(1 << 20))) + 1;
+}
+
+/// Position after n cycles of brake_axis_step from (x, v), in closed form (n beyond the stop: the rest
+/// position). Agrees with repeated brake_axis_step up to rounding (a few ulps).
+inline double brake_axis_position(double position_rad, double velocity_rad_s, double cycle_time_s,
+                                  double a_max_rad_s2, int cycles) noexcept {
+  const double w = std::abs(velocity_rad_s);
+  if (w == 0.0 || cycles <= 0) return position_rad;
+  const double T = cycle_time_s;
+  const double a = a_max_rad_s2;
+  const int total = brake_axis_cycles(velocity_rad_s, T, a);
+  const int k = std::min(cycles, total - 1);  // cycles at full deceleration
+  double d = k * T * w - 0.5 * a * T * T * k * k;
+  if (cycles >= total) d += 0.5 * T * (w - (total - 1) * a * T);  // the last, partial cycle
+  return position_rad + std::copysign(d, velocity_rad_s);
+}
+
 /// Online trajectory generator for a robot: one corrected C2 filter per joint, per-joint limits, and an
 /// optional time-synchronized mode in which a step of the whole joint vector moves on the straight line
 /// in joint space with every joint arriving at the same sample.
@@ -250,6 +289,25 @@ class NonlinearFilter {
         !reference_velocity.allFinite())
       return fail();
     return update(reference, reference_velocity);
+  }
+
+  /// One cycle of full braking (brake_axis_step on every joint at its configured a_max, whatever the
+  /// synchronisation): the stop a safety layer commands. Forgets the reference, as reset(). Returns
+  /// Arrived once every joint is at rest, else Tracking.
+  FilterStatus brake() noexcept {
+    bool rest = true;
+    for (int i = 0; i < dof_; ++i) {
+      const AxisFilterOutput out = brake_axis_step(position_[i], velocity_[i], cycle_time_s_, a_max_[i]);
+      position_[i] = out.position;
+      velocity_[i] = out.velocity;
+      acceleration_[i] = out.acceleration;
+      rest = rest && out.arrived;
+    }
+    has_previous_reference_ = false;
+    reference_changed_mask_ = 0u;
+    sync_valid_ = false;
+    status_ = rest ? FilterStatus::Arrived : FilterStatus::Tracking;
+    return status_;
   }
 
   /// Changes the limits at run time (e.g. a speed override). Takes effect from the next step; a joint

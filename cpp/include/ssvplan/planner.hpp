@@ -12,14 +12,17 @@
 //     N > 2 robots: every conflicting pair is handled this way; a robot that yields to several robots
 //     moves along the sum of their displacements, so one robot can be pushed by two.
 //  5. every reference goes through the robot's nonlinear filter -> q, qd, qdd within the limits.
-//  6. diagnostics of the cycle.
+//  6. optionally (guard), the new states are checked to be safe to brake from; a robot whose state is
+//     not brakes instead (guaranteed separation, beyond the paper).
+//  7. diagnostics of the cycle.
 // The baselines run in the same planner: None (straight to the goals), ZoneBlocking (one robot at a time
 // in a shared box, the others wait at its border) and StopAndWait (the lower-priority robot of a
 // conflicting pair holds until the clearance is back above d_act).
 //
 // Real time: step() is noexcept, allocates nothing, and its cost is bounded (one FK per robot, one
 // clearance query per pair, at most two IK solves of at most ik.max_iterations iterations per robot per
-// cycle, one prediction per conflicting pair). Construction validates everything and throws
+// cycle, one prediction per conflicting pair, at most guard_max_evaluations guard evaluations per pair
+// check). Construction validates everything and throws
 // std::invalid_argument naming the robot and the field. Units: metres, radians, seconds.
 #pragma once
 
@@ -109,6 +112,19 @@ struct PlannerSettings {
   /// that a robot resting at its goal in the way yields and lets it pass. One robot at a time; if it
   /// stalls for 2 deadlock_swap_s even so, it gives way again. 0 = off (the paper).
   double deadlock_swap_s{0.0};
+  /// Beyond the paper: guaranteed separation. Before a new state is commanded, the guard checks that
+  /// from it every robot could still brake to rest (each joint at its a_max, brake_axis_step) with no two
+  /// capsules of different robots closer than guard_margin_m at any instant of this cycle's step and of
+  /// the braking: the motion is cut into intervals whose joint boxes are bounded by swept_bound.hpp
+  /// (one FK and one inflated clearance query per interval, halved where the bound is too coarse). A pair
+  /// that fails brakes its higher-priority robot instead, else its lower one, else both. Braking on from a
+  /// checked state is itself checked, so with ideal tracking and a start that satisfies the margin no two
+  /// robots ever come closer than guard_margin_m. Off = the paper.
+  bool guard{false};
+  double guard_margin_m{0.005};          ///< clearance the guard keeps (m), >= 0
+  /// Interval evaluations per pair check before the check gives up and counts as failed (the robot
+  /// brakes): bounds the guard's cost per cycle.
+  int guard_max_evaluations{48};
   bool synchronized{false};              ///< time-synchronized joints in the filters
   bool predict_both_modify{true};        ///< the paper's check whether the higher robot must modify too
   PriorityRule priority_rule{PriorityRule::TaskThenGoalDistance};
@@ -143,6 +159,7 @@ struct RobotDiagnostics {
   bool holds_zone{false};   ///< ZoneBlocking: owns the shared zone
   bool at_goal{false};      ///< rests at its goal
   bool boosted{false};      ///< ranked first because it stalled for deadlock_swap_s
+  bool braking{false};      ///< the guard replaced its step by full braking
   double stalled_s{0.0};    ///< time since it last came 2 mm closer to its goal
   IkStatus ik_status{IkStatus::Converged};  ///< of this cycle's via-point IK (Converged if none ran)
   int ik_iterations{0};
@@ -157,6 +174,7 @@ struct CycleDiagnostics {
   PlannerStatus status{PlannerStatus::Ok};
   double min_clearance_m{std::numeric_limits<double>::infinity()};
   double step_time_s{0.0};         ///< wall-clock time step() took
+  int guard_evaluations{0};        ///< interval evaluations (FK + clearance) the guard made this cycle
   int pair_count{0};
   int robot_count{0};
   std::array<PairDiagnostics, kMaxRobotPairs> pairs{};
