@@ -27,11 +27,18 @@ PlannerMode mode_from(const std::string& name) {
 PriorityRule rule_from(const std::string& name) {
   if (name == "task_then_goal") return PriorityRule::TaskThenGoalDistance;
   if (name == "fixed") return PriorityRule::Fixed;
-  throw pyb::value_error("priority_rule: expected 'task_then_goal' or 'fixed', got '" + name + "'");
+  if (name == "task_then_blocking") return PriorityRule::TaskThenGoalBlockingThenGoalDistance;
+  throw pyb::value_error("priority_rule: expected 'task_then_goal', 'task_then_blocking' or 'fixed', got '" +
+                         name + "'");
 }
 
 const char* rule_name(PriorityRule rule) {
-  return rule == PriorityRule::Fixed ? "fixed" : "task_then_goal";
+  switch (rule) {
+    case PriorityRule::Fixed: return "fixed";
+    case PriorityRule::TaskThenGoalBlockingThenGoalDistance: return "task_then_blocking";
+    case PriorityRule::TaskThenGoalDistance: break;
+  }
+  return "task_then_goal";
 }
 
 JointVector joint_vector(const pyb::handle& value, const char* name, int expected) {
@@ -90,6 +97,7 @@ pyb::dict robot_dict(const RobotDiagnostics& r) {
   d["ik_iterations"] = r.ik_iterations;
   d["filter_status"] = to_string(r.filter_status);
   d["goal_distance_m"] = r.goal_distance_m;
+  d["goal_blocking_m"] = r.goal_blocking_m;
   d["via_point"] = Eigen::Vector3d(r.via_point);
   return d;
 }
@@ -123,7 +131,7 @@ void bind_planner(pyb::module_& m) {
 
   pyb::class_<PlannerSettings>(m, "PlannerSettings", "Settings of the Planner (SI units).")
       .def(pyb::init([](double cycle_time_s, const std::string& mode, double activation_margin_m, double via_gain,
-                        double lookahead_s, double max_via_length_m, double deadlock_swap_s, bool guard, double guard_margin_m,
+                        double lookahead_s, double max_via_length_m, double deadlock_swap_s, double slide_length_m, bool guard, double guard_margin_m,
                         int guard_max_evaluations, bool synchronized, bool predict_both_modify, const std::string& priority_rule,
                         const std::vector<int>& fixed_order, const pyb::handle& zone_min,
                         const pyb::handle& zone_max, int ik_max_iterations) {
@@ -135,6 +143,7 @@ void bind_planner(pyb::module_& m) {
              s.lookahead_s = lookahead_s;
              s.max_via_length_m = max_via_length_m;
              s.deadlock_swap_s = deadlock_swap_s;
+             s.slide_length_m = slide_length_m;
              s.guard = guard;
              s.guard_margin_m = guard_margin_m;
              s.guard_max_evaluations = guard_max_evaluations;
@@ -150,6 +159,7 @@ void bind_planner(pyb::module_& m) {
            pyb::kw_only(), pyb::arg("cycle_time_s") = 0.004, pyb::arg("mode") = "ssv",
            pyb::arg("activation_margin_m") = 0.0, pyb::arg("via_gain") = 1.5, pyb::arg("lookahead_s") = 0.0,
            pyb::arg("max_via_length_m") = std::numeric_limits<double>::infinity(), pyb::arg("deadlock_swap_s") = 0.0,
+           pyb::arg("slide_length_m") = 0.0,
            pyb::arg("guard") = false, pyb::arg("guard_margin_m") = PlannerSettings{}.guard_margin_m,
            pyb::arg("guard_max_evaluations") = PlannerSettings{}.guard_max_evaluations,
            pyb::arg("synchronized") = false,
@@ -163,6 +173,7 @@ void bind_planner(pyb::module_& m) {
       .def_readonly("lookahead_s", &PlannerSettings::lookahead_s)
       .def_readonly("max_via_length_m", &PlannerSettings::max_via_length_m)
       .def_readonly("deadlock_swap_s", &PlannerSettings::deadlock_swap_s)
+      .def_readonly("slide_length_m", &PlannerSettings::slide_length_m)
       .def_readonly("guard", &PlannerSettings::guard)
       .def_readonly("guard_margin_m", &PlannerSettings::guard_margin_m)
       .def_readonly("guard_max_evaluations", &PlannerSettings::guard_max_evaluations)

@@ -77,6 +77,9 @@ struct Planner::Impl {
     JointVector box_centre{};
     std::array<Capsule, kMaxCapsules> inflated{};
     int checked_count{0};
+    // Goal blocking: the checked capsules at the goal and how far they intrude into the others' paths.
+    std::array<Capsule, kMaxCapsules> goal_capsules{};
+    double goal_blocking_m{0.0};
     JointVector start{};
     JointVector goal{};
     JointVector reference{};
@@ -231,7 +234,15 @@ struct Planner::Impl {
       const int low = a_higher ? b : a;
       const Eigen::Vector3d tau_low = low == a ? pd.direction : Eigen::Vector3d(-pd.direction);
       const double l = via_length_of(pd);
-      robots[static_cast<std::size_t>(low)].displacement += l * tau_low;
+      Robot& yielding = robots[static_cast<std::size_t>(low)];
+      yielding.displacement += l * tau_low;
+      if (settings.slide_length_m > 0.0) {
+        // Slide past the other robot towards the goal: the part of the goal direction across tau.
+        const Eigen::Vector3d to_goal = yielding.goal_position - yielding.data.tool_pose().translation();
+        const Eigen::Vector3d across = to_goal - to_goal.dot(tau_low) * tau_low;
+        const double length = across.norm();
+        if (length > 1e-9) yielding.displacement += std::min(settings.slide_length_m, length) / length * across;
+      }
       diagnostics.robots[static_cast<std::size_t>(low)].yielded = true;
       diagnostics.robots[static_cast<std::size_t>(low)].modified = true;
     }
@@ -445,6 +456,39 @@ struct Planner::Impl {
     diagnostics.guard_evaluations = evaluations;
   }
 
+  /// Goal blocking (PriorityRule::TaskThenGoalBlockingThenGoalDistance): every robot moved on its own from
+  /// its current state to its goal (a copy of its filter, at most zone_precompute_max_cycles cycles),
+  /// against every other robot resting at its goal. Bounded cost: per simulated cycle one FK and one
+  /// clearance query per other robot; a 1 s move at Ts = 4 ms takes about 0.2 ms for two robots.
+  void compute_goal_blocking() noexcept {
+    for (Robot& robot : robots) {
+      forward_kinematics(robot.model, robot.scratch, robot.goal);
+      std::copy(robot.scratch.checked_capsules(), robot.scratch.checked_capsules() + robot.checked_count,
+                robot.goal_capsules.begin());
+      robot.goal_blocking_m = 0.0;
+    }
+    for (std::size_t j = 0; j < robots.size(); ++j) {
+      Robot& mover = robots[j];
+      DynamicNonlinearFilter& sim = mover.predicted;
+      sim = mover.filter;
+      for (int k = 0; k <= settings.zone_precompute_max_cycles; ++k) {
+        forward_kinematics(mover.model, mover.scratch, sim.position());
+        for (std::size_t i = 0; i < robots.size(); ++i) {
+          if (i == j) continue;
+          Robot& resting = robots[i];
+          ClearanceResult c;
+          if (min_clearance(resting.goal_capsules.data(), static_cast<std::size_t>(resting.checked_count),
+                            mover.scratch.checked_capsules(), static_cast<std::size_t>(mover.checked_count),
+                            c) == Result::Ok)
+            resting.goal_blocking_m =
+                std::max(resting.goal_blocking_m, settings.activation_margin_m - c.clearance);
+        }
+        if (sim.status() == FilterStatus::Arrived && sim.position() == mover.goal) break;
+        sim.step(mover.goal, mover.zero);
+      }
+    }
+  }
+
   void precompute_zone_borders() {
     for (Robot& robot : robots) {
       robot.needs_zone = false;
@@ -490,6 +534,9 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings) : i
                                 fmt(settings.max_via_length_m));
   if (!(std::isfinite(settings.via_gain) && settings.via_gain > 0.0))
     throw std::invalid_argument("planner: via_gain must be finite and > 0, got " + fmt(settings.via_gain));
+  if (!(std::isfinite(settings.slide_length_m) && settings.slide_length_m >= 0.0))
+    throw std::invalid_argument("planner: slide_length_m must be finite and >= 0, got " +
+                                fmt(settings.slide_length_m));
   if (!(std::isfinite(settings.guard_margin_m) && settings.guard_margin_m >= 0.0))
     throw std::invalid_argument("planner: guard_margin_m must be finite and >= 0, got " +
                                 fmt(settings.guard_margin_m));
@@ -565,6 +612,7 @@ void Planner::reset() noexcept {
   impl.diagnostics = CycleDiagnostics{};
   impl.diagnostics.robot_count = static_cast<int>(impl.robots.size());
   impl.diagnostics.pair_count = static_cast<int>(impl.pairs.size());
+  if (impl.settings.priority_rule == PriorityRule::TaskThenGoalBlockingThenGoalDistance) impl.compute_goal_blocking();
   update_kinematics();
 }
 
@@ -588,6 +636,7 @@ PlannerStatus Planner::set_goal(int robot, const JointVector& goal) noexcept {
   r.zone_done = false;
   r.entered_zone = false;
   r.zone_border = r.filter.position();
+  if (impl.settings.priority_rule == PriorityRule::TaskThenGoalBlockingThenGoalDistance) impl.compute_goal_blocking();
   return PlannerStatus::Ok;
 }
 
@@ -632,8 +681,9 @@ PlannerStatus Planner::step() noexcept {
       robot.stalled_s += settings.cycle_time_s;
     }
     rd.stalled_s = robot.stalled_s;
+    rd.goal_blocking_m = robot.goal_blocking_m;
     impl.priority_inputs[static_cast<std::size_t>(i)] = {robot.task_priority, rd.goal_distance_m, robot.fixed_rank,
-                                                         false};
+                                                         false, robot.goal_blocking_m};
   }
 
   // Deadlock resolution: one robot at a time ranks first, from the moment it has stalled for

@@ -206,12 +206,13 @@ class PlannerSettings:
         lookahead_s: float = 0.0,
         max_via_length_m: float = ...,
         deadlock_swap_s: float = 0.0,
+        slide_length_m: float = 0.0,
         guard: bool = False,
         guard_margin_m: float = 0.005,
         guard_max_evaluations: int = 48,
         synchronized: bool = False,
         predict_both_modify: bool = True,
-        priority_rule: Literal["task_then_goal", "fixed"] = "task_then_goal",
+        priority_rule: Literal["task_then_goal", "task_then_blocking", "fixed"] = "task_then_goal",
         fixed_order: Sequence[int] = (),
         zone_min: Optional[ArrayLike] = None,
         zone_max: Optional[ArrayLike] = None,
@@ -224,6 +225,7 @@ class PlannerSettings:
     lookahead_s: float
     max_via_length_m: float
     deadlock_swap_s: float
+    slide_length_m: float
     guard: bool
     guard_margin_m: float
     guard_max_evaluations: int

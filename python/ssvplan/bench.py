@@ -181,7 +181,7 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
 # The settings of every mode, as in scenarios/paper_kr6r700.toml; overrides (--set) go on top.
 MODE_SETTINGS: Dict[str, Dict[str, Any]] = {
     "ssv": {"activation_margin_m": 0.05, "lookahead_s": 0.2, "max_via_length_m": 0.05, "deadlock_swap_s": 0.5,
-            "guard": True},
+            "slide_length_m": 0.02, "guard": True, "priority_rule": "task_then_blocking"},
     "none": {},
     "zone_blocking": {},
     # Same brake-aware detection as ssv, so that the two differ only in how they react.
@@ -190,7 +190,7 @@ MODE_SETTINGS: Dict[str, Dict[str, Any]] = {
 
 
 SETTING_KEYS = ("activation_margin_m", "via_gain", "lookahead_s", "max_via_length_m", "deadlock_swap_s",
-                "guard", "guard_margin_m", "guard_max_evaluations", "synchronized", "predict_both_modify", "ik_max_iterations")
+                "slide_length_m", "guard", "guard_margin_m", "guard_max_evaluations", "priority_rule", "synchronized", "predict_both_modify", "ik_max_iterations")
 
 
 def _settings(mode: str, layout: Layout, overrides: Dict[str, Any]) -> Any:

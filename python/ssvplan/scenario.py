@@ -49,6 +49,7 @@ _PLANNER_KEYS = {
     "lookahead_s",
     "max_via_length_m",
     "deadlock_swap_s",
+    "slide_length_m",
     "guard",
     "guard_margin_m",
     "guard_max_evaluations",

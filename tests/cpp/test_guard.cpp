@@ -218,12 +218,18 @@ TEST(Guard, SsvWithTheGuardKeepsTheMarginAndStaysAllocationFree) {
   settings.lookahead_s = 0.2;
   settings.max_via_length_m = 0.05;
   settings.deadlock_swap_s = 0.5;
+  settings.slide_length_m = 0.02;
+  settings.priority_rule = ssvplan::PriorityRule::TaskThenGoalBlockingThenGoalDistance;
   settings.guard = true;
   for (std::size_t i = 0; i < tasks.size(); ++i) {
     Planner planner(task_robots(tasks[i]), settings);
     const long before = g_allocations.load();
     double best = std::numeric_limits<double>::infinity();
     for (int k = 0; k < 600; ++k) {
+      // A new goal half way (re-measures goal blocking, also without allocating): B heads back.
+      if (k == 300) {
+        EXPECT_EQ(planner.set_goal(1, tasks[i].start[1]), PlannerStatus::Ok);
+      }
       planner.step();
       best = std::min(best, planner.diagnostics().min_clearance_m);
       EXPECT_LE(planner.diagnostics().guard_evaluations, 3 * settings.guard_max_evaluations + 8);

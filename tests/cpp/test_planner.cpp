@@ -325,3 +325,78 @@ TEST(Planner, DeadlockResolutionLetsAStalledRobotPass) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Planner, SlideMovesTheViaPointAcrossTauTowardsTheGoal) {
+  PlannerSettings settings;
+  settings.predict_both_modify = false;
+  settings.slide_length_m = 0.03;
+  Planner planner(head_on(1, 0), settings);
+  planner.update_kinematics();
+  const Eigen::Vector3d tcp_b = planner.data(1).tool_pose().translation();
+  ssvplan::RobotData goal_b(planner.model(1));
+  ssvplan::forward_kinematics(planner.model(1), goal_b, planner.goal(1));
+  planner.step();
+  const auto& d = planner.diagnostics();
+  const Eigen::Vector3d tau_b = -d.pairs[0].direction;
+  const Eigen::Vector3d shift = d.robots[1].via_point - tcp_b;
+  // Along tau: the paper's l; across it: slide_length_m towards the goal, nothing away from it.
+  EXPECT_NEAR(shift.dot(tau_b), 1.5 * std::abs(d.pairs[0].clearance_m), 1e-12);
+  const Eigen::Vector3d across = shift - shift.dot(tau_b) * tau_b;
+  EXPECT_NEAR(across.norm(), 0.03, 1e-12);
+  const Eigen::Vector3d to_goal = goal_b.tool_pose().translation() - tcp_b;
+  EXPECT_NEAR(across.normalized().dot((to_goal - to_goal.dot(tau_b) * tau_b).normalized()), 1.0, 1e-12);
+}
+
+TEST(Planner, GoalBlockingRuleLetsTheRobotWhoseGoalIsInTheWayGoLast) {
+  // A rests at its goal (its start) in B's path; B's goal is clear of A. The paper's rule ranks A first
+  // (it is at its goal), the blocking rule ranks B first, and the ranking holds at every cycle.
+  const auto robots = [] {
+    return std::vector<PlannerRobot>{robot("A", base(0, 0, 0), kForward, kForward),
+                                     robot("B", base(1.4, 0.5, 180), deg({-60, -30, 30, 0, 0, 0}),
+                                           deg({15, -30, 30, 0, 0, 0}))};
+  };
+  PlannerSettings settings;
+  settings.activation_margin_m = 0.05;
+  {
+    Planner paper(robots(), settings);
+    paper.step();
+    EXPECT_EQ(paper.diagnostics().robots[0].rank, 0);
+    EXPECT_EQ(paper.diagnostics().robots[0].goal_blocking_m, 0.0);  // not computed by this rule
+  }
+  settings.priority_rule = ssvplan::PriorityRule::TaskThenGoalBlockingThenGoalDistance;
+  Planner planner(robots(), settings);
+  planner.step();
+  const auto& d = planner.diagnostics();
+  EXPECT_GT(d.robots[0].goal_blocking_m, settings.activation_margin_m);  // B's path meets A
+  EXPECT_LT(d.robots[1].goal_blocking_m, d.robots[0].goal_blocking_m);
+  EXPECT_EQ(d.robots[1].rank, 0);
+  // The workpiece rule still comes first.
+  auto holding = robots();
+  holding[0].task_priority = 1;
+  Planner workpiece(std::move(holding), settings);
+  workpiece.step();
+  EXPECT_EQ(workpiece.diagnostics().robots[0].rank, 0);
+  // set_goal re-measures: with B's goal back at its start, B's path is empty and A blocks nothing.
+  ASSERT_EQ(planner.set_goal(1, deg({-60, -30, 30, 0, 0, 0})), PlannerStatus::Ok);
+  planner.step();
+  EXPECT_LT(planner.diagnostics().robots[0].goal_blocking_m, settings.activation_margin_m);
+}
+
+TEST(Planner, RankingWithGoalBlocking) {
+  using ssvplan::PriorityInput;
+  using ssvplan::PriorityRule;
+  const PriorityRule rule = PriorityRule::TaskThenGoalBlockingThenGoalDistance;
+  const PriorityInput near_blocking{0, 0.1, 0, false, 0.2};
+  const PriorityInput far_clear{0, 0.8, 0, false, 0.0};
+  EXPECT_TRUE(ssvplan::ranks_higher(rule, far_clear, 1, near_blocking, 0));
+  EXPECT_TRUE(ssvplan::ranks_higher(PriorityRule::TaskThenGoalDistance, near_blocking, 0, far_clear, 1));
+  const PriorityInput holding{1, 0.9, 0, false, 0.5};
+  EXPECT_TRUE(ssvplan::ranks_higher(rule, holding, 1, far_clear, 0));
+  PriorityInput boosted = near_blocking;
+  boosted.boosted = true;
+  EXPECT_TRUE(ssvplan::ranks_higher(rule, boosted, 1, holding, 0));
+}
+
+}  // namespace

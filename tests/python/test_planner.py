@@ -108,6 +108,23 @@ def test_guard_stops_robots_sent_straight_at_each_other():
     assert np.all(np.abs(log["qdd"]) <= 15.0 + 1e-9)
 
 
+def test_goal_blocking_rule_ranks_the_robot_in_the_way_last():
+    # A rests at its goal in B's path: the paper's rule ranks A first (it is at its goal), the blocking
+    # rule ranks B first.
+    start_b, goal_b = np.radians([-60, -30, 30, 0, 0, 0]), np.radians([15, -30, 30, 0, 0, 0])
+    ranks = {}
+    for rule in ("task_then_goal", "task_then_blocking"):
+        settings = ssvplan.PlannerSettings(priority_rule=rule, activation_margin_m=0.05)
+        assert settings.priority_rule == rule
+        planner = ssvplan.Planner(robots(base(1.4, 0.5, 180), priorities=(0, 0), start_a=FORWARD, goal_a=FORWARD,
+                                         start_b=start_b, goal_b=goal_b), settings)
+        planner.step()
+        ranks[rule] = [r["rank"] for r in planner.diagnostics["robots"]]
+        if rule == "task_then_blocking":
+            assert planner.diagnostics["robots"][0]["goal_blocking_m"] > 0.05
+    assert ranks == {"task_then_goal": [0, 1], "task_then_blocking": [1, 0]}
+
+
 @pytest.mark.parametrize(
     "make, message",
     [

@@ -107,6 +107,10 @@ struct PlannerSettings {
   /// overlap, and a via point far from the current pose may be beyond the workspace for IK; the robot
   /// only needs the direction and a few centimetres to brake and turn away.
   double max_via_length_m{std::numeric_limits<double>::infinity()};
+  /// Beyond the paper: a yielding robot's via point also moves up to slide_length_m across tau, towards
+  /// its goal (the goal direction minus its part along tau), so that it slides past the other robot
+  /// instead of hovering at the activation boundary in front of it. 0 = the paper.
+  double slide_length_m{0.0};
   /// Beyond the paper: deadlock resolution. A robot whose tool centre point has come no closer to its
   /// goal (by 2 mm) for deadlock_swap_s seconds ranks above the others until it rests at its goal, so
   /// that a robot resting at its goal in the way yields and lets it pass. One robot at a time; if it
@@ -165,6 +169,7 @@ struct RobotDiagnostics {
   int ik_iterations{0};
   FilterStatus filter_status{FilterStatus::Arrived};
   double goal_distance_m{0.0};  ///< tool centre point to goal position
+  double goal_blocking_m{0.0};  ///< PriorityInput::goal_blocking_m (0 unless the rule computes it)
   Eigen::Vector3d via_point{Eigen::Vector3d::Zero()};  ///< world, when modified
 };
 
@@ -196,7 +201,8 @@ class Planner {
   /// Restarts from the start configurations at rest.
   void reset() noexcept;
   /// Replaces robot i's goal at run time (returns ErrorInvalidInput for a bad index, size, NaN or a
-  /// goal outside the joint limits).
+  /// goal outside the joint limits). With PriorityRule::TaskThenGoalBlockingThenGoalDistance this (and
+  /// reset()) re-measures goal blocking: bounded, but a few hundred microseconds, not one cycle's worth.
   PlannerStatus set_goal(int robot, const JointVector& goal) noexcept;
 
   int robot_count() const noexcept;

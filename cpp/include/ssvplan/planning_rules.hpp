@@ -23,6 +23,13 @@ enum class PriorityRule : int {
   TaskThenGoalDistance = 0,
   /// A fixed order given at setup (first = highest priority).
   Fixed = 1,
+  /// Beyond the paper: as TaskThenGoalDistance, but between (1) and (2) a robot whose goal pose lies in
+  /// another robot's way ranks lower, the less in the way the higher. "In the way" is measured at setup
+  /// (and on set_goal) by moving every robot on its own to its goal and taking the clearance to each
+  /// other robot resting at its goal (PriorityInput::goal_blocking_m). A robot that goes first should be
+  /// one whose goal the others can pass: ranked the other way round, the paper's method leaves the
+  /// later robot facing a robot at rest in its path, a local minimum it cannot leave.
+  TaskThenGoalBlockingThenGoalDistance = 2,
 };
 
 /// What the planner knows of one robot when it ranks them.
@@ -31,6 +38,10 @@ struct PriorityInput {
   double goal_distance_m{0.0};   ///< distance of the tool centre point from its goal position
   int fixed_rank{0};             ///< position in the fixed order (0 = highest); used by Fixed
   bool boosted{false};           ///< stalled for longer than deadlock_swap_s: ranks above the others
+  /// How far the robot's goal pose intrudes into the others' paths: max(0, d_act - the smallest
+  /// clearance between it resting at its goal and another robot moving to its own goal) (m). Used by
+  /// TaskThenGoalBlockingThenGoalDistance.
+  double goal_blocking_m{0.0};
 };
 
 /// True when robot a ranks strictly higher than robot b under the rule (ties broken by index). A boosted
@@ -43,6 +54,8 @@ inline bool ranks_higher(PriorityRule rule, const PriorityInput& a, int index_a,
     return index_a < index_b;
   }
   if (a.task_priority != b.task_priority) return a.task_priority > b.task_priority;
+  if (rule == PriorityRule::TaskThenGoalBlockingThenGoalDistance && a.goal_blocking_m != b.goal_blocking_m)
+    return a.goal_blocking_m < b.goal_blocking_m;
   if (a.goal_distance_m != b.goal_distance_m) return a.goal_distance_m < b.goal_distance_m;
   return index_a < index_b;
 }
