@@ -1,5 +1,5 @@
 // Planner::step for the paper scenario (2 robots x 6 joints): mean, p99 and max, split into cycles
-// with and without a conflict (IK runs only in a conflict).
+// with and without a conflict (IK runs only in a conflict), without (0) and with (1) the guard.
 //
 //   ./build/bench/benchmarks/bench_planner --benchmark_repetitions=3
 #include <benchmark/benchmark.h>
@@ -18,7 +18,7 @@ struct Split {
 
 // Runs the scenario from the start to the end again and again, timing each step() with steady_clock.
 void BM_PlannerStep(benchmark::State& state) {
-  ssvplan::Planner planner(paper_scenario::paper_robots(), paper_scenario::settings(0.004));
+  ssvplan::Planner planner(paper_scenario::paper_robots(), paper_scenario::settings(0.004, state.range(0) != 0));
   Split split;
   split.conflict_ns.reserve(1 << 20);
   split.free_ns.reserve(1 << 20);
@@ -42,11 +42,12 @@ void BM_PlannerStep(benchmark::State& state) {
     state.counters[std::string(name) + "_p99_us"] = v[static_cast<std::size_t>(0.99 * static_cast<double>(v.size() - 1))] * 1e-3;
     state.counters[std::string(name) + "_max_us"] = v.back() * 1e-3;
     state.counters[std::string(name) + "_cycles"] = static_cast<double>(v.size());
+    state.counters[std::string(name) + "_p999_us"] = v[static_cast<std::size_t>(0.999 * static_cast<double>(v.size() - 1))] * 1e-3;
   };
   stats(split.conflict_ns, "conflict");
   stats(split.free_ns, "free");
 }
-BENCHMARK(BM_PlannerStep)->MinTime(2.0);
+BENCHMARK(BM_PlannerStep)->Arg(0)->Arg(1)->MinTime(2.0);
 
 }  // namespace
 

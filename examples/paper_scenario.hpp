@@ -56,14 +56,18 @@ inline std::vector<ssvplan::PlannerRobot> paper_robots() {
   return {ra, rb};
 }
 
-/// The planner settings of the shipped scenario (brake-aware activation, via cap, deadlock swap).
-inline ssvplan::PlannerSettings settings(double cycle_time_s) {
+/// The planner settings of the shipped scenario: brake-aware activation, via cap, deadlock swap, sliding
+/// via points, the goal-blocking priority rule and, with `guard`, guaranteed separation.
+inline ssvplan::PlannerSettings settings(double cycle_time_s, bool guard = true) {
   ssvplan::PlannerSettings s;
   s.cycle_time_s = cycle_time_s;
   s.activation_margin_m = 0.05;
   s.lookahead_s = 0.2;
   s.max_via_length_m = 0.05;
   s.deadlock_swap_s = 0.5;
+  s.slide_length_m = 0.02;
+  s.priority_rule = ssvplan::PriorityRule::TaskThenGoalBlockingThenGoalDistance;
+  s.guard = guard;
   return s;
 }
 

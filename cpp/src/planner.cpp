@@ -71,11 +71,12 @@ struct Planner::Impl {
     // Guard: the state before this cycle's step, the stepped state, and the joint box of an interval.
     DynamicNonlinearFilter before;
     DynamicNonlinearFilter candidate;
-    std::array<JointVector, kMaxCapsules> lever{};  // per checked capsule: lever arm of every joint
     JointVector box_lo{};
     JointVector box_hi{};
     JointVector box_centre{};
+    JointVector box_half{};
     std::array<Capsule, kMaxCapsules> inflated{};
+    std::array<double, kMaxCapsules> sweep{};
     int checked_count{0};
     // Goal blocking: the checked capsules at the goal and how far they intrude into the others' paths.
     std::array<Capsule, kMaxCapsules> goal_capsules{};
@@ -121,15 +122,8 @@ struct Planner::Impl {
           zero(JointVector::Zero(setup.start.size())),
           task_priority(setup.task_priority),
           zone_border(setup.start) {
-      int k = 0;
-      for (int i = 0; i < model.capsule_count(); ++i) {
-        if (!model.capsule_checked(i)) continue;
-        JointVector& arms = lever[static_cast<std::size_t>(k++)];
-        arms = JointVector::Zero(model.dof());
-        for (int j = 0; j < model.dof(); ++j) arms[j] = capsule_lever_arm(model, i, j);
-      }
-      checked_count = k;
-      box_lo = box_hi = box_centre = start;
+      for (int i = 0; i < model.capsule_count(); ++i) checked_count += model.capsule_checked(i) ? 1 : 0;
+      box_lo = box_hi = box_centre = box_half = start;
     }
 
     /// Joint position at guard time index n: -1 before this cycle's step, 0 after it, n > 0 after n
@@ -174,13 +168,22 @@ struct Planner::Impl {
       }
     }
 
+    /// Swept bound of every checked capsule over the current box, from the current state (its FK is data):
+    /// the bound holds from any point of the box, with the distances to the box's far faces.
+    void sweep_from_current() noexcept {
+      box_half = (box_hi - before.position()).cwiseMax(before.position() - box_lo);
+      for (int k = 0; k < checked_count; ++k)
+        sweep[static_cast<std::size_t>(k)] = capsule_sweep_bound(model, data, data.checked_capsule_index(k), box_half);
+    }
+
     /// FK at the centre of the current box and every checked capsule inflated by its swept bound.
     void inflate_box() noexcept {
       box_centre = 0.5 * (box_lo + box_hi);
+      box_half = 0.5 * (box_hi - box_lo);
       forward_kinematics(model, scratch, box_centre);
       for (int k = 0; k < checked_count; ++k) {
         Capsule c = scratch.checked_capsules()[k];
-        c.radius += 0.5 * lever[static_cast<std::size_t>(k)].dot(box_hi - box_lo);
+        c.radius += capsule_sweep_bound(model, scratch, scratch.checked_capsule_index(k), box_half);
         inflated[static_cast<std::size_t>(k)] = c;
       }
     }
@@ -366,10 +369,25 @@ struct Planner::Impl {
   /// Whether robots a and b, each in its current filter state (stepped or braking), can both brake to rest
   /// from it without coming closer than guard_margin_m, this cycle's step included. Depth-first over time
   /// intervals: an interval whose inflated clearance is too small is halved, down to single cycles.
-  bool pair_safe(int a, int b, int& evaluations) noexcept {
+  bool pair_safe(std::size_t pair, int& evaluations) noexcept {
+    const auto [a, b] = pairs[pair];
     Robot& ra = robots[static_cast<std::size_t>(a)];
     Robot& rb = robots[static_cast<std::size_t>(b)];
     const int last = std::max({ra.brake_cycles(), rb.brake_cycles(), 0});
+    // First, without FK: the whole motion's box around the current state, whose FK (data) and capsule
+    // clearances (pair_clearances) this cycle has already computed. Enough whenever the robots are far
+    // apart for their speeds.
+    ra.motion_box(-1, last);
+    rb.motion_box(-1, last);
+    ra.sweep_from_current();
+    rb.sweep_from_current();
+    const double* matrix = pair_clearances.data() + pair * kMaxCapsules * kMaxCapsules;
+    double worst = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < ra.checked_count; ++k)
+      for (int l = 0; l < rb.checked_count; ++l)
+        worst = std::min(worst, matrix[k * rb.checked_count + l] - ra.sweep[static_cast<std::size_t>(k)] -
+                                    rb.sweep[static_cast<std::size_t>(l)]);
+    if (worst >= settings.guard_margin_m) return true;
     std::array<std::pair<int, int>, 64> stack{};
     std::size_t top = 0;
     stack[top++] = {-1, last};
@@ -428,7 +446,7 @@ struct Planner::Impl {
         const auto [a, b] = pairs[p];
         const bool brake_a = braking[static_cast<std::size_t>(a)];
         const bool brake_b = braking[static_cast<std::size_t>(b)];
-        if ((brake_a && brake_b) || pair_safe(a, b, evaluations)) continue;
+        if ((brake_a && brake_b) || pair_safe(p, evaluations)) continue;
         changed = true;
         if (brake_a || brake_b) {
           start_braking(brake_a ? b : a, p);
@@ -442,14 +460,14 @@ struct Planner::Impl {
         Robot& rh = robots[static_cast<std::size_t>(high)];
         rh.candidate = rh.filter;
         brake(high, braking);
-        if (pair_safe(a, b, evaluations)) {
+        if (pair_safe(p, evaluations)) {
           start_braking(high, p);  // already braking: only the other pairs of `high` are checked again
           continue;
         }
         rh.filter = rh.candidate;
         braking[static_cast<std::size_t>(high)] = false;
         start_braking(low, p);
-        if (pair_safe(a, b, evaluations)) continue;
+        if (pair_safe(p, evaluations)) continue;
         start_braking(high, p);
       }
     }

@@ -78,9 +78,9 @@ TEST(Guard, FilterBrakeStopsAtAMax) {
   EXPECT_NEAR(filter.position()[0], ssvplan::brake_axis_position(0.1, 2.9, 0.004, 15.0, 1000), 1e-12);
 }
 
-// For any q in a joint box, every capsule end point lies within sum_j lever_j half_j of its position at
-// the box centre (brute force over random boxes and random points in them).
-TEST(Guard, LeverArmsBoundTheMotionInAJointBox) {
+// For any q in a joint box, every point of a capsule's axis lies within capsule_sweep_bound of its
+// position at the box centre: brute force over random boxes and random points in them.
+TEST(Guard, SweepBoundCoversTheMotionInAJointBox) {
   const RobotModel model = RobotModel::from_description_file(kRobotFile, base(0.2, 30.0));
   RobotData centre_data(model), data(model);
   std::mt19937 rng(11);
@@ -90,22 +90,56 @@ TEST(Guard, LeverArmsBoundTheMotionInAJointBox) {
     JointVector centre(model.dof()), half(model.dof()), q(model.dof());
     for (int j = 0; j < model.dof(); ++j) {
       centre[j] = model.lower()[j] + unit(rng) * (model.upper()[j] - model.lower()[j]);
-      half[j] = (trial % 3 == 0 ? 1.0 : 0.05) * unit(rng);
+      half[j] = (trial % 3 == 0 ? 1.0 : 0.05) * unit(rng) * (trial % 5 == 0 && j != trial % 6 ? 0.0 : 1.0);
       q[j] = centre[j] + (2.0 * unit(rng) - 1.0) * half[j];
     }
     ssvplan::forward_kinematics(model, centre_data, centre);
     ssvplan::forward_kinematics(model, data, q);
     for (int c = 0; c < model.capsule_count(); ++c) {
-      double bound = 0.0;
-      for (int j = 0; j < model.dof(); ++j) bound += ssvplan::capsule_lever_arm(model, c, j) * half[j];
-      for (const auto end : {&ssvplan::Capsule::p0, &ssvplan::Capsule::p1}) {
-        const double moved = (data.capsules()[c].*end - centre_data.capsules()[c].*end).norm();
-        EXPECT_LE(moved, bound + 1e-12) << "capsule " << model.capsule_name(c);
-        if (bound > 1e-6) tightest = std::max(tightest, moved / bound);
+      const double sweep = ssvplan::capsule_sweep_bound(model, centre_data, c, half);
+      for (double w : {0.0, 0.37, 1.0}) {  // any point of the axis, not only the end points
+        const Eigen::Vector3d at_q = (1 - w) * data.capsules()[c].p0 + w * data.capsules()[c].p1;
+        const Eigen::Vector3d at_centre = (1 - w) * centre_data.capsules()[c].p0 + w * centre_data.capsules()[c].p1;
+        const double moved = (at_q - at_centre).norm();
+        EXPECT_LE(moved, sweep + 1e-12) << "capsule " << model.capsule_name(c) << ", trial " << trial;
+        if (sweep > 1e-6) tightest = std::max(tightest, moved / sweep);
       }
     }
   }
-  EXPECT_GT(tightest, 0.3);
+  EXPECT_GT(tightest, 0.9);  // one joint turning a little: the chord is nearly the arc
+}
+
+// A planar two-link arm folded so that its tip sits near the first axis: the bound is tight for one
+// joint, and with both turning it still covers the corners of the box.
+TEST(Guard, SweepBoundOfTheFoldedArm) {
+  const std::string urdf = R"(<robot name="planar">
+    <link name="base"/><link name="l1"/><link name="l2"/>
+    <joint name="j0" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+      <limit lower="-3" upper="3" velocity="1" effort="1"/></joint>
+    <joint name="j1" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="1 0 0"/>
+      <axis xyz="0 0 1"/><limit lower="-3.1" upper="3.1" velocity="1" effort="1"/></joint>
+  </robot>)";
+  ssvplan::CapsuleSpec tip{"tip", "l2", Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(1, 0, 0), 0.0, true};
+  const RobotModel model = RobotModel::from_urdf_string(urdf, "base", "l2", {tip});
+  RobotData centre_data(model), data(model);
+  JointVector centre(2), half(2), q(2);
+  centre << 0.0, 3.0;
+  ssvplan::forward_kinematics(model, centre_data, centre);
+  const double d0 = centre_data.capsules()[0].p0.norm();  // 2 sin(0.07): the tip is near joint 0's axis
+  EXPECT_NEAR(d0, 2.0 * std::sin(0.5 * (M_PI - 3.0)), 1e-12);
+  half << 0.0, 1e-3;
+  EXPECT_NEAR(ssvplan::capsule_sweep_bound(model, centre_data, 0, half), 1e-3, 1e-15);
+  half << 1e-3, 0.0;
+  EXPECT_NEAR(ssvplan::capsule_sweep_bound(model, centre_data, 0, half), d0 * 1e-3, 1e-15);
+  half << 0.5, 0.1;
+  const double sweep = ssvplan::capsule_sweep_bound(model, centre_data, 0, half);
+  EXPECT_NEAR(sweep, d0 * 0.5 + 0.1, 1e-15);
+  for (double s0 : {-1.0, 1.0})
+    for (double s1 : {-1.0, 1.0}) {
+      q << centre[0] + s0 * half[0], centre[1] + s1 * half[1];
+      ssvplan::forward_kinematics(model, data, q);
+      EXPECT_LE((data.capsules()[0].p0 - centre_data.capsules()[0].p0).norm(), sweep + 1e-12);
+    }
 }
 
 // Random tasks with the bases 900 mm apart, facing each other, starts and goals at least 50 mm apart.

@@ -1,17 +1,18 @@
 // A rigorous bound of how far a robot's capsules can move while its joints stay in a box, so that a whole
 // stretch of motion can be checked with one clearance query (the safety guard of the planner).
 //
-// Moving joint j by dq moves every point of a capsule downstream of it by at most lever(capsule, j) |dq|,
-// where the lever arm bounds the distance of the capsule's points from joint j's axis over every
-// configuration (a sum of link offsets, not a maximum over samples). For any q in the box
-// [centre - half, centre + half], each capsule therefore lies inside its pose at the centre inflated by
-// sum_j lever(capsule, j) half_j: one FK at the centre and one min_clearance over the inflated capsules
-// bound the clearance over the whole box from below. Units: metres, radians.
+// Go from the box centre c to any q in the box one joint at a time, the first joint first. While joint
+// j turns, the joints after it are still at their centre values, and the distance of a point from joint
+// j's axis depends only on those (the joints before j move the axis and the point together): the point
+// runs on a circle of radius d_j(c), the distance at the centre, and travels at most d_j(c) |q_j - c_j|.
+// A prismatic joint moves every point after it by |q_j - c_j|. So every point of a capsule's axis stays
+// within sum_j rho_j half_j of its position at the centre, rho_j = d_j(c) (the larger of the two end
+// points' distances: the distance to a line is convex along the segment) or 1 for a prismatic joint.
+// One FK at the centre and one min_clearance over the capsules inflated by that bound thus bound the
+// clearance over the whole box from below. Units: metres, radians.
 #pragma once
 
 #include <algorithm>
-#include <cmath>
-#include <limits>
 
 #include <Eigen/Core>
 
@@ -20,30 +21,30 @@
 
 namespace ssvplan {
 
-/// Upper bound, valid for every configuration, of the speed of any point of capsule `capsule`'s axis per
-/// unit rate of joint `joint` (m/rad for a revolute joint, 1 for a prismatic one, 0 when the joint does
-/// not carry the capsule). Infinite when a prismatic joint between them has an unbounded range.
-inline double capsule_lever_arm(const RobotModel& model, int capsule, int joint) noexcept {
+/// How far any point of capsule `capsule`'s axis can be from where it is at the configuration r, for
+/// every q with |q_j - r_j| <= half_j (m). `centre` holds forward_kinematics at r, usually the centre of a
+/// joint box (half = its half widths); r may be any point of a box if half holds the distances to the
+/// box's far faces. noexcept, no allocation.
+inline double capsule_sweep_bound(const RobotModel& model, const RobotData& centre, int capsule,
+                                  const JointVector& half) noexcept {
   const KinematicChain& chain = model.chain();
   const int frame = model.capsule_frame(capsule);
-  const int joint_segment = chain.joint_segment(joint);
-  if (frame < 0 || joint_segment > frame) return 0.0;
-  const ChainSegment& moving = chain.segment(joint_segment);
-  if (moving.type == JointType::Prismatic) return 1.0;
-  // Distance from the axis <= distance from its point axis_point, bounded link by link down the chain.
-  const Capsule& local = model.capsule_local(capsule);
-  double reach = moving.axis_point.norm() + std::max(local.p0.norm(), local.p1.norm());
-  for (int i = joint_segment + 1; i <= frame; ++i) {
-    const ChainSegment& s = chain.segment(i);
-    reach += s.origin.translation().norm();
+  const Capsule& c = centre.capsules()[capsule];
+  double bound = 0.0;
+  for (int j = 0; j < model.dof(); ++j) {
+    const int segment = chain.joint_segment(j);
+    if (frame < segment || half[j] == 0.0) continue;  // the joint does not carry the capsule
+    const ChainSegment& s = chain.segment(segment);
+    double rho = 1.0;  // prismatic
     if (s.type == JointType::Revolute) {
-      reach += 2.0 * s.axis_point.norm();  // the translation a - R a of a rotation about a point a
-    } else if (s.type == JointType::Prismatic) {
-      const int q = s.q_index;
-      reach += std::max(std::abs(model.lower()[q]), std::abs(model.upper()[q]));
+      const Eigen::Isometry3d& f = centre.segment_frame(segment);
+      const Eigen::Vector3d axis = f.linear() * s.axis;
+      const Eigen::Vector3d on_axis = f * s.axis_point;
+      rho = std::max(axis.cross(c.p0 - on_axis).norm(), axis.cross(c.p1 - on_axis).norm());
     }
+    bound += rho * half[j];
   }
-  return reach;
+  return bound;
 }
 
 }  // namespace ssvplan
