@@ -6,8 +6,10 @@ source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 cd "$SSVPLAN_SOURCE_ROOT"
 python -m pip install -q --disable-pip-version-check --no-build-isolation .
 ssvplan run scenarios/paper_kr6r700.toml --out out/paper --mode all
+# The paper's literal settings: react at contact, none of our additions.
 ssvplan run scenarios/paper_kr6r700.toml --out out/paper/ssv_literal --mode ssv \
-  --set activation_margin_m=0 --set lookahead_s=0 --set max_via_length_m=inf
+  --set activation_margin_m=0 --set lookahead_s=0 --set max_via_length_m=inf --set deadlock_swap_s=0 \
+  --set slide_length_m=0 --set priority_rule=task_then_goal --set guard=false
 python - <<'PY'
 import json
 from pathlib import Path

@@ -281,6 +281,17 @@ TEST(Guard, InvalidSettingsAreRefused) {
   PlannerSettings evaluations;
   evaluations.guard_max_evaluations = 0;
   EXPECT_THROW(Planner(task_robots(tasks[0]), evaluations), std::invalid_argument);
+  // The paper's d_act = 0 with the guard on: the guard would stop the robots before ssv reacts.
+  PlannerSettings late;
+  late.guard = true;
+  try {
+    Planner planner(task_robots(tasks[0]), late);
+    ADD_FAILURE() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("must be below activation_margin_m"), std::string::npos) << error.what();
+  }
+  late.mode = PlannerMode::None;  // nothing to react there: allowed
+  EXPECT_NO_THROW(Planner(task_robots(tasks[0]), late));
 }
 
 }  // namespace

@@ -24,7 +24,9 @@ def summaries(tmp_path_factory):
     result["_out"] = out
     literal = ssvplan.run_scenario(PAPER, out / "ssv_literal", mode="ssv", figures=False,
                                    overrides={"activation_margin_m": 0.0, "lookahead_s": 0.0,
-                                              "max_via_length_m": float("inf")})
+                                              "max_via_length_m": float("inf"), "deadlock_swap_s": 0.0,
+                                              "slide_length_m": 0.0, "priority_rule": "task_then_goal",
+                                              "guard": False})
     result["ssv_literal"] = literal
     return result
 
@@ -49,7 +51,7 @@ def test_none_collides(summaries):
 
 def test_ssv_avoids_with_a_nearly_unchanged_path_for_a(summaries):
     s = summaries["ssv"]
-    assert not s["collision"] and s["min_clearance_m"] > 0.0
+    assert not s["collision"] and s["min_clearance_m"] >= 0.005 - 1e-9  # the scenario's guard margin
     assert all(s["goal_reached"])
     deviation_a, deviation_b = s["path_deviation_m"]
     assert deviation_a < 0.01 and deviation_b > 5 * deviation_a
