@@ -66,15 +66,20 @@ LAYOUTS: Dict[str, Layout] = {
     "side900": Layout(
         "side900",
         bases=((0.0, 0.0, 90.0), (0.9, 0.0, 90.0)),
-        boxes=(((0.05, 0.25, 0.25), (0.75, 0.6, 0.65)), ((0.15, 0.25, 0.25), (0.85, 0.6, 0.65))),
+        # Goals in the 400 mm between the arms, where both reach. (Goals across the middle from the starts
+        # would make more paths cross, but two arms side by side cannot rest crossed: such goal pairs
+        # collide and are rejected.)
+        boxes=(((0.25, 0.3, 0.25), (0.65, 0.6, 0.65)), ((0.25, 0.3, 0.25), (0.65, 0.6, 0.65))),
         zone=((0.40, -0.2, 0.0), (0.50, 1.0, 1.2)),
         description="two robots side by side facing +y, bases 900 mm apart",
     ),
     "row3": Layout(
         "row3",
         bases=((0.0, 0.0, 90.0), (0.9, 0.0, 90.0), (1.8, 0.0, 90.0)),
-        boxes=(((-0.2, 0.25, 0.25), (0.7, 0.6, 0.65)), ((0.45, 0.25, 0.25), (1.35, 0.6, 0.65)),
-               ((1.1, 0.25, 0.25), (2.0, 0.6, 0.65))),
+        # The outer robots reach across their middle lines towards the middle robot, which works on
+        # either side.
+        boxes=(((0.45, 0.3, 0.25), (0.7, 0.6, 0.65)), ((0.3, 0.3, 0.25), (1.5, 0.6, 0.65)),
+               ((1.1, 0.3, 0.25), (1.35, 0.6, 0.65))),
         zone=((0.40, -0.2, 0.0), (1.40, 1.0, 1.2)),
         description="three robots in a row facing +y, 900 mm apart (one shared zone for zone_blocking)",
     ),
@@ -366,6 +371,25 @@ def summarize_rows(rows: List[Dict[str, Any]], modes: Sequence[str]) -> Dict[str
     return table
 
 
+def paired_makespans(rows: List[Dict[str, Any]], baselines: Sequence[str]) -> Dict[str, Tuple[int, int, float]]:
+    """Per baseline: (conflicting tasks both ssv and it solve, conflicting tasks, median makespan ratio)."""
+    by_task: Dict[int, Dict[str, Dict[str, Any]]] = {}
+    for r in rows:
+        by_task.setdefault(r["task"], {})[r["mode"]] = r
+
+    def solved(r: Optional[Dict[str, Any]]) -> bool:
+        return bool(r) and r["goals_reached"] and not r["collision"] and r["makespan_s"] > 0
+
+    out = {}
+    for mode in baselines:
+        conflicting = [m for m in by_task.values() if "ssv" in m and mode in m and m["ssv"]["conflict"]]
+        ratios = [m["ssv"]["makespan_s"] / m[mode]["makespan_s"] for m in conflicting
+                  if solved(m["ssv"]) and solved(m[mode])]
+        if ratios:
+            out[mode] = (len(ratios), len(conflicting), float(np.median(ratios)))
+    return out
+
+
 def _write_report(table, rows, path: Path, robot: str, layout: Layout, count: int, seed: int, jobs: int,
                   elapsed: float, overrides: Dict[str, Any]) -> None:
     import platform
@@ -394,6 +418,17 @@ def _write_report(table, rows, path: Path, robot: str, layout: Layout, count: in
     lines += ["", "Conflict: the task collides without avoidance (`none`). Success: every goal reached within "
               "the time limit and no capsule overlap. Deadlock: for 2 s no robot that is not at its goal came "
               "closer to it. Makespan ratios over tasks where both the mode and `none` reached the goals.", ""]
+    paired = paired_makespans(rows, [m for m in table if m not in ("ssv", "none")])
+    if "ssv" in table and paired:
+        lines += ["## ssv against each baseline, task by task", "",
+                  "On the conflicting tasks that both ssv and the baseline solve (success), the median of "
+                  "ssv's makespan over the baseline's. A baseline that fails a task (a deadlock, most often "
+                  "a robot resting at its goal inside the zone) leaves it out of this comparison.", "",
+                  "| baseline | conflicting tasks both solve | of conflicting tasks | median ssv / baseline |",
+                  "|---|---|---|---|"]
+        for mode, (count, total, median) in paired.items():
+            lines.append(f"| {mode} | {count} | {total} | {median:.3f} |")
+        lines.append("")
     if "ssv" in table:
         t = table["ssv"]
         zb = table.get("zone_blocking", {}).get("makespan_ratio_median", math.nan)
