@@ -412,7 +412,12 @@ struct Planner::Impl {
         evaluations += used;
         return false;
       }
-      const int mid = n0 + (n1 - n0) / 2;
+      // Split where half of the interval's braking travel is done, not half of its time: braking slows
+      // down, so a time halving leaves 3/4 of the travel in the first half, which then fails again.
+      const double r0 = static_cast<double>(last - n0);
+      const double r1 = static_cast<double>(last - n1);
+      const int mid = std::clamp(static_cast<int>(std::lround(last - std::sqrt(0.5 * (r0 * r0 + r1 * r1)))),
+                                 n0 + 1, n1 - 1);
       stack[top++] = {mid, n1};
       stack[top++] = {n0, mid};  // the earlier half first: a failure is likelier soon
     }

@@ -209,14 +209,14 @@ class PlannerSettings:
         slide_length_m: float = 0.0,
         guard: bool = False,
         guard_margin_m: float = 0.005,
-        guard_max_evaluations: int = 48,
+        guard_max_evaluations: int = 12,
         synchronized: bool = False,
         predict_both_modify: bool = True,
         priority_rule: Literal["task_then_goal", "task_then_blocking", "fixed"] = "task_then_goal",
         fixed_order: Sequence[int] = (),
         zone_min: Optional[ArrayLike] = None,
         zone_max: Optional[ArrayLike] = None,
-        ik_max_iterations: int = 30,
+        ik_max_iterations: int = 12,
     ) -> None: ...
     cycle_time_s: float
     mode: ModeName

@@ -127,13 +127,18 @@ struct PlannerSettings {
   bool guard{false};
   double guard_margin_m{0.005};          ///< clearance the guard keeps (m), >= 0
   /// Interval evaluations per pair check before the check gives up and counts as failed (the robot
-  /// brakes): bounds the guard's cost per cycle.
-  int guard_max_evaluations{48};
+  /// brakes): bounds the guard's cost per cycle (at most three checks per pair and cycle, ~1 us per
+  /// evaluation for two KR6). In the task suite 8, 12 and 16 gave the same success within 0.2 points;
+  /// fewer make the guard brake a little more often.
+  int guard_max_evaluations{12};
   bool synchronized{false};              ///< time-synchronized joints in the filters
   bool predict_both_modify{true};        ///< the paper's check whether the higher robot must modify too
   PriorityRule priority_rule{PriorityRule::TaskThenGoalDistance};
   std::vector<int> fixed_order{};        ///< robot indices, highest priority first (PriorityRule::Fixed)
-  IkOptions ik{IkMode::PositionHoldSeedOrientation, 30, 1e-7, 1e-7, 1e-2, 0.5};
+  /// Via-point IK. A via point lies a few centimetres from the current pose, seeded there: in the task
+  /// suite every such solve that converged took at most 7 iterations (13,929 solves), so 12 bounds the
+  /// cost of the ones that cannot converge (a via point behind a joint limit) without losing any.
+  IkOptions ik{IkMode::PositionHoldSeedOrientation, 12, 1e-7, 1e-7, 1e-2, 0.5};
   ZoneBox zone{};                        ///< the shared zone (ZoneBlocking only)
   int zone_precompute_max_cycles{20000}; ///< bound of the setup simulation that finds zone borders
 };
