@@ -5,11 +5,34 @@
 
 namespace ssvplan::py {
 
+template <class Array>
+std::string shape_string(const Array& array) {
+  std::ostringstream out;
+  out << '(';
+  for (pyb::ssize_t i = 0; i < array.ndim(); ++i) out << (i ? ", " : "") << array.shape(i);
+  if (array.ndim() == 1) out << ',';
+  out << ')';
+  return out.str();
+}
+
 std::string shape_string(const pyb::buffer_info& info) {
   std::ostringstream out;
   out << '(';
   for (std::size_t i = 0; i < info.shape.size(); ++i) out << (i ? ", " : "") << info.shape[i];
   if (info.shape.size() == 1) out << ',';
+  out << ')';
+  return out.str();
+}
+
+std::string expected_string(std::initializer_list<pyb::ssize_t> shape) {
+  std::ostringstream out;
+  out << '(';
+  std::size_t axis = 0;
+  for (pyb::ssize_t extent : shape) {
+    out << (axis++ ? ", " : "");
+    if (extent >= 0) out << extent; else out << 'n';
+  }
+  if (shape.size() == 1) out << ',';
   out << ')';
   return out.str();
 }
@@ -25,24 +48,18 @@ pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast> checked_array(
   } catch (const pyb::cast_error&) {
     throw pyb::value_error(std::string(name) + ": expected an array of numbers");
   }
-  const pyb::buffer_info info = array.request();
-  bool ok = info.shape.size() == shape.size();
-  std::size_t axis = 0;
-  std::ostringstream expected;
-  expected << '(';
+  // Checked without buffer_info or strings: this runs on every call of the hot bindings.
+  bool ok = array.ndim() == static_cast<pyb::ssize_t>(shape.size());
+  pyb::ssize_t axis = 0;
   for (pyb::ssize_t extent : shape) {
-    if (ok && extent >= 0 && info.shape[axis] != extent) ok = false;
-    expected << (axis ? ", " : "");
-    if (extent >= 0) expected << extent; else expected << 'n';
+    if (ok && extent >= 0 && array.shape(axis) != extent) ok = false;
     ++axis;
   }
-  if (shape.size() == 1) expected << ',';
-  expected << ')';
   if (!ok)
-    throw pyb::value_error(std::string(name) + ": expected shape " + expected.str() + ", got " +
-                           shape_string(info));
-  const double* data = static_cast<const double*>(info.ptr);
-  for (pyb::ssize_t i = 0; i < info.size; ++i)
+    throw pyb::value_error(std::string(name) + ": expected shape " + expected_string(shape) + ", got " +
+                           shape_string(array));
+  const double* data = array.data();
+  for (pyb::ssize_t i = 0; i < array.size(); ++i)
     if (!std::isfinite(data[i]))
       throw pyb::value_error(std::string(name) + ": contains NaN or infinite values");
   return array;
