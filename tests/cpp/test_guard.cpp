@@ -245,6 +245,85 @@ TEST(Guard, RobotsSentStraightAtEachOtherKeepTheMargin) {
   EXPECT_GE(finished_guarded, static_cast<int>(tasks.size()) - collide_unguarded);
 }
 
+// Three robots around a circle of 650 mm radius, facing its centre, all sent straight to random goals
+// (mode None): every robot is in two pairs, so braking for one pair must be checked again against the
+// other.
+TEST(Guard, ThreeRobotsKeepTheMarginPairwise) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> offset(-0.9, 0.9);
+  const double nominal_deg[6] = {0, -60, 80, 0, 40, 0};
+  std::vector<RobotModel> models;
+  for (int i = 0; i < 3; ++i) {
+    const double angle = 2.0 * M_PI * i / 3.0;
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.translation() = Eigen::Vector3d(0.65 * std::cos(angle), 0.65 * std::sin(angle), 0.0);
+    pose.linear() = Eigen::AngleAxisd(angle + M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    models.push_back(RobotModel::from_description_file(kRobotFile, pose));
+  }
+  std::vector<RobotData> data;
+  for (const RobotModel& m : models) data.emplace_back(m);
+  const auto random_q = [&](const RobotModel& m) {
+    JointVector q(6);
+    for (int j = 0; j < 6; ++j)
+      q[j] = std::clamp(nominal_deg[j] * M_PI / 180.0 + offset(rng), m.lower()[j], m.upper()[j]);
+    return q;
+  };
+  const auto clearance = [&](int a, int b, const JointVector& qa, const JointVector& qb) {
+    ssvplan::forward_kinematics(models[static_cast<std::size_t>(a)], data[static_cast<std::size_t>(a)], qa);
+    ssvplan::forward_kinematics(models[static_cast<std::size_t>(b)], data[static_cast<std::size_t>(b)], qb);
+    const RobotData& da = data[static_cast<std::size_t>(a)];
+    const RobotData& db = data[static_cast<std::size_t>(b)];
+    ssvplan::ClearanceResult r;
+    ssvplan::min_clearance(da.checked_capsules(), static_cast<std::size_t>(da.checked_capsule_count()),
+                           db.checked_capsules(), static_cast<std::size_t>(db.checked_capsule_count()), r);
+    return r.clearance;
+  };
+  const auto apart = [&](const std::vector<JointVector>& q) {
+    for (int a = 0; a < 3; ++a)
+      for (int b = a + 1; b < 3; ++b)
+        if (clearance(a, b, q[static_cast<std::size_t>(a)], q[static_cast<std::size_t>(b)]) < 0.05) return false;
+    return true;
+  };
+  PlannerSettings settings;
+  settings.mode = PlannerMode::None;
+  settings.guard = true;
+  settings.guard_margin_m = 0.01;
+  int tasks = 0, braked = 0;
+  while (tasks < 25) {
+    std::vector<JointVector> start, goal;
+    for (const RobotModel& m : models) start.push_back(random_q(m));
+    for (const RobotModel& m : models) goal.push_back(random_q(m));
+    if (!apart(start) || !apart(goal)) continue;
+    ++tasks;
+    std::vector<PlannerRobot> robots;
+    for (std::size_t i = 0; i < 3; ++i)
+      robots.push_back(PlannerRobot{"R" + std::to_string(i), models[i], start[i], goal[i],
+                                    JointVector::Constant(6, 3.0), JointVector::Constant(6, 15.0), 0});
+    Planner planner(std::move(robots), settings);
+    std::vector<JointVector> previous = start;
+    bool any_braking = false;
+    for (int k = 0; k < 300; ++k) {
+      ASSERT_NE(planner.step(), PlannerStatus::ErrorInvalidInput);
+      for (int i = 0; i < 3; ++i) any_braking |= planner.diagnostics().robots[static_cast<std::size_t>(i)].braking;
+      for (int s = 1; s <= 4; ++s) {
+        const double w = s / 4.0;
+        std::vector<JointVector> q;
+        for (int i = 0; i < 3; ++i)
+          q.push_back((1 - w) * previous[static_cast<std::size_t>(i)] + w * planner.position(i));
+        for (int a = 0; a < 3; ++a)
+          for (int b = a + 1; b < 3; ++b)
+            EXPECT_GE(clearance(a, b, q[static_cast<std::size_t>(a)], q[static_cast<std::size_t>(b)]),
+                      settings.guard_margin_m - 1e-9)
+                << "task " << tasks << ", cycle " << k << ", pair " << a << b;
+      }
+      for (int i = 0; i < 3; ++i) previous[static_cast<std::size_t>(i)] = planner.position(i);
+    }
+    braked += any_braking;
+  }
+  std::printf("three robots: the guard braked in %d of %d tasks\n", braked, tasks);
+  EXPECT_GE(braked, 5);  // not vacuous: the guard had to act
+}
+
 TEST(Guard, SsvWithTheGuardKeepsTheMarginAndStaysAllocationFree) {
   const std::vector<Task> tasks = sample_tasks(20, 5);
   PlannerSettings settings;
