@@ -9,8 +9,14 @@ A scenario file (see ``scenarios/paper_kr6r700.toml``)::
     mode = "ssv"                # ssv | none | zone_blocking | stop_and_wait
     activation_margin_m = 0.0   # d_act
     via_gain = 1.5              # k
+    lookahead_s = 0.0           # beyond the paper: brake-aware activation
+    max_via_length_m = inf      # cap of l
+    deadlock_swap_s = 0.0       # priority swap after this long without progress
+    slide_length_m = 0.0        # via point also moves this far across tau, towards the goal
+    guard = false               # guaranteed separation: only states every robot can brake from
+    guard_margin_m = 0.005      # clearance the guard keeps (below activation_margin_m)
     synchronized = false
-    priority_rule = "task_then_goal"   # or "fixed" with fixed_order = ["A", "B"]
+    priority_rule = "task_then_goal"   # "task_then_blocking", or "fixed" with fixed_order = ["A", "B"]
     zone_min = [x, y, z]        # shared zone (zone_blocking), metres, world frame
     zone_max = [x, y, z]
     [[robots]]
