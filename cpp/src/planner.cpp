@@ -373,6 +373,7 @@ struct Planner::Impl {
     const auto [a, b] = pairs[pair];
     Robot& ra = robots[static_cast<std::size_t>(a)];
     Robot& rb = robots[static_cast<std::size_t>(b)];
+    if (ra.checked_count == 0 || rb.checked_count == 0) return true;  // nothing of theirs can meet
     const int last = std::max({ra.brake_cycles(), rb.brake_cycles(), 0});
     // First, without FK: the whole motion's box around the current state, whose FK (data) and capsule
     // clearances (pair_clearances) this cycle has already computed. Enough whenever the robots are far
@@ -405,8 +406,10 @@ struct Planner::Impl {
       rb.inflate_box();
       ClearanceResult result;
       if (min_clearance(ra.inflated.data(), static_cast<std::size_t>(ra.checked_count), rb.inflated.data(),
-                        static_cast<std::size_t>(rb.checked_count), result) != Result::Ok)
-        continue;  // nothing checked on one side
+                        static_cast<std::size_t>(rb.checked_count), result) != Result::Ok) {
+        evaluations += used;
+        return false;  // cannot happen for finite states; if it did, braking is the safe answer
+      }
       if (result.clearance >= settings.guard_margin_m) continue;
       if (n1 - n0 <= 1 || top + 2 > stack.size()) {
         evaluations += used;
