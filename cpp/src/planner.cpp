@@ -389,7 +389,8 @@ struct Planner::Impl {
         worst = std::min(worst, matrix[k * rb.checked_count + l] - ra.sweep[static_cast<std::size_t>(k)] -
                                     rb.sweep[static_cast<std::size_t>(l)]);
     if (worst >= settings.guard_margin_m) return true;
-    std::array<std::pair<int, int>, 64> stack{};
+    // Every evaluation pops one interval and pushes at most two: the stack grows by one per evaluation.
+    std::array<std::pair<int, int>, kMaxGuardEvaluations + 1> stack{};
     std::size_t top = 0;
     stack[top++] = {-1, last};
     int used = 0;
@@ -572,8 +573,9 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings) : i
                                 ") must be below activation_margin_m (" + fmt(settings.activation_margin_m) +
                                 "): else the guard stops the robots before mode " + to_string(settings.mode) +
                                 " reacts, and they wait for ever");
-  if (settings.guard_max_evaluations < 1)
-    throw std::invalid_argument("planner: guard_max_evaluations must be >= 1, got " +
+  if (settings.guard_max_evaluations < 1 || settings.guard_max_evaluations > kMaxGuardEvaluations)
+    throw std::invalid_argument("planner: guard_max_evaluations must be in 1.." +
+                                std::to_string(kMaxGuardEvaluations) + ", got " +
                                 std::to_string(settings.guard_max_evaluations));
   if (settings.ik.max_iterations < 1)
     throw std::invalid_argument("planner: ik.max_iterations must be >= 1, got " +
@@ -603,6 +605,12 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings) : i
     check_joint_vector(setup.goal, setup.model, label, "goal");
     const JointVector v_max = limits_or_model(setup.v_max, setup.model.v_max(), setup.model, label, "v_max");
     const JointVector a_max = limits_or_model(setup.a_max, setup.model.a_max(), setup.model, label, "a_max");
+    if (settings.guard)
+      for (int j = 0; j < v_max.size(); ++j)
+        if (v_max[j] / (a_max[j] * settings.cycle_time_s) >= static_cast<double>(kMaxBrakeCycles - 1))
+          throw std::invalid_argument(label + ": braking joint " + std::to_string(j) + " from v_max takes more than " +
+                                      std::to_string(kMaxBrakeCycles - 1) +
+                                      " cycles (v_max / (a_max cycle_time_s)), beyond what the guard can check");
     impl.robots.emplace_back(std::move(setup), v_max, a_max, settings.cycle_time_s, settings.synchronized);
   }
   if (settings.priority_rule == PriorityRule::Fixed)
@@ -618,6 +626,25 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings) : i
     robot.goal_position = robot.scratch.tool_pose().translation();
   }
   if (impl.settings.mode == PlannerMode::ZoneBlocking) impl.precompute_zone_borders();
+  if (impl.settings.guard) {
+    // The guard keeps the margin by induction from the start: robots that start closer could only brake,
+    // that is stay, for ever.
+    for (Impl::Robot& robot : impl.robots) forward_kinematics(robot.model, robot.data, robot.start);
+    for (const auto& [a, b] : impl.pairs) {
+      const RobotData& da = impl.robots[static_cast<std::size_t>(a)].data;
+      const RobotData& db = impl.robots[static_cast<std::size_t>(b)].data;
+      ClearanceResult start;
+      if (min_clearance(da.checked_capsules(), static_cast<std::size_t>(da.checked_capsule_count()),
+                        db.checked_capsules(), static_cast<std::size_t>(db.checked_capsule_count()), start) ==
+              Result::Ok &&
+          !(start.clearance >= impl.settings.guard_margin_m))
+        throw std::invalid_argument(
+            "planner: with the guard, " + robot_label(impl.robots[static_cast<std::size_t>(a)].name, a) + " and " +
+            robot_label(impl.robots[static_cast<std::size_t>(b)].name, b) + " start " + fmt(start.clearance) +
+            " m apart, closer than guard_margin_m (" + fmt(impl.settings.guard_margin_m) +
+            "): the guard could only hold them there");
+    }
+  }
   reset();
 }
 
@@ -760,8 +787,12 @@ PlannerStatus Planner::step() noexcept {
     double* matrix = impl.pair_clearances.data() + p * kMaxCapsules * kMaxCapsules;
     if (min_clearance(da.checked_capsules(), static_cast<std::size_t>(da.checked_capsule_count()),
                       db.checked_capsules(), static_cast<std::size_t>(db.checked_capsule_count()), result,
-                      matrix) != Result::Ok)
-      continue;  // a robot without checked capsules never conflicts
+                      matrix) != Result::Ok) {
+      // A robot without checked capsules never conflicts. Anything else (non-finite capsules) must not
+      // leave the last cycle's clearances for the guard's first check.
+      std::fill(matrix, matrix + kMaxCapsules * kMaxCapsules, -std::numeric_limits<double>::infinity());
+      continue;
+    }
     pd.clearance_m = result.clearance;
     pd.capsule_a = da.checked_capsule_index(result.index_a);
     pd.capsule_b = db.checked_capsule_index(result.index_b);

@@ -1,7 +1,10 @@
-// Counting replacements of the global operator new/delete, for tests that prove "no allocation".
+// Counting replacements of the global operator new/delete, and on glibc of malloc/calloc/realloc, for
+// tests that prove "no allocation". Eigen's aligned allocator calls std::malloc, not operator new, so
+// counting operator new alone would miss a heap Eigen temporary.
 //
 // Include this header in exactly one translation unit per test binary (each tests/cpp/test_*.cpp is its
-// own binary). ssvplan_test::g_allocations counts every operator new call of the process.
+// own binary). ssvplan_test::g_allocations counts every operator new call of the process and, except
+// under AddressSanitizer (which owns malloc), every malloc, calloc and realloc call.
 #pragma once
 
 #include <atomic>
@@ -16,6 +19,10 @@
 namespace ssvplan_test {
 
 inline std::atomic<long> g_allocations{0};
+
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
+#define SSVPLAN_TEST_COUNTS_MALLOC 1
+#endif
 
 inline void* counted(std::size_t size) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
@@ -58,3 +65,23 @@ void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+#ifdef SSVPLAN_TEST_COUNTS_MALLOC
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t count, std::size_t size);
+void* __libc_realloc(void* p, std::size_t size);
+void* malloc(std::size_t size) noexcept {
+  ssvplan_test::g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t count, std::size_t size) noexcept {
+  ssvplan_test::g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_calloc(count, size);
+}
+void* realloc(void* p, std::size_t size) noexcept {
+  ssvplan_test::g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_realloc(p, size);
+}
+}
+#endif

@@ -1,7 +1,9 @@
-// The safety guard: the braking law and its closed form, the swept bound it rests on (checked against
-// brute-force FK), and the guarantee itself: robots sent straight at each other (mode None) never come
-// closer than guard_margin_m at any instant, sampled densely between cycles, while without the guard the
-// same tasks collide.
+// The safety guard: the braking law and its closed form, the sweep bound it rests on (against brute-force
+// FK, also on random chains with prismatic joints, offset axes and base capsules), and the guarantee
+// itself. Robots are sent at each other (mode none, and ssv) in 2- to 4-robot cells and random chains;
+// after every cycle the committed motion is sampled within the cycle (constant acceleration, as the
+// filter's update) and every robot is braked to rest from the committed state, sampled too: neither may
+// come closer than guard_margin_m. Without the guard the same head-on tasks collide.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -41,26 +43,42 @@ Eigen::Isometry3d base(double x, double yaw_deg) {
 TEST(Guard, BrakeClosedFormMatchesTheSteps) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> velocity(-4.0, 4.0), accel(0.5, 30.0), period(0.0005, 0.01);
-  for (int trial = 0; trial < 2000; ++trial) {
-    const double v0 = trial == 0 ? 0.0 : velocity(rng);
+  std::uniform_int_distribution<int> multiple(1, 300);
+  for (int trial = 0; trial < 6000; ++trial) {
     const double a = accel(rng);
     const double T = period(rng);
+    // Every third speed is a whole number of cycles' braking, or one ulp off it: the cycle count of the
+    // steps and of the closed form must still agree.
+    double v0 = trial == 0 ? 0.0 : velocity(rng);
+    if (trial % 3 == 1) v0 = std::copysign(multiple(rng) * a * T, v0);
+    if (trial % 6 == 4) v0 = std::nextafter(v0, trial % 12 == 4 ? 0.0 : 2.0 * v0);
     const int cycles = ssvplan::brake_axis_cycles(v0, T, a);
     double x = 0.3;
     double v = v0;
     for (int n = 1; n <= cycles + 2; ++n) {
       const ssvplan::AxisFilterOutput out = ssvplan::brake_axis_step(x, v, T, a);
-      EXPECT_LE(std::abs(out.acceleration), a * (1.0 + 1e-12));
+      EXPECT_LE(std::abs(out.acceleration), a * (1.0 + 2e-9));
       EXPECT_TRUE(out.velocity == 0.0 || std::signbit(out.velocity) == std::signbit(v0)) << "braking reverses";
       x = out.position;
       v = out.velocity;
-      EXPECT_NEAR(x, ssvplan::brake_axis_position(0.3, v0, T, a, n), 1e-12) << "n = " << n;
+      // The steps accumulate an ulp or so of rounding per cycle; the closed form does not.
+      EXPECT_NEAR(x, ssvplan::brake_axis_position(0.3, v0, T, a, n), 1e-15 * n * std::max(1.0, std::abs(x)) + 1e-13)
+          << "n = " << n;
       EXPECT_EQ(v == 0.0, n >= cycles) << "v0 = " << v0 << ", n = " << n << ", cycles = " << cycles;
     }
     // Continuous braking stops within v^2 / 2a; the discrete law within one more cycle's travel.
     EXPECT_LE(std::abs(x - 0.3), v0 * v0 / (2.0 * a) + std::abs(v0) * T + 1e-12);
   }
 }
+
+#ifdef SSVPLAN_TEST_COUNTS_MALLOC
+TEST(Guard, AllocationCounterSeesMallocToo) {  // the allocation checks below would be blind otherwise
+  const long before = g_allocations.load();
+  void* volatile p = std::malloc(24);
+  std::free(p);
+  EXPECT_EQ(g_allocations.load() - before, 1);
+}
+#endif
 
 TEST(Guard, FilterBrakeStopsAtAMax) {
   ssvplan::DynamicNonlinearFilter filter(JointVector::Constant(3, 3.0), JointVector::Constant(3, 15.0), 0.004);
@@ -187,37 +205,95 @@ std::vector<PlannerRobot> task_robots(const Task& t) {
   return robots;
 }
 
-// Clearance over a run, sampled at 8 points of every cycle (linear in joint space between the commanded
-// states, which the guard's joint boxes contain).
-double densely_sampled_min_clearance(const Task& task, const PlannerSettings& settings, int cycles,
-                                     bool* finished, int* braking_cycles) {
-  Planner planner(task_robots(task), settings);
-  RobotData da(planner.model(0)), db(planner.model(1));
-  JointVector previous[2] = {planner.position(0), planner.position(1)};
-  double best = std::numeric_limits<double>::infinity();
-  *finished = false;
-  *braking_cycles = 0;
+// Robots of one cell and the smallest clearance among them.
+struct World {
+  std::vector<RobotModel> models;
+  std::vector<RobotData> data;
+
+  explicit World(std::vector<RobotModel> m) : models(std::move(m)) {
+    for (const RobotModel& model : models) data.emplace_back(model);
+  }
+
+  double clearance(const std::vector<JointVector>& q) {
+    for (std::size_t i = 0; i < q.size(); ++i) ssvplan::forward_kinematics(models[i], data[i], q[i]);
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t a = 0; a < q.size(); ++a)
+      for (std::size_t b = a + 1; b < q.size(); ++b) {
+        ssvplan::ClearanceResult r;
+        if (ssvplan::min_clearance(data[a].checked_capsules(), static_cast<std::size_t>(data[a].checked_capsule_count()),
+                                   data[b].checked_capsules(), static_cast<std::size_t>(data[b].checked_capsule_count()),
+                                   r) == ssvplan::Result::Ok)
+          best = std::min(best, r.clearance);
+      }
+    return best;
+  }
+};
+
+struct RunStats {
+  double min_committed{std::numeric_limits<double>::infinity()};  ///< over the commanded motion
+  double min_braking{std::numeric_limits<double>::infinity()};    ///< over the braking from it
+  int braked_tasks{0};
+  int finished{0};
+};
+
+// Runs a planner for up to `cycles` cycles. After each cycle: the committed motion sampled 16 times
+// within the cycle (constant acceleration from (q, qd) to the new state); every `brake_every` cycles,
+// all robots braked to rest from the committed state with brake_axis_step, sampled 4 times per cycle.
+void run_and_check(World& world, std::vector<PlannerRobot> robots, const PlannerSettings& settings, int cycles,
+                   int brake_every, RunStats& stats) {
+  Planner planner(std::move(robots), settings);
+  const std::size_t n = static_cast<std::size_t>(planner.robot_count());
+  const double T = settings.cycle_time_s;
+  std::vector<JointVector> q0(n), v0(n), q(n);
+  bool braked = false;
   for (int k = 0; k < cycles; ++k) {
-    const PlannerStatus status = planner.step();
-    EXPECT_NE(status, PlannerStatus::ErrorInvalidInput);
-    *braking_cycles += planner.diagnostics().robots[0].braking || planner.diagnostics().robots[1].braking;
-    for (int s = 1; s <= 8; ++s) {
-      const double w = s / 8.0;
-      ssvplan::forward_kinematics(planner.model(0), da, JointVector((1 - w) * previous[0] + w * planner.position(0)));
-      ssvplan::forward_kinematics(planner.model(1), db, JointVector((1 - w) * previous[1] + w * planner.position(1)));
-      ssvplan::ClearanceResult r;
-      ssvplan::min_clearance(da.checked_capsules(), static_cast<std::size_t>(da.checked_capsule_count()),
-                             db.checked_capsules(), static_cast<std::size_t>(db.checked_capsule_count()), r);
-      best = std::min(best, r.clearance);
+    for (std::size_t i = 0; i < n; ++i) {
+      q0[i] = planner.position(static_cast<int>(i));
+      v0[i] = planner.velocity(static_cast<int>(i));
     }
-    previous[0] = planner.position(0);
-    previous[1] = planner.position(1);
+    const PlannerStatus status = planner.step();
+    ASSERT_NE(status, PlannerStatus::ErrorInvalidInput);
+    for (std::size_t i = 0; i < n; ++i) braked |= planner.diagnostics().robots[i].braking;
+    for (int s = 1; s <= 16; ++s) {
+      const double t = T * s / 16.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const JointVector u = (planner.velocity(static_cast<int>(i)) - v0[i]) / T;
+        q[i] = s == 16 ? planner.position(static_cast<int>(i)) : JointVector(q0[i] + v0[i] * t + 0.5 * t * t * u);
+      }
+      stats.min_committed = std::min(stats.min_committed, world.clearance(q));
+    }
+    if (brake_every > 0 && k % brake_every == 0) {
+      std::vector<JointVector> x(n), v(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        x[i] = planner.position(static_cast<int>(i));
+        v[i] = planner.velocity(static_cast<int>(i));
+      }
+      for (bool rest = false; !rest;) {
+        rest = true;
+        std::vector<JointVector> x1 = x, v1 = v;
+        for (std::size_t i = 0; i < n; ++i)
+          for (int j = 0; j < x[i].size(); ++j) {
+            const ssvplan::AxisFilterOutput o =
+                ssvplan::brake_axis_step(x[i][j], v[i][j], T, planner.a_max(static_cast<int>(i))[j]);
+            x1[i][j] = o.position;
+            v1[i][j] = o.velocity;
+            rest = rest && o.velocity == 0.0;
+          }
+        for (int s = 1; s <= 4; ++s) {
+          const double t = T * s / 4.0;
+          for (std::size_t i = 0; i < n; ++i) q[i] = x[i] + v[i] * t + 0.5 * t * t * ((v1[i] - v[i]) / T);
+          stats.min_braking = std::min(stats.min_braking, world.clearance(q));
+        }
+        x = x1;
+        v = v1;
+      }
+    }
     if (status == PlannerStatus::Finished) {
-      *finished = true;
+      ++stats.finished;
       break;
     }
   }
-  return best;
+  stats.braked_tasks += braked;
 }
 
 TEST(Guard, RobotsSentStraightAtEachOtherKeepTheMargin) {
@@ -227,101 +303,218 @@ TEST(Guard, RobotsSentStraightAtEachOtherKeepTheMargin) {
   PlannerSettings guarded = unguarded;
   guarded.guard = true;
   guarded.guard_margin_m = 0.01;
-  int collide_unguarded = 0, finished_guarded = 0, braked = 0;
-  for (std::size_t i = 0; i < tasks.size(); ++i) {
-    bool finished = false;
-    int braking = 0;
-    collide_unguarded += densely_sampled_min_clearance(tasks[i], unguarded, 400, &finished, &braking) < 0.0;
-    const double guarded_min = densely_sampled_min_clearance(tasks[i], guarded, 400, &finished, &braking);
-    EXPECT_GE(guarded_min, guarded.guard_margin_m - 1e-9) << "task " << i;
-    finished_guarded += finished;
-    braked += braking > 0;
+  int collide_unguarded = 0;
+  RunStats stats;
+  for (const Task& task : tasks) {
+    std::vector<RobotModel> models;
+    for (const PlannerRobot& r : task_robots(task)) models.push_back(r.model);
+    World world(models);
+    RunStats without;
+    run_and_check(world, task_robots(task), unguarded, 400, 0, without);
+    collide_unguarded += without.min_committed < 0.0;
+    run_and_check(world, task_robots(task), guarded, 400, 4, stats);
   }
-  // Not vacuous: without the guard a good share collides, with it most tasks still finish (the others
-  // stop short of each other, which is what None + guard can do).
-  std::printf("collide %d finished %d braked %d of %zu\n", collide_unguarded, finished_guarded, braked, tasks.size());
+  EXPECT_GE(stats.min_committed, guarded.guard_margin_m - 1e-9);
+  EXPECT_GE(stats.min_braking, guarded.guard_margin_m - 1e-9);
+  // Not vacuous: without the guard a good share collides; with it every one of those needed braking,
+  // and the others still finish (None + guard stops short of the rest, which is all it can do).
   EXPECT_GE(collide_unguarded, 10);
-  EXPECT_GE(braked, collide_unguarded);
-  EXPECT_GE(finished_guarded, static_cast<int>(tasks.size()) - collide_unguarded);
+  EXPECT_GE(stats.braked_tasks, collide_unguarded);
+  EXPECT_GE(stats.finished, static_cast<int>(tasks.size()) - collide_unguarded);
 }
 
-// Three robots around a circle of 650 mm radius, facing its centre, all sent straight to random goals
-// (mode None): every robot is in two pairs, so braking for one pair must be checked again against the
-// other.
-TEST(Guard, ThreeRobotsKeepTheMarginPairwise) {
-  std::mt19937 rng(17);
-  std::uniform_real_distribution<double> offset(-0.9, 0.9);
-  const double nominal_deg[6] = {0, -60, 80, 0, 40, 0};
+// n robots around a circle, facing its centre; random joint targets around a forward-reaching pose.
+std::vector<RobotModel> circle_cell(int n, double radius) {
   std::vector<RobotModel> models;
-  for (int i = 0; i < 3; ++i) {
-    const double angle = 2.0 * M_PI * i / 3.0;
+  for (int i = 0; i < n; ++i) {
+    const double angle = 2.0 * M_PI * i / n;
     Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-    pose.translation() = Eigen::Vector3d(0.65 * std::cos(angle), 0.65 * std::sin(angle), 0.0);
+    pose.translation() = Eigen::Vector3d(radius * std::cos(angle), radius * std::sin(angle), 0.0);
     pose.linear() = Eigen::AngleAxisd(angle + M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     models.push_back(RobotModel::from_description_file(kRobotFile, pose));
   }
-  std::vector<RobotData> data;
-  for (const RobotModel& m : models) data.emplace_back(m);
-  const auto random_q = [&](const RobotModel& m) {
-    JointVector q(6);
-    for (int j = 0; j < 6; ++j)
-      q[j] = std::clamp(nominal_deg[j] * M_PI / 180.0 + offset(rng), m.lower()[j], m.upper()[j]);
-    return q;
-  };
-  const auto clearance = [&](int a, int b, const JointVector& qa, const JointVector& qb) {
-    ssvplan::forward_kinematics(models[static_cast<std::size_t>(a)], data[static_cast<std::size_t>(a)], qa);
-    ssvplan::forward_kinematics(models[static_cast<std::size_t>(b)], data[static_cast<std::size_t>(b)], qb);
-    const RobotData& da = data[static_cast<std::size_t>(a)];
-    const RobotData& db = data[static_cast<std::size_t>(b)];
-    ssvplan::ClearanceResult r;
-    ssvplan::min_clearance(da.checked_capsules(), static_cast<std::size_t>(da.checked_capsule_count()),
-                           db.checked_capsules(), static_cast<std::size_t>(db.checked_capsule_count()), r);
-    return r.clearance;
-  };
-  const auto apart = [&](const std::vector<JointVector>& q) {
-    for (int a = 0; a < 3; ++a)
-      for (int b = a + 1; b < 3; ++b)
-        if (clearance(a, b, q[static_cast<std::size_t>(a)], q[static_cast<std::size_t>(b)]) < 0.05) return false;
-    return true;
-  };
-  PlannerSettings settings;
-  settings.mode = PlannerMode::None;
-  settings.guard = true;
-  settings.guard_margin_m = 0.01;
-  int tasks = 0, braked = 0;
-  while (tasks < 25) {
+  return models;
+}
+
+JointVector around_forward(const RobotModel& m, std::mt19937& rng, double spread_rad) {
+  const double nominal_deg[6] = {0, -60, 80, 0, 40, 0};
+  std::uniform_real_distribution<double> offset(-spread_rad, spread_rad);
+  JointVector q(6);
+  for (int j = 0; j < 6; ++j) q[j] = std::clamp(nominal_deg[j] * M_PI / 180.0 + offset(rng), m.lower()[j], m.upper()[j]);
+  return q;
+}
+
+std::vector<PlannerRobot> cell_robots(const std::vector<RobotModel>& models, const std::vector<JointVector>& start,
+                                      const std::vector<JointVector>& goal) {
+  std::vector<PlannerRobot> robots;
+  for (std::size_t i = 0; i < models.size(); ++i)
+    robots.push_back(PlannerRobot{"R" + std::to_string(i), models[i], start[i], goal[i],
+                                  JointVector::Constant(models[i].dof(), 3.0),
+                                  JointVector::Constant(models[i].dof(), 15.0), 0});
+  return robots;
+}
+
+// Three and four robots crowded around a circle (every robot in two or three pairs, so braking for one
+// pair is checked again against the others), mode none and ssv, with the full and a one-evaluation budget.
+TEST(Guard, CrowdedCellsKeepTheMarginPairwise) {
+  std::mt19937 rng(8);
+  RunStats stats;
+  int tasks = 0;
+  for (int tries = 0; tasks < 60 && tries < 100000; ++tries) {
+    const int n = 3 + tries % 2;
+    World world(circle_cell(n, n == 3 ? 0.5 : 0.6));
     std::vector<JointVector> start, goal;
-    for (const RobotModel& m : models) start.push_back(random_q(m));
-    for (const RobotModel& m : models) goal.push_back(random_q(m));
-    if (!apart(start) || !apart(goal)) continue;
+    for (const RobotModel& m : world.models) start.push_back(around_forward(m, rng, 1.4));
+    for (const RobotModel& m : world.models) goal.push_back(around_forward(m, rng, 1.4));
+    if (world.clearance(start) < 0.01 || world.clearance(goal) < 0.01) continue;
+    ++tasks;
+    PlannerSettings settings;
+    settings.mode = tasks % 3 == 0 ? PlannerMode::Ssv : PlannerMode::None;
+    settings.activation_margin_m = 0.05;
+    settings.lookahead_s = 0.2;
+    settings.guard = true;
+    settings.guard_margin_m = 0.002;
+    settings.guard_max_evaluations = tasks % 4 == 0 ? 1 : 12;
+    run_and_check(world, cell_robots(world.models, start, goal), settings, 300, 3, stats);
+  }
+  EXPECT_EQ(tasks, 60);
+  EXPECT_GE(stats.min_committed, 0.002 - 1e-9);
+  EXPECT_GE(stats.min_braking, 0.002 - 1e-9);
+  EXPECT_GE(stats.braked_tasks, 20);  // not vacuous: the guard had to act
+}
+
+// A random serial chain: fixed, revolute (random axis through a random point) and prismatic joints,
+// capsules on random links including the base, and a tool capsule.
+RobotModel random_chain(std::mt19937& rng, const Eigen::Isometry3d& base_pose) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const auto vec = [&](double scale) { return Eigen::Vector3d(scale * u(rng), scale * u(rng), scale * u(rng)); };
+  ssvplan::KinematicChain chain;
+  std::vector<std::string> joints, links;
+  std::vector<double> lo, hi;
+  const int segments = 3 + std::uniform_int_distribution<int>(0, 5)(rng);
+  for (int i = 0; i < segments; ++i) {
+    ssvplan::ChainSegment s;
+    s.origin.translation() = vec(0.4);
+    s.origin.linear() = Eigen::AngleAxisd(3.0 * u(rng), vec(1.0).normalized()).toRotationMatrix();
+    const int type = std::uniform_int_distribution<int>(0, 2)(rng);
+    s.type = type == 0 ? ssvplan::JointType::Fixed
+                       : (type == 1 ? ssvplan::JointType::Revolute : ssvplan::JointType::Prismatic);
+    s.axis = vec(1.0).normalized();
+    s.axis_point = type == 1 ? vec(0.5) : Eigen::Vector3d::Zero();
+    chain.add_segment(s);
+    links.push_back("l" + std::to_string(i));
+    if (type != 0) {
+      joints.push_back("j" + std::to_string(joints.size()));
+      lo.push_back(type == 1 ? -3.0 : -0.5);
+      hi.push_back(type == 1 ? 3.0 : 0.5);
+    }
+  }
+  if (joints.empty()) {  // at least one joint
+    ssvplan::ChainSegment s;
+    s.type = ssvplan::JointType::Revolute;
+    s.axis_point = Eigen::Vector3d(0.3, 0.1, 0.0);
+    chain.add_segment(s);
+    links.push_back("lx");
+    joints.push_back("jx");
+    lo.push_back(-3.0);
+    hi.push_back(3.0);
+  }
+  std::vector<ssvplan::CapsuleSpec> capsules;
+  const int count = 2 + std::uniform_int_distribution<int>(0, 5)(rng);
+  for (int c = 0; c < count; ++c) {
+    const int link = std::uniform_int_distribution<int>(-1, static_cast<int>(links.size()) - 1)(rng);
+    capsules.push_back(ssvplan::CapsuleSpec{"c" + std::to_string(c), link < 0 ? "base" : links[static_cast<std::size_t>(link)],
+                                            vec(0.3), vec(0.3), 0.05, true});
+  }
+  const int dof = static_cast<int>(joints.size());
+  JointVector lower(dof), upper(dof), v_max = JointVector::Constant(dof, 1.0);
+  for (int j = 0; j < dof; ++j) {
+    lower[j] = lo[static_cast<std::size_t>(j)];
+    upper[j] = hi[static_cast<std::size_t>(j)];
+  }
+  RobotModel model("random", chain, "base", links.back(), joints, links, lower, upper, v_max, capsules, base_pose);
+  model.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0.1, 0.2, 0.3), 0.02);
+  return model;
+}
+
+TEST(Guard, SweepBoundCoversRandomChains) {
+  std::mt19937 rng(123);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  double tightest = 0.0;
+  for (int m = 0; m < 200; ++m) {
+    const RobotModel model = random_chain(rng, Eigen::Isometry3d::Identity());
+    RobotData centre_data(model), data(model), reference_data(model);
+    const int n = model.dof();
+    for (int trial = 0; trial < 100; ++trial) {
+      JointVector centre(n), half(n), q(n), reference(n), far(n);
+      for (int j = 0; j < n; ++j) {
+        half[j] = (trial % 2 ? 1.5 : 0.1) * unit(rng);
+        centre[j] = model.lower()[j] + unit(rng) * (model.upper()[j] - model.lower()[j]);
+        const double lo = centre[j] - half[j], hi = centre[j] + half[j];
+        q[j] = trial % 3 == 0 ? (unit(rng) < 0.5 ? lo : hi) : lo + unit(rng) * (hi - lo);
+        reference[j] = lo + unit(rng) * (hi - lo);  // the far-face form, from any point of the box
+        far[j] = std::max(hi - reference[j], reference[j] - lo);
+      }
+      ssvplan::forward_kinematics(model, centre_data, centre);
+      ssvplan::forward_kinematics(model, data, q);
+      ssvplan::forward_kinematics(model, reference_data, reference);
+      for (int c = 0; c < model.capsule_count(); ++c) {
+        const double bound = ssvplan::capsule_sweep_bound(model, centre_data, c, half);
+        const double from_reference = ssvplan::capsule_sweep_bound(model, reference_data, c, far);
+        for (double w : {0.0, 0.5, 0.81, 1.0}) {
+          const auto point = [&](const RobotData& d) {
+            return Eigen::Vector3d((1 - w) * d.capsules()[c].p0 + w * d.capsules()[c].p1);
+          };
+          EXPECT_LE((point(data) - point(centre_data)).norm(), bound + 1e-12) << "chain " << m << ", capsule " << c;
+          EXPECT_LE((point(data) - point(reference_data)).norm(), from_reference + 1e-12)
+              << "chain " << m << ", capsule " << c;
+          if (bound > 1e-9) tightest = std::max(tightest, (point(data) - point(centre_data)).norm() / bound);
+        }
+      }
+    }
+  }
+  EXPECT_GT(tightest, 0.99);
+}
+
+TEST(Guard, RandomChainsKeepTheMargin) {
+  std::mt19937 rng(99);
+  RunStats stats;
+  int tasks = 0;
+  for (int tries = 0; tasks < 40 && tries < 100000; ++tries) {
+    const int n = 2 + (tries % 3 == 0 ? 1 : 0);
+    std::vector<RobotModel> models;
+    for (int i = 0; i < n; ++i) {
+      Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+      pose.translation() = Eigen::Vector3d(0.6 * i, 0.3 * (i % 2), 0.0);
+      models.push_back(random_chain(rng, pose));
+    }
+    World world(models);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::vector<JointVector> start, goal;
+    for (const RobotModel& m : models)
+      for (std::vector<JointVector>* target : {&start, &goal}) {
+        JointVector q(m.dof());
+        for (int j = 0; j < m.dof(); ++j) q[j] = m.lower()[j] + unit(rng) * (m.upper()[j] - m.lower()[j]);
+        target->push_back(q);
+      }
+    if (world.clearance(start) < 0.03 || world.clearance(goal) < 0.03) continue;
     ++tasks;
     std::vector<PlannerRobot> robots;
-    for (std::size_t i = 0; i < 3; ++i)
+    for (std::size_t i = 0; i < models.size(); ++i)
       robots.push_back(PlannerRobot{"R" + std::to_string(i), models[i], start[i], goal[i],
-                                    JointVector::Constant(6, 3.0), JointVector::Constant(6, 15.0), 0});
-    Planner planner(std::move(robots), settings);
-    std::vector<JointVector> previous = start;
-    bool any_braking = false;
-    for (int k = 0; k < 300; ++k) {
-      ASSERT_NE(planner.step(), PlannerStatus::ErrorInvalidInput);
-      for (int i = 0; i < 3; ++i) any_braking |= planner.diagnostics().robots[static_cast<std::size_t>(i)].braking;
-      for (int s = 1; s <= 4; ++s) {
-        const double w = s / 4.0;
-        std::vector<JointVector> q;
-        for (int i = 0; i < 3; ++i)
-          q.push_back((1 - w) * previous[static_cast<std::size_t>(i)] + w * planner.position(i));
-        for (int a = 0; a < 3; ++a)
-          for (int b = a + 1; b < 3; ++b)
-            EXPECT_GE(clearance(a, b, q[static_cast<std::size_t>(a)], q[static_cast<std::size_t>(b)]),
-                      settings.guard_margin_m - 1e-9)
-                << "task " << tasks << ", cycle " << k << ", pair " << a << b;
-      }
-      for (int i = 0; i < 3; ++i) previous[static_cast<std::size_t>(i)] = planner.position(i);
-    }
-    braked += any_braking;
+                                    JointVector::Constant(models[i].dof(), 2.0),
+                                    JointVector::Constant(models[i].dof(), 10.0), 0});
+    PlannerSettings settings;
+    settings.mode = PlannerMode::None;
+    settings.guard = true;
+    settings.guard_margin_m = 0.01;
+    settings.guard_max_evaluations = tasks % 2 ? 12 : 2;
+    run_and_check(world, std::move(robots), settings, 300, 3, stats);
   }
-  std::printf("three robots: the guard braked in %d of %d tasks\n", braked, tasks);
-  EXPECT_GE(braked, 5);  // not vacuous: the guard had to act
+  EXPECT_EQ(tasks, 40);
+  EXPECT_GE(stats.min_committed, 0.01 - 1e-9);
+  EXPECT_GE(stats.min_braking, 0.01 - 1e-9);
+  EXPECT_GE(stats.braked_tasks, 10);
 }
 
 TEST(Guard, SsvWithTheGuardKeepsTheMarginAndStaysAllocationFree) {
@@ -347,7 +540,7 @@ TEST(Guard, SsvWithTheGuardKeepsTheMarginAndStaysAllocationFree) {
       best = std::min(best, planner.diagnostics().min_clearance_m);
       EXPECT_LE(planner.diagnostics().guard_evaluations, 3 * settings.guard_max_evaluations + 8);
     }
-    EXPECT_EQ(g_allocations.load() - before, 0) << "task " << i;
+    EXPECT_EQ(g_allocations.load() - before, 0) << "task " << i;  // operator new and malloc
     EXPECT_GE(best, settings.guard_margin_m - 1e-9) << "task " << i;
   }
 }
@@ -371,6 +564,27 @@ TEST(Guard, InvalidSettingsAreRefused) {
   }
   late.mode = PlannerMode::None;  // nothing to react there: allowed
   EXPECT_NO_THROW(Planner(task_robots(tasks[0]), late));
+  // A start closer than the margin: the guard could only hold the robots there.
+  PlannerSettings wide = late;
+  wide.guard_margin_m = 10.0;
+  try {
+    Planner planner(task_robots(tasks[0]), wide);
+    ADD_FAILURE() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("robot 0 'A' and robot 1 'B' start"), std::string::npos) << error.what();
+  }
+  // More evaluations than the fixed interval stack holds; braking that takes more cycles than it counts.
+  PlannerSettings many = late;
+  many.guard_max_evaluations = ssvplan::kMaxGuardEvaluations + 1;
+  EXPECT_THROW(Planner(task_robots(tasks[0]), many), std::invalid_argument);
+  auto slow_brakes = task_robots(tasks[0]);
+  slow_brakes[1].a_max = JointVector::Constant(6, 1e-6);
+  try {
+    Planner planner(std::move(slow_brakes), late);
+    ADD_FAILURE() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("robot 1 'B': braking joint 0"), std::string::npos) << error.what();
+  }
 }
 
 }  // namespace

@@ -152,15 +152,23 @@ inline AxisFilterOutput nonlinear_filter_axis_step(double position_rad, double v
   return out;
 }
 
+namespace internal {
+/// Relative slack of "more than one cycle of braking left": a speed within rounding of a whole number of
+/// cycles' braking stops in that many cycles, whether it was reached by subtraction or given exactly, so
+/// that the steps and the closed form count the same cycles.
+constexpr double kBrakeSlack = 1e-9;
+}  // namespace internal
+
 /// One cycle of full braking for one joint: decelerate at a_max towards rest; a joint that would come to
-/// rest within the cycle stops exactly at its end (u = -v / T, |u| <= a_max). Position by the trapezoidal
-/// rule, as the filter. Braking from the state after a step continues the same trajectory (it depends on
-/// the state only), which is what makes a checked braking trajectory a guarantee: see brake_axis_position.
+/// rest within the cycle (up to 1e-9 relative slack) stops exactly at its end (u = -v / T, |u| <= a_max
+/// (1 + 1e-9)). Position by the trapezoidal rule, as the filter. Braking from the state after a step
+/// continues the same trajectory (it depends on the state only), which is what makes a checked braking
+/// trajectory a guarantee: see brake_axis_position.
 inline AxisFilterOutput brake_axis_step(double position_rad, double velocity_rad_s, double cycle_time_s,
                                         double a_max_rad_s2) noexcept {
   AxisFilterOutput out;
   const double T = cycle_time_s;
-  const bool full = std::abs(velocity_rad_s) > a_max_rad_s2 * T;
+  const bool full = std::abs(velocity_rad_s) > a_max_rad_s2 * T * (1.0 + internal::kBrakeSlack);
   out.acceleration = full ? -std::copysign(a_max_rad_s2, velocity_rad_s) : -velocity_rad_s / T;
   out.velocity = full ? velocity_rad_s + out.acceleration * T : 0.0;
   out.position = position_rad + 0.5 * T * (velocity_rad_s + out.velocity);
@@ -168,12 +176,17 @@ inline AxisFilterOutput brake_axis_step(double position_rad, double velocity_rad
   return out;
 }
 
-/// Number of brake_axis_step cycles from velocity v to rest (0 at rest), capped at 2^20.
+/// Largest number of braking cycles brake_axis_cycles counts; the planner refuses limits whose braking
+/// from v_max takes longer (v_max / (a_max Ts) above it).
+constexpr int kMaxBrakeCycles = 1 << 20;
+
+/// Number of brake_axis_step cycles from velocity v to rest (0 at rest); saturates at kMaxBrakeCycles.
 inline int brake_axis_cycles(double velocity_rad_s, double cycle_time_s, double a_max_rad_s2) noexcept {
   const double w = std::abs(velocity_rad_s);
   if (w == 0.0) return 0;
-  const double full = std::max(0.0, std::ceil(w / (a_max_rad_s2 * cycle_time_s) - 1.0));
-  return static_cast<int>(std::min(full, double(1 << 20))) + 1;
+  const double full =
+      std::max(0.0, std::ceil(w / (a_max_rad_s2 * cycle_time_s) - 1.0 - internal::kBrakeSlack));
+  return static_cast<int>(std::min(full, double(kMaxBrakeCycles - 1))) + 1;
 }
 
 /// Position after n cycles of brake_axis_step from (x, v), in closed form (n beyond the stop: the rest

@@ -92,6 +92,9 @@ struct PlannerRobot {
   int task_priority{0};      ///< larger = more important task (e.g. 1 while holding a workpiece)
 };
 
+/// Upper bound of PlannerSettings::guard_max_evaluations (the guard's fixed interval stack).
+constexpr int kMaxGuardEvaluations = 64;
+
 struct PlannerSettings {
   double cycle_time_s{0.004};            ///< Ts, the control period
   PlannerMode mode{PlannerMode::Ssv};
@@ -122,12 +125,13 @@ struct PlannerSettings {
   /// the braking: the motion is cut into intervals whose joint boxes are bounded by swept_bound.hpp
   /// (one FK and one inflated clearance query per interval, halved where the bound is too coarse). A pair
   /// that fails brakes its higher-priority robot instead, else its lower one, else both. Braking on from a
-  /// checked state is itself checked, so with ideal tracking and a start that satisfies the margin no two
-  /// robots ever come closer than guard_margin_m. Off = the paper.
+  /// checked state is itself checked, so with ideal tracking no two robots ever come closer than
+  /// guard_margin_m. The constructor refuses starts closer than the margin (the robots could only stay)
+  /// and limits whose braking takes more than kMaxBrakeCycles cycles. Off = the paper.
   bool guard{false};
   double guard_margin_m{0.005};          ///< clearance the guard keeps (m), >= 0
-  /// Interval evaluations per pair check before the check gives up and counts as failed (the robot
-  /// brakes): bounds the guard's cost per cycle (at most three checks per pair and cycle, ~1 us per
+  /// Interval evaluations per pair check (1..kMaxGuardEvaluations) before the check gives up and counts
+  /// as failed (the robot brakes): bounds the guard's cost per cycle (at most three checks per pair and cycle, ~1 us per
   /// evaluation for two KR6). In the task suite 8, 12 and 16 gave the same success within 0.2 points;
   /// fewer make the guard brake a little more often.
   int guard_max_evaluations{12};
@@ -207,7 +211,10 @@ class Planner {
   void reset() noexcept;
   /// Replaces robot i's goal at run time (returns ErrorInvalidInput for a bad index, size, NaN or a
   /// goal outside the joint limits). With PriorityRule::TaskThenGoalBlockingThenGoalDistance this (and
-  /// reset()) re-measures goal blocking: bounded, but a few hundred microseconds, not one cycle's worth.
+  /// reset()) re-measures goal blocking: every robot's move to its goal is simulated, at most
+  /// zone_precompute_max_cycles + 1 cycles each, with one FK and n - 1 clearance queries per cycle. A
+  /// 1 s move at 4 ms is about 0.2 ms for two KR6; the bound (20001 cycles) is tens of milliseconds.
+  /// Not for every cycle.
   PlannerStatus set_goal(int robot, const JointVector& goal) noexcept;
 
   int robot_count() const noexcept;
