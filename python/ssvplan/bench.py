@@ -23,7 +23,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _core
-from .scenario import MODES, pose_matrix, rpy_matrix, tool_down
+from .scenario import MODES, _check_setting_types, pose_matrix, rpy_matrix, tool_down
 
 V_MAX = 3.0  # rad/s, as in the paper scenario
 A_MAX = 15.0  # rad/s^2
@@ -203,6 +203,7 @@ def _settings(mode: str, layout: Layout, overrides: Dict[str, Any]) -> Any:
         if key not in SETTING_KEYS:
             raise ValueError(f"--set: unknown planner setting '{key}' (known: {', '.join(SETTING_KEYS)})")
     values = {**MODE_SETTINGS[mode], **overrides}
+    _check_setting_types(values)
     return _core.PlannerSettings(cycle_time_s=CYCLE_TIME_S, mode=mode, zone_min=layout.zone[0],
                                  zone_max=layout.zone[1], **values)
 

@@ -250,6 +250,8 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
     for key in list(planner_table) + [k for table in by_mode.values() for k in table]:
         if key not in _PLANNER_KEYS:
             raise ScenarioError(f"planner: unknown setting '{key}' (known: {', '.join(sorted(_PLANNER_KEYS))})")
+    for table in [planner_table, *by_mode.values()]:
+        _check_setting_types(table)
     robots_table = _require(data, "robots", "scenario")
     if not isinstance(robots_table, list) or not robots_table:
         raise ScenarioError("robots: expected at least one [[robots]] table")
@@ -304,9 +306,38 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
     )
 
 
+_BOOL_KEYS = {"synchronized", "predict_both_modify", "guard"}
+_INT_KEYS = {"ik_max_iterations", "guard_max_evaluations"}
+_STRING_KEYS = {"mode", "priority_rule"}
+_VECTOR_KEYS = {"zone_min", "zone_max"}
+
+
+def _check_setting_types(values: Dict[str, Any]) -> None:
+    """A planner setting of the wrong type is a ScenarioError naming it, not a TypeError from the binding."""
+    for key, value in values.items():
+        if key in _BOOL_KEYS:
+            ok, expected = isinstance(value, bool), "true or false"
+        elif key in _INT_KEYS:
+            ok, expected = isinstance(value, int) and not isinstance(value, bool), "an integer"
+        elif key in _STRING_KEYS:
+            ok, expected = isinstance(value, str), "a string"
+        elif key in _VECTOR_KEYS:
+            ok = isinstance(value, (list, tuple)) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                          for v in value)
+            expected = "a list of 3 numbers"
+        elif key == "fixed_order":
+            ok, expected = isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value), \
+                "a list of robot names"
+        else:  # every other setting is a number (inf allowed where the planner allows it)
+            ok, expected = isinstance(value, (int, float)) and not isinstance(value, bool), "a number"
+        if not ok:
+            raise ScenarioError(f"planner.{key}: expected {expected}, got {value!r}")
+
+
 def build_planner(scenario: Scenario, mode: Optional[str] = None) -> "_core.Planner":
     """The C++ Planner for the scenario in a mode (default: the scenario's)."""
     values = scenario.settings(mode)
+    _check_setting_types(values)
     names = [r.name for r in scenario.robots]
     fixed = values.get("fixed_order", [])
     try:

@@ -62,4 +62,6 @@ def test_every_layout_samples_tasks(tmp_path):
 def test_cli_rejects_bad_input(tmp_path, capsys):
     assert main(["bench", "tasks", "--count", "0", "--out", str(tmp_path), "--quiet"]) == 2
     assert "count: must be >= 1" in capsys.readouterr().err
+    assert main(["bench", "tasks", "--count", "2", "--out", str(tmp_path), "--quiet", "--set", 'guard="on"']) == 2
+    assert "planner.guard: expected true or false" in capsys.readouterr().err
     assert main(["bench", "tasks", "--count", "2", "--out", str(tmp_path), "--quiet", "--set", "speed=3"]) == 2
