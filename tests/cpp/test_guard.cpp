@@ -166,45 +166,6 @@ struct Task {
   JointVector goal[2];
 };
 
-std::vector<Task> sample_tasks(int count, unsigned seed) {
-  const RobotModel a = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
-  const RobotModel b = RobotModel::from_description_file(kRobotFile, base(0.9, 180.0));
-  RobotData da(a), db(b);
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> offset(-0.9, 0.9);
-  const double nominal_deg[6] = {0, -60, 80, 0, 40, 0};
-  const auto random_q = [&](const RobotModel& m) {
-    JointVector q(6);
-    for (int j = 0; j < 6; ++j)
-      q[j] = std::clamp(nominal_deg[j] * M_PI / 180.0 + offset(rng), m.lower()[j], m.upper()[j]);
-    return q;
-  };
-  const auto clearance = [&](const JointVector& qa, const JointVector& qb) {
-    ssvplan::forward_kinematics(a, da, qa);
-    ssvplan::forward_kinematics(b, db, qb);
-    ssvplan::ClearanceResult r;
-    ssvplan::min_clearance(da.checked_capsules(), static_cast<std::size_t>(da.checked_capsule_count()),
-                           db.checked_capsules(), static_cast<std::size_t>(db.checked_capsule_count()), r);
-    return r.clearance;
-  };
-  std::vector<Task> tasks;
-  while (static_cast<int>(tasks.size()) < count) {
-    Task t{{random_q(a), random_q(b)}, {random_q(a), random_q(b)}};
-    if (clearance(t.start[0], t.start[1]) > 0.05 && clearance(t.goal[0], t.goal[1]) > 0.05) tasks.push_back(t);
-  }
-  return tasks;
-}
-
-std::vector<PlannerRobot> task_robots(const Task& t) {
-  std::vector<PlannerRobot> robots;
-  for (int i = 0; i < 2; ++i) {
-    PlannerRobot r{i == 0 ? "A" : "B", RobotModel::from_description_file(kRobotFile, base(0.9 * i, 180.0 * i)),
-                   t.start[i], t.goal[i], JointVector::Constant(6, 3.0), JointVector::Constant(6, 15.0), 0};
-    robots.push_back(std::move(r));
-  }
-  return robots;
-}
-
 // Robots of one cell and the smallest clearance among them.
 struct World {
   std::vector<RobotModel> models;
@@ -228,6 +189,42 @@ struct World {
     return best;
   }
 };
+
+// Random joint targets around a forward-reaching pose.
+JointVector around_forward(const RobotModel& m, std::mt19937& rng, double spread_rad) {
+  const double nominal_deg[6] = {0, -60, 80, 0, 40, 0};
+  std::uniform_real_distribution<double> offset(-spread_rad, spread_rad);
+  JointVector q(6);
+  for (int j = 0; j < 6; ++j) q[j] = std::clamp(nominal_deg[j] * M_PI / 180.0 + offset(rng), m.lower()[j], m.upper()[j]);
+  return q;
+}
+
+std::vector<Task> sample_tasks(int count, unsigned seed) {
+  World world({RobotModel::from_description_file(kRobotFile, base(0.0, 0.0)),
+               RobotModel::from_description_file(kRobotFile, base(0.9, 180.0))});
+  std::mt19937 rng(seed);
+  std::vector<Task> tasks;
+  while (static_cast<int>(tasks.size()) < count) {
+    const RobotModel& a = world.models[0];
+    const RobotModel& b = world.models[1];
+    Task t{{around_forward(a, rng, 0.9), around_forward(b, rng, 0.9)},
+           {around_forward(a, rng, 0.9), around_forward(b, rng, 0.9)}};
+    if (world.clearance({t.start[0], t.start[1]}) > 0.05 && world.clearance({t.goal[0], t.goal[1]}) > 0.05)
+      tasks.push_back(t);
+  }
+  return tasks;
+}
+
+std::vector<PlannerRobot> task_robots(const Task& t) {
+  std::vector<PlannerRobot> robots;
+  for (int i = 0; i < 2; ++i) {
+    PlannerRobot r{i == 0 ? "A" : "B", RobotModel::from_description_file(kRobotFile, base(0.9 * i, 180.0 * i)),
+                   t.start[i], t.goal[i], JointVector::Constant(6, 3.0), JointVector::Constant(6, 15.0), 0};
+    robots.push_back(std::move(r));
+  }
+  return robots;
+}
+
 
 struct RunStats {
   double min_committed{std::numeric_limits<double>::infinity()};  ///< over the commanded motion
@@ -323,7 +320,7 @@ TEST(Guard, RobotsSentStraightAtEachOtherKeepTheMargin) {
   EXPECT_GE(stats.finished, static_cast<int>(tasks.size()) - collide_unguarded);
 }
 
-// n robots around a circle, facing its centre; random joint targets around a forward-reaching pose.
+// n robots around a circle, facing its centre.
 std::vector<RobotModel> circle_cell(int n, double radius) {
   std::vector<RobotModel> models;
   for (int i = 0; i < n; ++i) {
@@ -336,13 +333,6 @@ std::vector<RobotModel> circle_cell(int n, double radius) {
   return models;
 }
 
-JointVector around_forward(const RobotModel& m, std::mt19937& rng, double spread_rad) {
-  const double nominal_deg[6] = {0, -60, 80, 0, 40, 0};
-  std::uniform_real_distribution<double> offset(-spread_rad, spread_rad);
-  JointVector q(6);
-  for (int j = 0; j < 6; ++j) q[j] = std::clamp(nominal_deg[j] * M_PI / 180.0 + offset(rng), m.lower()[j], m.upper()[j]);
-  return q;
-}
 
 std::vector<PlannerRobot> cell_robots(const std::vector<RobotModel>& models, const std::vector<JointVector>& start,
                                       const std::vector<JointVector>& goal) {
