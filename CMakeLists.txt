@@ -62,6 +62,10 @@ add_library(ssvplan_kinematics
   cpp/src/planner/tracking.cpp
   cpp/src/planner/live.cpp
   cpp/src/planner/cycle.cpp
+  cpp/src/planner/cell_setup.cpp
+  cpp/src/planner/program.cpp
+  cpp/src/planner/interlock.cpp
+  cpp/src/planner/cell_cycle.cpp
   cpp/src/urdf_chain.cpp
 )
 add_library(ssvplan::kinematics ALIAS ssvplan_kinematics)

@@ -1,0 +1,71 @@
+// What the cell's rule files share: Cell::Impl, its per-robot state split by rule, and the rules' entry
+// points. Each rule lives in its own file under cpp/src/planner/:
+//   cell_setup.cpp  construction, validation, the motion checks of every program motion, accessors
+//   program.cpp     the program runner: arrival, dwell, attach/detach, task priority, next target, timing
+//   interlock.cpp   the interference-zone interlock: release, request, grant, start of a motion
+//   cell_cycle.cpp  the cycle that composes them
+// Nothing here allocates after construction; every rule is noexcept.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "ssvplan/cell.hpp"
+
+namespace ssvplan {
+
+struct Cell::Impl {
+  Impl(Planner p, CellSettings s) : planner(std::move(p)), settings(s) {}
+
+  /// The program runner's state of one robot.
+  struct Run {
+    RobotProgram program{};
+    bool has_program{false};
+    CellRobotState state{CellRobotState::NoProgram};
+    int target{0};      // index into program.targets
+    int cycle{0};       // cycles completed
+    bool ready{false};  // at rest, its next motion (to `target`) not yet started
+    double dwell_left_s{0.0};
+    int base_priority{0};
+    bool has_tool{false};  // the construction-time tool capsule
+    Capsule tool{};
+    double waiting_s{0.0};
+    double zone_waiting_s{0.0};
+    std::vector<double> cycle_end_s{};  // reserved at setup: program.cycles entries
+  };
+
+  /// The interlock's state of one robot: zone masks of every motion (computed at setup) and a scratch FK.
+  struct Interlock {
+    std::vector<std::uint32_t> first_mask{};   // motion to target i in the first cycle
+    std::vector<std::uint32_t> steady_mask{};  // ... in later cycles
+    RobotData data;                            // FK of the current command
+    RobotData scratch;                         // the release check's workspace
+    explicit Interlock(const RobotModel& model) : data(model), scratch(model) {}
+  };
+
+  Planner planner;
+  CellSettings settings;
+  std::vector<InterferenceZone> zones{};
+  ZoneTable table{};
+  std::vector<Run> runs{};
+  std::vector<Interlock> interlocks{};
+  std::int64_t cycle{0};
+  CycleInput ideal{};  // step(): no measurements
+  CycleOutput output{};
+
+  // ---- program.cpp
+  /// After the planner's cycle: arrival, dwell, the target's attach/detach/priority, the next target.
+  void advance_program(int robot, double dt) noexcept;
+  /// Starts the motion to the robot's current target (speed override, goal).
+  void start_motion(int robot) noexcept;
+  std::uint32_t motion_mask(int robot) const noexcept;
+
+  // ---- interlock.cpp
+  /// Releases the zones the robot no longer occupies and will not touch on the rest of its motion.
+  void release_zones(int robot) noexcept;
+  /// Requests, grants and starts the next motions of every ready robot.
+  void dispatch() noexcept;
+};
+
+}  // namespace ssvplan

@@ -1,0 +1,212 @@
+// Cell setup: validation of programs and zones (errors name robot, entry and field), the zone masks of
+// every program motion (motion_touches_zone over the whole motion), and the accessors.
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "cell_internal.hpp"
+
+namespace ssvplan {
+
+namespace {
+
+std::string where(const Planner& planner, int robot, int entry) {
+  std::ostringstream out;
+  out << "robot " << robot << " '" << planner.robot_name(robot) << "' program[" << entry << "]";
+  return out.str();
+}
+
+void check_target(const Planner& planner, int robot, int entry, const ProgramTarget& t, RobotData& data,
+                  RobotModel& model) {
+  const std::string at = where(planner, robot, entry);
+  if (t.joints.size() != model.dof())
+    throw std::invalid_argument(at + ".joints: expected " + std::to_string(model.dof()) + " values, got " +
+                                std::to_string(t.joints.size()));
+  if (!t.joints.allFinite()) throw std::invalid_argument(at + ".joints: must be finite");
+  for (int j = 0; j < model.dof(); ++j)
+    if (t.joints[j] < model.lower()[j] || t.joints[j] > model.upper()[j])
+      throw std::invalid_argument(at + ".joints: joint " + std::to_string(j) + " is outside its limits");
+  if (!std::isfinite(t.dwell_s) || t.dwell_s < 0.0) throw std::invalid_argument(at + ".dwell_s: must be >= 0");
+  if (!(t.speed > 0.0 && t.speed <= 1.0)) throw std::invalid_argument(at + ".speed: must be in (0, 1]");
+  if (t.attach && !(t.workpiece.radius > 0.0 && t.workpiece.p0.allFinite() && t.workpiece.p1.allFinite() &&
+                    std::isfinite(t.workpiece.radius)))
+    throw std::invalid_argument(at + ".attach: the workpiece needs finite end points and a radius > 0");
+  if (t.attach && t.detach) throw std::invalid_argument(at + ": attach and detach in one entry");
+  forward_kinematics(model, data, t.joints);
+  for (int o = 0; o < planner.obstacle_count(); ++o)
+    for (int k = 0; k < data.capsule_count(); ++k) {
+      if (model.capsule_frame(k) < 0) continue;  // base capsules rest on their mounting
+      if (capsule_obstacle_clearance(data.capsules()[k], planner.obstacle(o)).clearance < 0.0)
+        throw std::invalid_argument(at + ".joints: capsule '" + model.capsule_name(k) +
+                                    "' is in contact with obstacle '" + planner.obstacle_name(o) + "'");
+    }
+}
+
+/// The tool capsule of the model after entry t of a program (attach/detach).
+void apply_tool(RobotModel& model, const ProgramTarget& t, bool has_tool, const Capsule& tool) {
+  if (t.detach) {
+    if (has_tool)
+      model.try_set_tool_capsule(tool);
+    else
+      model.clear_tool_capsule();
+  }
+  if (t.attach) model.try_set_tool_capsule(t.workpiece);
+}
+
+}  // namespace
+
+Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<InterferenceZone> zones,
+           CellSettings settings)
+    : impl_(std::make_unique<Impl>(std::move(planner), settings)) {
+  Impl& impl = *impl_;
+  Planner& p = impl.planner;
+  const int n = p.robot_count();
+  if (programs.size() > static_cast<std::size_t>(n))
+    throw std::invalid_argument("cell: " + std::to_string(programs.size()) + " programs for " + std::to_string(n) +
+                                " robots");
+  if (zones.size() > static_cast<std::size_t>(kMaxZones))
+    throw std::invalid_argument("cell: at most " + std::to_string(kMaxZones) + " zones, got " +
+                                std::to_string(zones.size()));
+  for (std::size_t z = 0; z < zones.size(); ++z) {
+    const Obstacle& b = zones[z].box;
+    const std::string at = "zone " + std::to_string(z) + " '" + zones[z].name + "'";
+    if (b.type != ObstacleType::Box) throw std::invalid_argument(at + ": must be a box");
+    if (!(b.half_size.minCoeff() > 0.0) || !b.half_size.allFinite() || !b.center.allFinite())
+      throw std::invalid_argument(at + ".size_m: every edge length must be > 0 and finite");
+    if (!is_valid(b)) throw std::invalid_argument(at + ".rpy_deg: the rotation is not orthonormal");
+  }
+  if (!(std::isfinite(settings.zone_margin_m) && settings.zone_margin_m >= 0.0))
+    throw std::invalid_argument("cell: zone_margin_m must be >= 0");
+  if (settings.interlock && (p.settings().mode != PlannerMode::None || p.settings().guard))
+    throw std::invalid_argument(
+        "cell: the interlock needs mode none without guard (avoidance would leave the checked motions)");
+  impl.zones = std::move(zones);
+  impl.table.reset(static_cast<int>(impl.zones.size()));
+  impl.runs.resize(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    Impl::Run& run = impl.runs[static_cast<std::size_t>(i)];
+    const RobotModel& model = p.model(i);
+    run.base_priority = p.task_priority(i);
+    run.has_tool = model.has_tool_capsule();
+    if (run.has_tool) run.tool = model.capsule_local(model.link_capsule_count());
+    if (static_cast<std::size_t>(i) >= programs.size() || programs[static_cast<std::size_t>(i)].targets.empty()) {
+      run.state = CellRobotState::NoProgram;
+      continue;
+    }
+    run.program = std::move(programs[static_cast<std::size_t>(i)]);
+    if (run.program.cycles < 1)
+      throw std::invalid_argument("robot " + std::to_string(i) + " '" + p.robot_name(i) + "' cycles: must be >= 1");
+    RobotModel scratch_model = model;
+    RobotData data(scratch_model);
+    bool has_tool = run.has_tool;
+    Capsule tool = run.tool;
+    for (std::size_t e = 0; e < run.program.targets.size(); ++e) {
+      check_target(p, i, static_cast<int>(e), run.program.targets[e], data, scratch_model);
+      apply_tool(scratch_model, run.program.targets[e], has_tool, tool);
+      data = RobotData(scratch_model);
+    }
+    run.has_program = true;
+    run.ready = true;
+    run.state = CellRobotState::WaitingForZone;
+    run.cycle_end_s.reserve(static_cast<std::size_t>(run.program.cycles));
+  }
+  if (impl.settings.interlock) {
+    MotionCheckOptions options;
+    options.synchronized = p.settings().synchronized;
+    options.max_evaluations = impl.settings.motion_check_max_evaluations;
+    options.margin_m = impl.settings.zone_margin_m;
+    for (int i = 0; i < n; ++i) {
+      impl.interlocks.emplace_back(p.model(i));
+      Impl::Interlock& il = impl.interlocks.back();
+      const Impl::Run& run = impl.runs[static_cast<std::size_t>(i)];
+      if (!run.has_program) continue;
+      const std::size_t m = run.program.targets.size();
+      il.first_mask.assign(m, 0);
+      il.steady_mask.assign(m, 0);
+      // The tool capsule changes along the program: each motion is checked with the capsules it carries.
+      RobotModel model = p.model(i);
+      for (int pass = 0; pass < 2; ++pass) {
+        for (std::size_t e = 0; e < m; ++e) {
+          const JointVector& from = e > 0 ? run.program.targets[e - 1].joints
+                                          : (pass == 0 ? p.position(i) : run.program.targets[m - 1].joints);
+          RobotData data(model);
+          std::uint32_t mask = 0;
+          for (std::size_t z = 0; z < impl.zones.size(); ++z)
+            if (motion_touches_zone(model, data, from, run.program.targets[e].joints, impl.zones[z].box, options)
+                    .touches)
+              mask |= 1u << z;
+          (pass == 0 ? il.first_mask : il.steady_mask)[e] = mask;
+          apply_tool(model, run.program.targets[e], run.has_tool, run.tool);
+        }
+      }
+    }
+  }
+  // A robot that starts inside a zone holds it from the start (two robots starting in one zone: an error).
+  if (impl.settings.interlock) {
+    for (int i = 0; i < n; ++i) {
+      Impl::Interlock& il = impl.interlocks[static_cast<std::size_t>(i)];
+      forward_kinematics(p.model(i), il.data, p.position(i));
+      for (std::size_t z = 0; z < impl.zones.size(); ++z) {
+        if (!robot_in_zone(il.data, impl.zones[z].box, impl.settings.zone_margin_m)) continue;
+        const int other = impl.table.holder(static_cast<int>(z));
+        if (other >= 0)
+          throw std::invalid_argument("robot " + std::to_string(i) + " '" + p.robot_name(i) + "' start: inside zone '" +
+                                      impl.zones[z].name + "' where robot '" + p.robot_name(other) + "' starts too");
+        impl.table.request(i, 1u << z, 0, -1);
+        impl.table.grant();
+      }
+    }
+  }
+  // Every program robot holds where it is until its first motion starts.
+  for (int i = 0; i < n; ++i)
+    if (impl.runs[static_cast<std::size_t>(i)].has_program) p.set_goal(i, p.position(i));
+  impl.dispatch();
+}
+
+Cell::~Cell() = default;
+Cell::Cell(Cell&&) noexcept = default;
+Cell& Cell::operator=(Cell&&) noexcept = default;
+
+Planner& Cell::planner() noexcept { return impl_->planner; }
+const Planner& Cell::planner() const noexcept { return impl_->planner; }
+const CellSettings& Cell::settings() const noexcept { return impl_->settings; }
+int Cell::robot_count() const noexcept { return static_cast<int>(impl_->runs.size()); }
+int Cell::zone_count() const noexcept { return static_cast<int>(impl_->zones.size()); }
+const InterferenceZone& Cell::zone(int zone) const noexcept { return impl_->zones[static_cast<std::size_t>(zone)]; }
+int Cell::zone_holder(int zone) const noexcept { return impl_->table.holder(zone); }
+std::uint32_t Cell::zones_held(int robot) const noexcept { return impl_->table.held(robot); }
+std::uint32_t Cell::motion_zones(int robot, int target, bool first_cycle) const noexcept {
+  const Impl& impl = *impl_;
+  if (robot < 0 || robot >= robot_count() || impl.interlocks.empty()) return 0;
+  const Impl::Interlock& il = impl.interlocks[static_cast<std::size_t>(robot)];
+  if (target < 0 || target >= static_cast<int>(il.first_mask.size())) return 0;
+  return first_cycle ? il.first_mask[static_cast<std::size_t>(target)]
+                     : il.steady_mask[static_cast<std::size_t>(target)];
+}
+bool Cell::has_program(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].has_program; }
+CellRobotState Cell::state(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].state; }
+int Cell::target_index(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].target; }
+int Cell::cycles_completed(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].cycle; }
+bool Cell::program_completed(int robot) const noexcept {
+  return impl_->runs[static_cast<std::size_t>(robot)].state == CellRobotState::Done;
+}
+bool Cell::finished() const noexcept {
+  const Impl& impl = *impl_;
+  for (int i = 0; i < robot_count(); ++i) {
+    const Impl::Run& run = impl.runs[static_cast<std::size_t>(i)];
+    if (run.has_program ? run.state != CellRobotState::Done
+                        : !impl.planner.diagnostics().robots[static_cast<std::size_t>(i)].at_goal)
+      return false;
+  }
+  return true;
+}
+double Cell::zone_waiting_s(int robot) const noexcept {
+  return impl_->runs[static_cast<std::size_t>(robot)].zone_waiting_s;
+}
+double Cell::waiting_s(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].waiting_s; }
+const std::vector<double>& Cell::cycle_end_times_s(int robot) const noexcept {
+  return impl_->runs[static_cast<std::size_t>(robot)].cycle_end_s;
+}
+double Cell::time_s() const noexcept { return impl_->planner.diagnostics().time_s; }
+
+}  // namespace ssvplan

@@ -1,0 +1,51 @@
+// The interference-zone interlock: a robot holds a zone from the grant of a motion that can touch it
+// until none of its capsules is inside it and the rest of its motion cannot touch it; a robot ready for
+// its next motion requests every zone the motion can touch and starts only once all are granted.
+#include "cell_internal.hpp"
+
+namespace ssvplan {
+
+void Cell::Impl::release_zones(int robot) noexcept {
+  if (!settings.interlock) return;
+  const std::uint32_t held = table.held(robot);
+  if (held == 0) return;
+  Interlock& il = interlocks[static_cast<std::size_t>(robot)];
+  const Run& run = runs[static_cast<std::size_t>(robot)];
+  const RobotModel& model = planner.model(robot);
+  const JointVector& q = planner.position(robot);
+  forward_kinematics(model, il.data, q);
+  const bool moving = run.has_program && run.state == CellRobotState::Moving;
+  for (int z = 0; z < table.zone_count(); ++z) {
+    if (!(held >> z & 1u)) continue;
+    const Obstacle& box = zones[static_cast<std::size_t>(z)].box;
+    if (robot_in_zone(il.data, box, settings.zone_margin_m)) continue;
+    if (moving) {
+      // The rest of the motion runs from here to the goal, each joint monotone (on the segment when
+      // synchronized): the same check as at setup, on the remaining part.
+      MotionCheckOptions options;
+      options.synchronized = planner.settings().synchronized;
+      options.max_evaluations = settings.release_check_max_evaluations;
+      options.margin_m = settings.zone_margin_m;
+      if (motion_touches_zone(model, il.scratch, q, planner.goal(robot), box, options).touches) continue;
+    }
+    table.release(robot, z);
+  }
+}
+
+void Cell::Impl::dispatch() noexcept {
+  const int n = static_cast<int>(runs.size());
+  if (!settings.interlock) {
+    for (int i = 0; i < n; ++i)
+      if (runs[static_cast<std::size_t>(i)].ready) start_motion(i);
+    return;
+  }
+  for (int i = 0; i < n; ++i) {
+    const Run& run = runs[static_cast<std::size_t>(i)];
+    if (run.ready && !table.pending(i)) table.request(i, motion_mask(i), planner.task_priority(i), cycle);
+  }
+  const std::uint32_t granted = table.grant();
+  for (int i = 0; i < n; ++i)
+    if (granted >> i & 1u) start_motion(i);
+}
+
+}  // namespace ssvplan

@@ -1,0 +1,309 @@
+// Robot programs and interference zones: the zone table (one holder per zone, grants in request order,
+// atomic grants), the motion check against dense sampling of the simulated motion, the interlock in
+// randomized cells (a robot never has a capsule in a zone it does not hold, checked every cycle), and the
+// program runner (dwell timing, the workpiece raising the task priority, cycles, no allocation).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "ssvplan/cell.hpp"
+#include "ssvplan/interference_zones.hpp"
+#include "ssvplan/planner.hpp"
+
+#include "allocation_counter.hpp"
+
+using ssvplan_test::g_allocations;
+
+namespace {
+
+using ssvplan::Cell;
+using ssvplan::CellRobotState;
+using ssvplan::CellSettings;
+using ssvplan::InterferenceZone;
+using ssvplan::JointVector;
+using ssvplan::Obstacle;
+using ssvplan::Planner;
+using ssvplan::PlannerMode;
+using ssvplan::PlannerRobot;
+using ssvplan::PlannerSettings;
+using ssvplan::ProgramTarget;
+using ssvplan::RobotData;
+using ssvplan::RobotModel;
+using ssvplan::RobotProgram;
+using ssvplan::ZoneTable;
+
+const std::string kRobotFile = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
+
+Eigen::Isometry3d base(double x, double yaw_deg) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(x, 0.0, 0.0);
+  pose.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return pose;
+}
+
+JointVector deg(std::initializer_list<double> values) {
+  JointVector q(static_cast<Eigen::Index>(values.size()));
+  int i = 0;
+  for (double v : values) q[i++] = v * M_PI / 180.0;
+  return q;
+}
+
+// A random joint vector in a sane working range of a KR6 (in front of it, above the floor).
+JointVector random_pose(std::mt19937& rng) {
+  std::uniform_real_distribution<double> a1(-70, 70), a2(-100, -50), a3(70, 120), a4(-40, 40), a5(30, 90), a6(-90, 90);
+  return deg({a1(rng), a2(rng), a3(rng), a4(rng), a5(rng), a6(rng)});
+}
+
+TEST(ZoneTable, GrantsInRequestOrderAndAtomically) {
+  ZoneTable table(3);
+  EXPECT_TRUE(table.request(0, 0b011, 0, 1));
+  EXPECT_EQ(table.grant(), 0b1u);
+  EXPECT_EQ(table.holder(0), 0);
+  EXPECT_EQ(table.holder(1), 0);
+  // Robot 1 wants zone 1 (held), robot 2 (later) wants zones 1 and 2, robot 3 (latest) only zone 2: zone 2
+  // is free but an earlier waiter wants it, so robot 3 must wait too (request order per zone).
+  table.request(1, 0b010, 0, 2);
+  table.request(2, 0b110, 5, 3);
+  table.request(3, 0b100, 9, 4);
+  EXPECT_EQ(table.grant(), 0u);
+  EXPECT_EQ(table.holder(2), -1);  // atomic: robot 2 got nothing while zone 1 is taken
+  table.release(0, 1);
+  EXPECT_EQ(table.grant(), 0b10u);  // robot 1 first: it asked first
+  EXPECT_EQ(table.holder(1), 1);
+  table.release(1, 1);
+  EXPECT_EQ(table.grant(), 0b100u);
+  table.release(2, 1);
+  table.release(2, 2);
+  EXPECT_EQ(table.grant(), 0b1000u);
+  EXPECT_EQ(table.holder(2), 3);
+}
+
+TEST(ZoneTable, TiesOfOneCycleByPriorityThenIndex) {
+  ZoneTable table(1);
+  table.request(0, 1, 0, 7);
+  table.request(2, 1, 1, 7);
+  table.request(1, 1, 1, 7);
+  EXPECT_EQ(table.grant(), 0b10u);  // priority 1, lower index
+  table.release(1, 0);
+  EXPECT_EQ(table.grant(), 0b100u);
+  table.release(2, 0);
+  EXPECT_EQ(table.grant(), 0b1u);
+}
+
+TEST(ZoneTable, RandomizedNeverTwoHoldersAndFifoPerZone) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 200; ++trial) {
+    ZoneTable table(4);
+    std::vector<std::int64_t> asked(8, -1);
+    std::vector<std::uint32_t> mask(8, 0);
+    for (std::int64_t step = 0; step < 60; ++step) {
+      const int robot = static_cast<int>(rng() % 8);
+      if (rng() % 2 && !table.pending(robot) && table.held(robot) == 0) {
+        mask[static_cast<std::size_t>(robot)] = 1u + static_cast<std::uint32_t>(rng() % 15);
+        asked[static_cast<std::size_t>(robot)] = step;
+        table.request(robot, mask[static_cast<std::size_t>(robot)], static_cast<int>(rng() % 3), step);
+      } else {
+        for (int z = 0; z < 4; ++z) table.release(robot, z);
+      }
+      const std::uint32_t granted = table.grant();
+      for (int r = 0; r < 8; ++r) {
+        if (!(granted >> r & 1u)) continue;
+        EXPECT_EQ(table.held(r) & mask[static_cast<std::size_t>(r)], mask[static_cast<std::size_t>(r)]);
+        // No earlier waiter wanted any of the zones just granted.
+        for (int o = 0; o < 8; ++o)
+          if (o != r && table.pending(o) && asked[static_cast<std::size_t>(o)] < asked[static_cast<std::size_t>(r)]) {
+            EXPECT_EQ(mask[static_cast<std::size_t>(o)] & mask[static_cast<std::size_t>(r)], 0u);
+          }
+      }
+      for (int z = 0; z < 4; ++z) {
+        int holders = 0;
+        for (int r = 0; r < 8; ++r) holders += (table.held(r) >> z) & 1u;
+        EXPECT_LE(holders, 1);
+      }
+    }
+  }
+}
+
+// The motion check is sound: a motion it calls clear never brings a capsule into the zone at any cycle of
+// the simulated motion (nor halfway between cycles), with and without time synchronization.
+TEST(MotionCheck, SoundAgainstTheSimulatedMotion) {
+  for (const bool synchronized : {false, true}) {
+    std::mt19937 rng(synchronized ? 5 : 6);
+    RobotModel model = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+    model.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.1), 0.04);
+    RobotData scratch(model), data(model);
+    int clear = 0, touching = 0;
+    for (int trial = 0; trial < 60; ++trial) {
+      const JointVector from = random_pose(rng), to = random_pose(rng);
+      std::uniform_real_distribution<double> u(-0.2, 0.7), h(0.05, 0.3);
+      const Obstacle zone =
+          Obstacle::box(Eigen::Vector3d(u(rng), u(rng) - 0.25, 0.2 + u(rng)), Eigen::Vector3d(h(rng), h(rng), h(rng)));
+      ssvplan::MotionCheckOptions options;
+      options.synchronized = synchronized;
+      const bool touches = ssvplan::motion_touches_zone(model, scratch, from, to, zone, options).touches;
+      PlannerSettings s = PlannerSettings::preset("paper");
+      s.mode = PlannerMode::None;
+      s.synchronized = synchronized;
+      Planner planner(
+          {PlannerRobot{"A", model, from, to, JointVector::Constant(6, 3.0), JointVector::Constant(6, 15.0), 0}}, s);
+      bool inside = false;
+      JointVector previous = from;
+      for (int k = 0; k < 2000 && !inside; ++k) {
+        const ssvplan::PlannerStatus st = planner.step();
+        for (const double f : {0.5, 1.0}) {
+          const JointVector q = previous + f * (planner.position(0) - previous);
+          ssvplan::forward_kinematics(model, data, q);
+          inside |= ssvplan::robot_in_zone(data, zone, 0.0);
+        }
+        previous = planner.position(0);
+        if (st == ssvplan::PlannerStatus::Finished) break;
+      }
+      if (!touches) {
+        EXPECT_FALSE(inside) << "trial " << trial << " synchronized " << synchronized;
+      }
+      (touches ? touching : clear) += 1;
+      touching += inside;
+    }
+    EXPECT_GT(clear, 10);  // both outcomes are exercised
+    EXPECT_GT(touching, 10);
+  }
+}
+
+// Two KR6 facing each other 900 mm apart, one zone between them.
+Planner facing_planner(PlannerMode mode, std::vector<JointVector> start) {
+  RobotModel a = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+  RobotModel b = RobotModel::from_description_file(kRobotFile, base(0.9, 180.0));
+  a.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.08), 0.035);
+  b.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.08), 0.035);
+  PlannerSettings s = PlannerSettings::preset(mode == PlannerMode::Ssv ? "recommended" : "paper");
+  s.mode = mode;
+  const JointVector v = JointVector::Constant(6, 3.0), acc = JointVector::Constant(6, 15.0);
+  return Planner(
+      {PlannerRobot{"A", a, start[0], start[0], v, acc, 0}, PlannerRobot{"B", b, start[1], start[1], v, acc, 0}}, s);
+}
+
+RobotProgram random_program(std::mt19937& rng, int cycles) {
+  RobotProgram p;
+  std::uniform_real_distribution<double> dwell(0.0, 0.2);
+  const int count = 2 + static_cast<int>(rng() % 3);
+  for (int k = 0; k < count; ++k) {
+    ProgramTarget t;
+    t.joints = random_pose(rng);
+    t.dwell_s = dwell(rng);
+    t.speed = 0.5 + 0.5 * static_cast<double>(rng() % 2);
+    p.targets.push_back(t);
+  }
+  p.cycles = cycles;
+  return p;
+}
+
+TEST(Interlock, NoCapsuleInAZoneItDoesNotHold) {
+  std::mt19937 rng(3);
+  int waited = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    std::vector<JointVector> start = {deg({90, -90, 100, 0, 60, 0}), deg({90, -90, 100, 0, 60, 0})};
+    Planner planner = facing_planner(PlannerMode::None, start);
+    const std::vector<InterferenceZone> zones = {
+        {"middle", Obstacle::box(Eigen::Vector3d(0.45, 0.0, 0.5), Eigen::Vector3d(0.3, 1.4, 1.0))}};
+    std::vector<RobotProgram> programs = {random_program(rng, 2), random_program(rng, 2)};
+    for (int i = 0; i < 2; ++i) {  // home last, outside the zone (a robot resting inside keeps its zone)
+      ProgramTarget home;
+      home.joints = start[static_cast<std::size_t>(i)];
+      programs[static_cast<std::size_t>(i)].targets.push_back(home);
+    }
+    Cell cell(std::move(planner), programs, zones, CellSettings{true});
+    std::vector<RobotData> data;
+    for (int i = 0; i < 2; ++i) data.emplace_back(cell.planner().model(i));
+    for (int k = 0; k < 6000 && !cell.finished(); ++k) {
+      cell.step();
+      for (int i = 0; i < 2; ++i) {
+        ssvplan::forward_kinematics(cell.planner().model(i), data[static_cast<std::size_t>(i)],
+                                    cell.planner().position(i));
+        if (ssvplan::robot_in_zone(data[static_cast<std::size_t>(i)], zones[0].box, 0.0)) {
+          ASSERT_EQ(cell.zone_holder(0), i) << "trial " << trial << " cycle " << k;
+        }
+      }
+      waited += cell.state(0) == CellRobotState::WaitingForZone || cell.state(1) == CellRobotState::WaitingForZone;
+    }
+    EXPECT_TRUE(cell.finished()) << "trial " << trial;
+  }
+  EXPECT_GT(waited, 0);  // the interlock was exercised
+}
+
+TEST(Program, DwellAttachPriorityCyclesNoAllocation) {
+  std::vector<JointVector> start = {deg({0, -90, 100, 0, 60, 0}), deg({60, -90, 100, 0, 60, 0})};
+  Planner planner = facing_planner(PlannerMode::Ssv, start);
+  RobotProgram a;
+  ProgramTarget pick;
+  pick.joints = deg({30, -80, 100, 0, 70, 0});
+  pick.dwell_s = 0.4;
+  pick.attach = true;
+  pick.workpiece = ssvplan::Capsule{Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.15), 0.04};
+  ProgramTarget place;
+  place.joints = deg({-30, -80, 100, 0, 70, 0});
+  place.dwell_s = 0.2;
+  place.detach = true;
+  place.speed = 0.5;
+  a.targets = {pick, place};
+  a.cycles = 3;
+  Cell cell(std::move(planner), {a});
+  const double dt = cell.planner().settings().cycle_time_s;
+  double arrived_at = -1.0, left_at = -1.0;
+  bool saw_raised = false;
+  CellRobotState previous = cell.state(0);
+  const long before = g_allocations.load();
+  for (int k = 0; k < 5000 && !cell.finished(); ++k) {
+    cell.step();
+    const CellRobotState now = cell.state(0);
+    if (cell.target_index(0) == 0 && previous == CellRobotState::Moving && now == CellRobotState::Dwelling &&
+        arrived_at < 0)
+      arrived_at = cell.time_s();
+    if (arrived_at >= 0 && left_at < 0 && cell.target_index(0) == 1) left_at = cell.time_s();
+    if (cell.target_index(0) == 1 && cell.state(0) == CellRobotState::Moving) {
+      saw_raised |= cell.planner().task_priority(0) == 1;
+      EXPECT_EQ(cell.planner().model(0).capsule_local(cell.planner().model(0).link_capsule_count()).p1.z(), 0.15);
+    }
+    if (cell.target_index(0) == 0 && cell.cycles_completed(0) > 0 && now == CellRobotState::Moving) {
+      EXPECT_EQ(cell.planner().task_priority(0), 0);  // detached: back to its priority
+    }
+    previous = now;
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_TRUE(cell.program_completed(0));
+  EXPECT_EQ(cell.cycles_completed(0), 3);
+  ASSERT_EQ(cell.cycle_end_times_s(0).size(), 3u);
+  EXPECT_LT(cell.cycle_end_times_s(0)[0], cell.cycle_end_times_s(0)[1]);
+  EXPECT_TRUE(saw_raised);
+  EXPECT_NEAR(left_at - arrived_at, 0.4, 2.5 * dt);
+  EXPECT_EQ(cell.state(1), CellRobotState::NoProgram);
+}
+
+TEST(Program, SetupErrorsNameRobotEntryAndField) {
+  std::vector<JointVector> start = {deg({90, -90, 100, 0, 60, 0}), deg({90, -90, 100, 0, 60, 0})};
+  const auto message = [&](RobotProgram p, std::vector<InterferenceZone> zones = {}) {
+    try {
+      Cell cell(facing_planner(PlannerMode::None, start), {RobotProgram{}, p}, zones);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  ProgramTarget t;
+  t.joints = deg({0, -80, 100, 0, 70, 0});
+  t.dwell_s = -1.0;
+  EXPECT_NE(message(RobotProgram{{t}, 1}).find("robot 1 'B' program[0].dwell_s"), std::string::npos);
+  t.dwell_s = 0.0;
+  t.speed = 1.5;
+  EXPECT_NE(message(RobotProgram{{t, t}, 1}).find("program[0].speed"), std::string::npos);
+  t.speed = 1.0;
+  EXPECT_NE(message(RobotProgram{{t}, 0}).find("cycles"), std::string::npos);
+  EXPECT_NE(
+      message(RobotProgram{{t}, 1}, {{"z", Obstacle::box(Eigen::Vector3d::Zero(), Eigen::Vector3d(0.1, 0.0, 0.1))}})
+          .find("zone 0 'z'.size_m"),
+      std::string::npos);
+}
+
+}  // namespace
