@@ -19,6 +19,7 @@ void bind_geometry(pyb::module_& m);
 void bind_planner(pyb::module_& m);
 void bind_kinematics(pyb::module_& m);
 void bind_filter(pyb::module_& m);
+void bind_cell(pyb::module_& m);
 
 /// The Python RobotModel: owns a C++ RobotModel and the RobotData workspace built from it, so nothing
 /// it hands out can outlive what it refers to (KDL's Python binding segfaults when a chain dies first).

@@ -119,4 +119,5 @@ PYBIND11_MODULE(_core, m) {
   ssvplan::py::bind_kinematics(m);
   ssvplan::py::bind_filter(m);
   ssvplan::py::bind_planner(m);
+  ssvplan::py::bind_cell(m);
 }

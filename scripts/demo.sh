@@ -38,3 +38,22 @@ for name in ["ssv", "none", "zone_blocking", "stop_and_wait"]:
           f"{'yes' if s['obstacle_collision'] else 'no'} | {makespan} |")
 print("\nFigures, logs and replays: out/cell/<mode>/")
 PY
+# Robot programs: two KR6 exchanging parts through a shared fixture, three program cycles, every mode
+# (interference_zones: the vendors' zone interlock), with the Gantt chart of each run.
+ssvplan run scenarios/pick_place_2kr6.toml --out out/pick_place --mode all --no-replay
+python - <<'PY'
+import json
+from pathlib import Path
+
+print("\n| pick-and-place mode | throughput | programs completed | waiting A / B | min robot clearance | "
+      "min obstacle clearance | collision robot / obstacle |")
+print("|---|---|---|---|---|---|---|")
+for name in ["ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones"]:
+    s = json.loads((Path("out/pick_place") / name / "summary.json").read_text())
+    done = sum(bool(c) for c in s["program_completed"])
+    print(f"| {name} | {s['throughput_per_hour']:.0f} cycles/h | {done}/{len(s['program_completed'])} | "
+          f"{' / '.join(f'{w:.2f} s' for w in s['waiting_s'])} | {1000 * s['min_clearance_m']:.1f} mm | "
+          f"{1000 * s['min_obstacle_clearance_m']:.1f} mm | {'yes' if s['collision'] else 'no'} / "
+          f"{'yes' if s['obstacle_collision'] else 'no'} |")
+print("\nFigures (gantt.png among them) and logs: out/pick_place/<mode>/")
+PY

@@ -70,3 +70,8 @@ __all__ = [
     "simulate",
     "tool_down",
 ]
+
+# Robot programs and the interference-zone interlock (a Planner running programs: ssvplan.programs).
+from ._core import Cell, ProgramTarget, RobotProgram, motion_capsule_bounds, motion_touches_zone  # noqa: E402
+
+__all__ += ["Cell", "ProgramTarget", "RobotProgram", "motion_capsule_bounds", "motion_touches_zone"]

@@ -52,9 +52,10 @@ def _overrides(items: Sequence[str]) -> dict:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .scenario import MODES, run_scenario
+    from .programs import cell_modes
+    from .scenario import load_scenario, run_scenario
 
-    modes = list(MODES) if args.mode == "all" else [args.mode] if args.mode else [None]
+    modes = cell_modes(load_scenario(args.scenario)) if args.mode == "all" else [args.mode] if args.mode else [None]
     out = Path(args.out)
     summaries = {}
     for mode in modes:
@@ -71,6 +72,11 @@ def _run(args: argparse.Namespace) -> int:
                 f"({' / '.join(summary['min_clearance_pair'] or ['-'])}), collision {summary['collision']}, "
                 f"{reached}, makespan {makespan} -> {target}"
             )
+            if "throughput_per_hour" in summary:
+                done = sum(bool(c) for c in summary["program_completed"] if c is not None)
+                print(f"{'':>14}  programs completed {done}/{len(summary['program_completed'])}, throughput "
+                      f"{summary['throughput_per_hour']:.0f} cycles/h, waiting "
+                      f"{' / '.join(f'{w:.2f}' for w in summary['waiting_s'])} s")
     if len(modes) > 1:
         (out / "modes.json").write_text(json.dumps(summaries, indent=2) + "\n")
     return 0
@@ -99,6 +105,40 @@ def _bench_tasks(args: argparse.Namespace) -> int:
             print(f"{layout}: {result['tasks']} tasks in {result['elapsed_s']:.1f} s -> {out / 'report.md'}")
             print((out / "report.md").read_text())
     return 0
+
+
+def _bench_cells(args: argparse.Namespace) -> int:
+    from .cells import run_cells
+
+    out = Path(args.out)
+    result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=args.modes.split(","),
+                       progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures)
+    if not args.quiet:
+        print(f"{args.cell}: {result['cells']} cells in {result['elapsed_s']:.1f} s -> {out / 'report.md'}")
+        print(result["report"])
+    return 0
+
+
+def _add_bench_cells(bench_sub: "argparse._SubParsersAction") -> None:
+    from .cells import CELL_KINDS, CELL_MODES
+
+    cells = bench_sub.add_parser(
+        "cells",
+        help="seeded pick-and-place cells, every mode on the same cells: throughput, collisions, waiting",
+        description="Samples COUNT seeded cells of a kind (robots at a shared table with fixtures, a fence and "
+        "the floor, each running a pick-and-place program), runs every mode on each (a process pool) and "
+        "writes cells.csv (one row per cell and mode), report.md, throughput.png, waiting.png and gantt.png "
+        "into --out.",
+    )
+    cells.add_argument("--cell", default="facing2", choices=list(CELL_KINDS), help="cell kind (default facing2)")
+    cells.add_argument("--count", type=int, default=20, help="number of cells (default 20)")
+    cells.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    cells.add_argument("--out", required=True, help="output directory")
+    cells.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    cells.add_argument("--modes", default=",".join(CELL_MODES), help="comma-separated modes (default: all)")
+    cells.add_argument("--no-figures", action="store_true", help="skip the figures")
+    cells.add_argument("--quiet", action="store_true", help="no progress bar and no report on stdout")
+    cells.set_defaults(func=_bench_cells)
 
 
 def _bench_peers(args: argparse.Namespace) -> int:
@@ -206,8 +246,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", required=True, help="output directory (created if missing)")
     run.add_argument(
         "--mode",
-        choices=["ssv", "none", "zone_blocking", "stop_and_wait", "all"],
-        help="planner mode (default: the scenario's); 'all' runs every mode into OUT/<mode>/",
+        choices=["ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones", "all"],
+        help="planner mode (default: the scenario's); 'all' runs every mode into OUT/<mode>/ "
+        "(interference_zones, the vendors' zone interlock, when the scenario has [[zones]])",
     )
     run.add_argument(
         "--set",
@@ -268,6 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="override a planner setting of every mode, e.g. --set lookahead_s=0")
     tasks.add_argument("--quiet", action="store_true", help="no progress bar and no report on stdout")
     tasks.set_defaults(func=_bench_tasks)
+    _add_bench_cells(bench_sub)
     peers = bench_sub.add_parser(
         "peers",
         help="our distance, filter and FK side by side with coal, Ruckig and pinocchio (pip install .[bench])",

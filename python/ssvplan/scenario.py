@@ -39,6 +39,9 @@ A scenario file (see ``scenarios/paper_kr6r700.toml``)::
     tool_capsule = { p0_m = [0, 0, 0], p1_m = [0, 0, 0.1], radius_m = 0.04 }   # tool frame
     start = { joints_deg = [...] }   # or { joints_rad = [...] } or a pose:
     goal = { position_m = [x, y, z], tool = "down", yaw_deg = 0, seed_deg = [...] }
+    cycles = 3                       # instead of a goal, a program (see ssvplan.programs):
+    [[robots.program]]               # targets in order, each with dwell_s, attach/detach, task_priority, speed
+    [[zones]]                        # interference zones of mode interference_zones (see ssvplan.programs)
 
 Simulation assumes ideal tracking (measured = commanded); the controller's cycle with measured states
 is Planner.step(measured=...).
@@ -70,9 +73,11 @@ _OBSTACLE_KEYS = {
 }
 
 
-_SCENARIO_KEYS = ("name", "description", "cycle_time_s", "duration_s", "planner", "obstacles", "robots")
+_SCENARIO_KEYS = ("name", "description", "cycle_time_s", "duration_s", "planner", "obstacles", "robots", "zones")
 _ROBOT_KEYS = ("name", "model", "base_position_m", "base_rpy_deg", "v_max_rad_s", "a_max_rad_s2", "task_priority",
-               "tool_capsule", "start", "goal")
+               "tool_capsule", "start", "goal", "cycles", "program")
+# Programs and interference zones (ssvplan.programs): the interlock is one more mode, on top of none.
+INTERFERENCE_ZONES = "interference_zones"
 _TARGET_KEYS = ("joints_deg", "joints_rad", "position_m", "tool", "yaw_deg", "seed_deg")
 
 
@@ -89,6 +94,9 @@ class RobotSpec:
     v_max: np.ndarray
     a_max: np.ndarray
     task_priority: int = 0
+    program: Optional[List[Dict[str, Any]]] = None  # ssvplan.programs.parse_program entries; None: the goal
+    cycles: int = 1
+    program_fields: List[str] = field(default_factory=list)  # per entry: the target's key, for error messages
 
 
 @dataclass
@@ -103,6 +111,8 @@ class Scenario:
     planner_by_mode: Dict[str, Dict[str, Any]] = field(default_factory=dict)
     obstacles: List[Any] = field(default_factory=list)          # ssvplan.Obstacle
     obstacle_tables: List[Dict[str, Any]] = field(default_factory=list)  # as read, for the logs
+    zones: List[Any] = field(default_factory=list)  # ssvplan.Obstacle boxes: [[zones]]
+    zone_tables: List[Dict[str, Any]] = field(default_factory=list)
 
     def with_overrides(self, overrides: Dict[str, Any]) -> "Scenario":
         """A copy whose planner settings are `overrides` on top, for every mode."""
@@ -118,6 +128,11 @@ class Scenario:
         """Planner settings for a mode: the [planner] table with [planner.<mode>] on top."""
         values = dict(self.planner)
         mode = mode or values.get("mode", "ssv")
+        if mode == INTERFERENCE_ZONES:  # the vendors' interlock: no avoidance (none) and no guard
+            values.update(self.planner_by_mode.get("none", {}))
+            values.update(self.planner_by_mode.get(mode, {}))
+            values.update(mode="none", guard=False)
+            return values
         if mode not in MODES:
             raise ScenarioError(f"mode: expected one of {', '.join(MODES)}, got '{mode}'")
         values.update(self.planner_by_mode.get(mode, {}))
@@ -287,7 +302,7 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
         raise ScenarioError(f"description: expected a string, got {description!r}")
     planner_table = dict(_table(data.get("planner", {}), "planner"))
     by_mode = {}
-    for mode in MODES:
+    for mode in (*MODES, INTERFERENCE_ZONES):
         if isinstance(planner_table.get(mode), dict):
             by_mode[mode] = planner_table.pop(mode)
     for where, table in [("planner", planner_table), *((f"planner.{m}", t) for m, t in by_mode.items())]:
@@ -336,12 +351,25 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
             raise ScenarioError(f"{where}.a_max_rad_s2: required (the URDF has no acceleration limits)")
         seed = np.zeros(n)
         start = _joint_target(_require(table, "start", where), model, f"{where}.start", seed)
-        goal = _joint_target(_require(table, "goal", where), model, f"{where}.goal", start)
+        from .programs import parse_program
+
+        program, cycles = parse_program(table, model, where, start, obstacles)
+        if program is None:
+            goal = _joint_target(_require(table, "goal", where), model, f"{where}.goal", start)
+        else:
+            if "goal" in table:
+                raise ScenarioError(f"{where}.goal: a robot with a program has no goal")
+            goal = start
         priority = _integer(table.get("task_priority", 0), f"{where}.task_priority")
-        robots.append(RobotSpec(robot_name, model, start, goal, v_max, a_max, priority))
+        fields = [next((k for k in ("joints_deg", "joints_rad", "position_m") if k in e), "joints")
+                  for e in table.get("program", [])] if program is not None else []
+        robots.append(RobotSpec(robot_name, model, start, goal, v_max, a_max, priority, program, cycles, fields))
     names = [r.name for r in robots]
     if len(set(names)) != len(names):
         raise ScenarioError(f"robots: names must be unique, got {names}")
+    from .programs import parse_zones
+
+    zones, zone_tables = parse_zones(data.get("zones", []))
     return Scenario(
         name=name,
         path=path,
@@ -353,6 +381,8 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
         planner_by_mode=by_mode,
         obstacles=obstacles,
         obstacle_tables=obstacle_tables,
+        zones=zones,
+        zone_tables=zone_tables,
     )
 
 
@@ -488,12 +518,17 @@ class Run:
     snapshots: Dict[int, List[tuple]]  # cycle index -> per robot (segments, radii)
     v_max: np.ndarray                  # (R, n)
     a_max: np.ndarray
+    cell: Optional[Dict[str, Any]] = None  # programs and zones: ssvplan.programs.cell_result and the cell log
 
 
 def simulate(scenario: Scenario, mode: Optional[str] = None, progress: Optional[Callable[[float], None]] = None,
              snapshot_count: int = 6) -> Run:
     """Runs the planner until every robot rests at its goal or duration_s is over (the loop runs in C++,
-    in chunks so that progress can be shown)."""
+    in chunks so that progress can be shown). Scenarios with programs or zones run on a Cell."""
+    from .programs import is_cell, simulate_cell
+
+    if is_cell(scenario) or mode == INTERFERENCE_ZONES:
+        return simulate_cell(scenario, mode, progress, snapshot_count)
     planner = build_planner(scenario, mode)
     values = scenario.settings(mode)
     R = planner.robot_count
@@ -603,12 +638,12 @@ def summarize(run: Run, reference: Optional[Run] = None) -> Dict[str, Any]:
     best_pair, best_value = None, math.inf
     for p, matrix in enumerate(run.pair_clearance):
         k = matrix[min_index]
-        if k.size and k.min() < best_value:
-            x, y = np.unravel_index(np.argmin(k), k.shape)
+        if k.size and np.nanmin(k) < best_value:  # nan: a cell's empty tool slot
+            x, y = np.unravel_index(np.nanargmin(k), k.shape)
             names_a, names_b = run.pair_capsules[p]
             best_pair = [f"{run.scenario.robots[_pair_robots(R)[p][0]].name}.{names_a[x]}",
                          f"{run.scenario.robots[_pair_robots(R)[p][1]].name}.{names_b[y]}"]
-            best_value = float(k.min())
+            best_value = float(np.nanmin(k))
     vel_ratio = float(np.max(np.abs(run.qd) / run.v_max[:, None, :]))
     acc_ratio = float(np.max(np.abs(run.qdd) / run.a_max[:, None, :]))
     deviation = [0.0] * R
@@ -622,7 +657,7 @@ def summarize(run: Run, reference: Optional[Run] = None) -> Dict[str, Any]:
         capsule, obstacle = (int(v) for v in run.obstacle_pair[i, k])
         robot = run.scenario.robots[int(i)]
         obstacle_pair = [f"{robot.name}.{robot.model.capsule_names[capsule]}", run.scenario.obstacles[obstacle].name]
-    return {
+    summary = {
         "scenario": run.scenario.name,
         "mode": run.mode,
         "min_clearance_m": float(np.nanmin(run.min_clearance)),
@@ -649,6 +684,11 @@ def summarize(run: Run, reference: Optional[Run] = None) -> Dict[str, Any]:
         "robots": [r.name for r in run.scenario.robots],
         "events": len(run.events),
     }
+    if run.cell is not None:
+        from .programs import cell_summary
+
+        summary.update(cell_summary(run))
+    return summary
 
 
 def _pair_robots(R: int) -> List[tuple]:
@@ -684,6 +724,10 @@ def write_log(run: Run, path: Path) -> None:
         arrays[key + "_capsules_b"] = np.array(nb)
     arrays["title"] = np.array(f"{run.scenario.name} ({run.mode})")
     arrays.update(capsule_log(run))
+    if run.cell is not None:
+        from .programs import cell_arrays
+
+        arrays.update(cell_arrays(run))
     np.savez_compressed(path, **arrays)
 
 
@@ -738,6 +782,10 @@ def run_scenario(path: "str | Path", out: "str | Path", mode: Optional[str] = No
         plots.distance(run, out / "distance.png")
         plots.profiles(run, out / "profiles.png")
         plots.snapshots(run, out / "snapshots.png")
+        if run.cell is not None:
+            from .cell_plots import gantt
+
+            gantt(run, out / "gantt.png")
     if replay is not False:
         from .replay import replay_available, write_replay_from_npz
 

@@ -1,0 +1,417 @@
+// Bindings of the cell controller: robot programs (ProgramTarget, RobotProgram), the interference-zone
+// interlock and its motion checks, and Cell (a Planner running programs), with a C++ run loop that logs
+// what the scenario runner and the Gantt chart need.
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bindings.hpp"
+#include "ssvplan/cell.hpp"
+#include "ssvplan/interference_zones.hpp"
+
+namespace ssvplan::py {
+
+namespace {
+
+constexpr const char* kPlannerObject = "_planner_object";
+
+void check_robot_index(const Cell& cell, int robot) {
+  if (robot < 0 || robot >= cell.robot_count())
+    throw pyb::index_error("robot: expected 0.." + std::to_string(cell.robot_count() - 1) + ", got " +
+                           std::to_string(robot));
+}
+
+std::vector<int> zone_list(std::uint32_t mask) {
+  std::vector<int> out;
+  for (int z = 0; z < kMaxZones; ++z)
+    if (mask >> z & 1u) out.push_back(z);
+  return out;
+}
+
+/// The Planner's per-cycle diagnostics cache (bound in planner.cpp) is stale after a cell cycle.
+void drop_planner_cache(const pyb::object& self) {
+  pyb::dict attributes = self.attr("__dict__");
+  if (!attributes.contains(kPlannerObject)) return;
+  pyb::object planner = attributes[kPlannerObject];
+  pyb::dict planner_attributes = planner.attr("__dict__");
+  if (planner_attributes.contains("_diagnostics_cache")) pyb::delattr(planner, "_diagnostics_cache");
+}
+
+const Obstacle& zone_box(const pyb::handle& zone) {
+  const NamedObstacle& z = zone.cast<const NamedObstacle&>();
+  if (z.shape.type != ObstacleType::Box) throw pyb::value_error("zone: expected an Obstacle.box");
+  return z.shape;
+}
+
+}  // namespace
+
+void bind_cell(pyb::module_& m) {
+  pyb::class_<ProgramTarget>(m, "ProgramTarget", "One entry of a robot program.")
+      .def(pyb::init([](const pyb::handle& joints, double dwell_s, const pyb::handle& attach, bool detach,
+                        const pyb::handle& task_priority, double speed) {
+             ProgramTarget t;
+             const auto array = checked_array(joints, "joints", {-1});
+             t.joints = JointVector(array.shape(0));
+             if (array.shape(0) > kMaxDof) throw pyb::value_error("joints: too many values");
+             for (pyb::ssize_t j = 0; j < array.shape(0); ++j) t.joints[j] = array.data()[j];
+             if (!(std::isfinite(dwell_s) && dwell_s >= 0.0)) throw pyb::value_error("dwell_s: must be >= 0");
+             if (!(speed > 0.0 && speed <= 1.0)) throw pyb::value_error("speed: must be in (0, 1]");
+             t.dwell_s = dwell_s;
+             t.speed = speed;
+             t.detach = detach;
+             if (!attach.is_none()) {
+               const auto parts = attach.cast<pyb::tuple>();
+               if (parts.size() != 3) throw pyb::value_error("attach: expected (p0, p1, radius)");
+               const double radius = parts[2].cast<double>();
+               if (!(std::isfinite(radius) && radius > 0.0)) throw pyb::value_error("attach: radius must be > 0");
+               t.attach = true;
+               t.workpiece =
+                   Capsule{checked_vector3(parts[0], "attach p0"), checked_vector3(parts[1], "attach p1"), radius};
+             }
+             if (t.attach && t.detach) throw pyb::value_error("attach and detach: give one of them");
+             if (!task_priority.is_none()) {
+               t.has_task_priority = true;
+               t.task_priority = task_priority.cast<int>();
+             }
+             return t;
+           }),
+           pyb::arg("joints"), pyb::kw_only(), pyb::arg("dwell_s") = 0.0, pyb::arg("attach") = pyb::none(),
+           pyb::arg("detach") = false, pyb::arg("task_priority") = pyb::none(), pyb::arg("speed") = 1.0,
+           "joints (rad); dwell_s at the target; attach = (p0, p1, radius): a workpiece capsule in the tool frame "
+           "picked after the dwell (raises the task priority by 1 unless task_priority is given); detach: place it; "
+           "speed (0, 1]: speed override of the motion to this target.")
+      .def_property_readonly("joints", [](const ProgramTarget& t) { return Eigen::VectorXd(t.joints); })
+      .def_readonly("dwell_s", &ProgramTarget::dwell_s)
+      .def_readonly("attach", &ProgramTarget::attach)
+      .def_readonly("detach", &ProgramTarget::detach)
+      .def_readonly("speed", &ProgramTarget::speed)
+      .def_property_readonly("task_priority", [](const ProgramTarget& t) -> pyb::object {
+        if (t.has_task_priority) return pyb::object(pyb::int_(t.task_priority));
+        return pyb::object(pyb::none());
+      });
+
+  pyb::class_<RobotProgram>(m, "RobotProgram", "A robot's program: targets run in order, `cycles` times.")
+      .def(pyb::init([](std::vector<ProgramTarget> targets, int cycles) {
+             if (cycles < 1) throw pyb::value_error("cycles: must be >= 1");
+             return RobotProgram{std::move(targets), cycles};
+           }),
+           pyb::arg("targets") = std::vector<ProgramTarget>{}, pyb::arg("cycles") = 1)
+      .def_readonly("targets", &RobotProgram::targets)
+      .def_readonly("cycles", &RobotProgram::cycles);
+
+  m.def(
+      "motion_touches_zone",
+      [](const PyRobot& robot, const pyb::handle& q_from, const pyb::handle& q_to, const pyb::handle& zone,
+         bool synchronized, double margin_m, int max_evaluations) {
+        const int n = robot.model.dof();
+        const JointVector a = joint_vector_from(q_from, "q_from", n);
+        const JointVector b = joint_vector_from(q_to, "q_to", n);
+        const Obstacle& box = zone_box(zone);
+        RobotData data(robot.model);
+        MotionCheckOptions options;
+        options.synchronized = synchronized;
+        options.margin_m = margin_m;
+        options.max_evaluations = max_evaluations;
+        return motion_touches_zone(robot.model, data, a, b, box, options).touches;
+      },
+      pyb::arg("model"), pyb::arg("q_from"), pyb::arg("q_to"), pyb::arg("zone"), pyb::kw_only(),
+      pyb::arg("synchronized") = false, pyb::arg("margin_m") = 0.0, pyb::arg("max_evaluations") = 48,
+      "Whether a rest-to-rest motion q_from -> q_to (straight in joint space) can bring a capsule of the robot "
+      "within margin_m of the zone (an Obstacle.box), proven over the whole motion; True when not proven.");
+  m.def(
+      "motion_capsule_bounds",
+      [](const PyRobot& robot, const pyb::handle& q_from, const pyb::handle& q_to, bool synchronized, int pieces) {
+        const int n = robot.model.dof();
+        const JointVector a = joint_vector_from(q_from, "q_from", n);
+        const JointVector b = joint_vector_from(q_to, "q_to", n);
+        if (pieces < 1) throw pyb::value_error("pieces: must be >= 1");
+        RobotData data(robot.model);
+        Eigen::Matrix<double, 3, kMaxCapsules> lower, upper;
+        motion_capsule_bounds(robot.model, data, a, b, synchronized, pieces, 1e-6, lower, upper);
+        const int c = robot.model.capsule_count();
+        Eigen::MatrixXd lo = lower.leftCols(c).transpose(), hi = upper.leftCols(c).transpose();
+        return pyb::make_tuple(lo, hi);
+      },
+      pyb::arg("model"), pyb::arg("q_from"), pyb::arg("q_to"), pyb::kw_only(), pyb::arg("synchronized") = false,
+      pyb::arg("pieces") = 8,
+      "World axis-aligned bounds (lower, upper), each (capsules, 3), of every capsule over a rest-to-rest motion "
+      "q_from -> q_to (radius included): from `pieces` sub-segments when synchronized, else the whole joint box.");
+
+  pyb::class_<Cell>(m, "Cell", "A Planner whose robots run programs, with an optional interference-zone interlock.",
+                    pyb::dynamic_attr())
+      .def(pyb::init([](const std::vector<PlannerRobot>& robots, const PlannerSettings& settings,
+                        const std::vector<NamedObstacle>& obstacles, std::vector<RobotProgram> programs,
+                        const std::vector<NamedObstacle>& zones, bool interlock, double zone_margin_m) {
+             std::vector<InterferenceZone> z;
+             for (const NamedObstacle& o : zones) z.push_back(InterferenceZone{o.name, o.shape});
+             CellSettings s;
+             s.interlock = interlock;
+             s.zone_margin_m = zone_margin_m;
+             try {
+               return std::make_unique<Cell>(Planner(robots, settings, obstacles), std::move(programs), std::move(z),
+                                             s);
+             } catch (const std::invalid_argument& error) {
+               throw pyb::value_error(error.what());
+             }
+           }),
+           pyb::arg("robots"), pyb::arg("settings") = PlannerSettings{},
+           pyb::arg("obstacles") = std::vector<NamedObstacle>{}, pyb::kw_only(),
+           pyb::arg("programs") = std::vector<RobotProgram>{}, pyb::arg("zones") = std::vector<NamedObstacle>{},
+           pyb::arg("interlock") = false, pyb::arg("zone_margin_m") = 0.0,
+           "robots, settings, obstacles: as Planner; programs: one RobotProgram per robot (an empty one: the robot "
+           "keeps its goal); zones: Obstacle.box shapes; interlock: the interference-zone interlock (mode none, no "
+           "guard); zone_margin_m: a capsule this close to a zone is inside it. ValueError names robot, entry, field.")
+      .def_property_readonly(
+          "planner",
+          [](const pyb::object& self) {
+            pyb::dict attributes = self.attr("__dict__");
+            if (!attributes.contains(kPlannerObject))
+              attributes[kPlannerObject] =
+                  pyb::cast(&self.cast<Cell&>().planner(), pyb::return_value_policy::reference_internal, self);
+            return attributes[kPlannerObject];
+          },
+          "The Planner the cell drives (live changes and accessors; do not set goals behind the programs' back).")
+      .def(
+          "step",
+          [](const pyb::object& self) {
+            drop_planner_cache(self);
+            return self.cast<Cell&>().step();
+          },
+          "One cycle with ideal tracking: the planner's cycle, then the programs and the interlock.")
+      .def_property_readonly("robot_count", &Cell::robot_count)
+      .def_property_readonly("zone_count", &Cell::zone_count)
+      .def_property_readonly("finished", &Cell::finished, "Every program done (robots without one: at their goal).")
+      .def_property_readonly("time_s", &Cell::time_s)
+      .def(
+          "zone_holder",
+          [](const Cell& c, int zone) {
+            if (zone < 0 || zone >= c.zone_count()) throw pyb::index_error("zone: out of range");
+            return c.zone_holder(zone);
+          },
+          pyb::arg("zone"), "The robot holding the zone, -1 if free.")
+      .def(
+          "zones_held",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return zone_list(c.zones_held(robot));
+          },
+          pyb::arg("robot"))
+      .def(
+          "motion_zones",
+          [](const Cell& c, int robot, int target, bool first_cycle) {
+            check_robot_index(c, robot);
+            return zone_list(c.motion_zones(robot, target, first_cycle));
+          },
+          pyb::arg("robot"), pyb::arg("target"), pyb::arg("first_cycle") = false,
+          "Zones the motion to `target` can touch (interlock only).")
+      .def(
+          "state",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return std::string(to_string(c.state(robot)));
+          },
+          pyb::arg("robot"), "moving, dwelling, waiting_for_zone, done or no_program.")
+      .def(
+          "has_program",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return c.has_program(robot);
+          },
+          pyb::arg("robot"))
+      .def(
+          "target_index",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return c.target_index(robot);
+          },
+          pyb::arg("robot"))
+      .def(
+          "cycles_completed",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return c.cycles_completed(robot);
+          },
+          pyb::arg("robot"))
+      .def(
+          "program_completed",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return c.program_completed(robot);
+          },
+          pyb::arg("robot"))
+      .def(
+          "waiting_s",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return c.waiting_s(robot);
+          },
+          pyb::arg("robot"), "Time waiting for a zone plus time held by the planner on the way (s).")
+      .def(
+          "zone_waiting_s",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return c.zone_waiting_s(robot);
+          },
+          pyb::arg("robot"))
+      .def(
+          "cycle_end_times_s",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return c.cycle_end_times_s(robot);
+          },
+          pyb::arg("robot"), "Simulated time at which each completed program cycle ended (s).")
+      .def(
+          "run",
+          [](const pyb::object& self, int max_cycles, bool stop_when_finished, bool pair_clearances) {
+            Cell& cell = self.cast<Cell&>();
+            drop_planner_cache(self);
+            if (max_cycles < 0) throw pyb::value_error("max_cycles: must be >= 0");
+            Planner& p = cell.planner();
+            const int robots = p.robot_count();
+            const int zones = cell.zone_count();
+            int dof = 0;
+            for (int i = 0; i < robots; ++i) dof = std::max(dof, p.model(i).dof());
+            std::vector<double> t, q, qd, qdd, tcp, min_clear, step_time, obstacle_clear;
+            std::vector<int> obstacle_pair, robot_status, status, cell_state, target, holder, priority;
+            std::vector<std::uint8_t> at_goal, yielded, modified, waiting, braking;
+            std::vector<std::vector<double>> pairs(static_cast<std::size_t>(p.pair_count()));
+            std::vector<std::pair<int, int>> shape;
+            std::vector<RobotData> data;
+            for (int i = 0; i < robots; ++i) data.emplace_back(p.model(i));
+            const auto record = [&](double time_s) {
+              t.push_back(time_s);
+              for (int i = 0; i < robots; ++i) {
+                const int n = p.model(i).dof();
+                for (int j = 0; j < dof; ++j) {
+                  q.push_back(j < n ? p.position(i)[j] : 0.0);
+                  qd.push_back(j < n ? p.velocity(i)[j] : 0.0);
+                  qdd.push_back(j < n ? p.acceleration(i)[j] : 0.0);
+                }
+                RobotData& d = data[static_cast<std::size_t>(i)];
+                forward_kinematics(p.model(i), d, p.position(i));
+                const Eigen::Vector3d x = d.tool_pose().translation();
+                tcp.insert(tcp.end(), {x.x(), x.y(), x.z()});
+                cell_state.push_back(static_cast<int>(cell.state(i)));
+                target.push_back(cell.target_index(i));
+                priority.push_back(p.task_priority(i));
+              }
+              for (int z = 0; z < zones; ++z) holder.push_back(cell.zone_holder(z));
+              double best = std::numeric_limits<double>::infinity();
+              int k = 0;
+              for (int a = 0; a < robots; ++a)
+                for (int b = a + 1; b < robots; ++b, ++k) {
+                  const RobotData& da = data[static_cast<std::size_t>(a)];
+                  const RobotData& db = data[static_cast<std::size_t>(b)];
+                  // The tool capsule may come and go: pad to the largest count (NaN where absent).
+                  const int na = p.model(a).link_capsule_count() + 1, nb = p.model(b).link_capsule_count() + 1;
+                  if (shape.size() <= static_cast<std::size_t>(k)) shape.emplace_back(na, nb);
+                  for (int x = 0; x < na; ++x)
+                    for (int y = 0; y < nb; ++y) {
+                      double c = std::numeric_limits<double>::quiet_NaN();
+                      if (x < da.capsule_count() && y < db.capsule_count()) {
+                        c = capsule_clearance(da.capsules()[x], db.capsules()[y]).clearance;
+                        best = std::min(best, c);
+                      }
+                      if (pair_clearances) pairs[static_cast<std::size_t>(k)].push_back(c);
+                    }
+                }
+              min_clear.push_back(best);
+              for (int i = 0; i < robots; ++i) {
+                const RobotData& d = data[static_cast<std::size_t>(i)];
+                double low = std::numeric_limits<double>::infinity();
+                int capsule = -1, obstacle = -1;
+                for (int o = 0; o < p.obstacle_count(); ++o)
+                  for (int c = 0; c < d.capsule_count(); ++c) {
+                    if (p.model(i).capsule_frame(c) < 0) continue;
+                    const double value = capsule_obstacle_clearance(d.capsules()[c], p.obstacle(o)).clearance;
+                    if (value < low) low = value, capsule = c, obstacle = o;
+                  }
+                obstacle_clear.push_back(low);
+                obstacle_pair.insert(obstacle_pair.end(), {capsule, obstacle});
+              }
+            };
+            {
+              pyb::gil_scoped_release release;
+              record(p.diagnostics().time_s);
+              for (int i = 0; i < robots; ++i) at_goal.push_back(0);
+              for (int c = 0; c < max_cycles; ++c) {
+                const PlannerStatus st = cell.step();
+                const CycleDiagnostics& d = p.diagnostics();
+                status.push_back(static_cast<int>(st));
+                step_time.push_back(d.step_time_s);
+                for (int i = 0; i < robots; ++i) {
+                  const RobotDiagnostics& rd = d.robots[static_cast<std::size_t>(i)];
+                  yielded.push_back(rd.yielded);
+                  modified.push_back(rd.modified);
+                  waiting.push_back(rd.waiting);
+                  braking.push_back(rd.braking);
+                  at_goal.push_back(rd.at_goal);
+                  robot_status.push_back(static_cast<int>(rd.status));
+                }
+                if (st == PlannerStatus::ErrorInvalidInput) break;
+                record(d.time_s);
+                if (stop_when_finished && cell.finished()) break;
+              }
+            }
+            const pyb::ssize_t states = static_cast<pyb::ssize_t>(t.size());
+            const pyb::ssize_t cycles = static_cast<pyb::ssize_t>(status.size());
+            const pyb::ssize_t R = robots;
+            const auto doubles = [](const std::vector<double>& v, std::vector<pyb::ssize_t> s) {
+              pyb::array_t<double> out(s);
+              std::copy(v.begin(), v.end(), out.mutable_data());
+              return out;
+            };
+            const auto ints = [](const std::vector<int>& v, std::vector<pyb::ssize_t> s) {
+              pyb::array_t<int> out(s);
+              std::copy(v.begin(), v.end(), out.mutable_data());
+              return out;
+            };
+            const auto flags = [](const std::vector<std::uint8_t>& v, std::vector<pyb::ssize_t> s) {
+              pyb::array_t<bool> out(s);
+              bool* o = out.mutable_data();
+              for (std::size_t i = 0; i < v.size(); ++i) o[i] = v[i] != 0;
+              return out;
+            };
+            pyb::dict out;
+            out["t"] = doubles(t, {states});
+            out["q"] = doubles(q, {states, R, dof});
+            out["qd"] = doubles(qd, {states, R, dof});
+            out["qdd"] = doubles(qdd, {states, R, dof});
+            out["tcp"] = doubles(tcp, {states, R, 3});
+            out["min_clearance"] = doubles(min_clear, {states});
+            out["step_time_s"] = doubles(step_time, {cycles});
+            out["at_goal"] = flags(at_goal, {states, R});
+            out["yielded"] = flags(yielded, {cycles, R});
+            out["modified"] = flags(modified, {cycles, R});
+            out["waiting"] = flags(waiting, {cycles, R});
+            out["braking"] = flags(braking, {cycles, R});
+            out["status"] = ints(status, {cycles});
+            out["robot_status"] = ints(robot_status, {cycles, R});
+            out["cell_state"] = ints(cell_state, {states, R});
+            out["target"] = ints(target, {states, R});
+            out["task_priority"] = ints(priority, {states, R});
+            out["zone_holder"] = ints(holder, {states, static_cast<pyb::ssize_t>(zones)});
+            pyb::list pair_list;
+            for (std::size_t k = 0; k < pairs.size(); ++k) {
+              const pyb::ssize_t rows = pair_clearances ? states : 0;
+              pair_list.append(doubles(pairs[k], {rows, shape[k].first, shape[k].second}));
+            }
+            out["pair_clearances"] = pair_list;
+            out["obstacle_clearance"] = doubles(obstacle_clear, {states, R});
+            out["obstacle_pair"] = ints(obstacle_pair, {states, R, pyb::ssize_t{2}});
+            return out;
+          },
+          pyb::arg("max_cycles"), pyb::arg("stop_when_finished") = true, pyb::arg("pair_clearances") = true,
+          "Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, "
+          "min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, "
+          "pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without "
+          "pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 "
+          "moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program), target, task_priority (K, robots) and "
+          "zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).");
+}
+
+}  // namespace ssvplan::py

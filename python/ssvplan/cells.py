@@ -1,0 +1,405 @@
+"""The cell suite: seeded pick-and-place cells, every mode on the same cells, and cell throughput.
+
+``ssvplan bench cells --cell facing2 --count 300 --seed 1 --out DIR`` samples COUNT cells of a kind (robots
+around a shared table with a fixture of their own per robot, a shared exchange fixture per neighbouring
+pair, a fence and the floor; table, fixture positions and heights and the robot spacing randomized), gives
+every robot a pick-and-place program (feed: pick at its own fixture, place on the exchange fixture; take:
+pick from the exchange fixture, place at its own) repeated CYCLES times, and runs every mode on each cell.
+
+The interference zones of mode interference_zones are derived, not drawn: for every pair of robots, every
+capsule of each is bounded over every motion of its program (swept_bound over sub-boxes of the motion's
+joint-space segment: the interlock's motions are time-synchronized PTP motions; the workpiece included) and the zone is the bounding box of all intersections of the two robots' bounds. Two
+capsules of different robots that touch are both inside that box, so with the interlock (at most one robot
+inside a zone) the baseline is collision-free by construction; a cell in which a robot's home would lie in
+a zone (that robot would keep the zone whenever it rests at home) is resampled.
+
+Writes ``cells.csv`` (one row per cell and mode), ``report.md`` (the table per mode) and figures:
+``throughput.png``, ``waiting.png`` and ``gantt.png`` (one cell, every mode).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import _core
+from .executors import iter_results
+
+CELL_MODES = ("ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones")
+CYCLES = 2
+DWELL_S = 0.25
+CYCLE_TIME_S = 0.004
+DURATION_S = 40.0
+V_MAX = 3.0
+A_MAX = 15.0
+TABLE_TOP_RANGE_M = (0.15, 0.30)
+FIXTURE_HEIGHT_M = 0.05
+TOOL = {"p0_m": [0.0, 0.0, 0.0], "p1_m": [0.0, 0.0, 0.10], "radius_m": 0.04}
+WORKPIECE = {"p0_m": [0.0, 0.0, 0.0], "p1_m": [0.0, 0.0, 0.12], "radius_m": 0.045}  # covers the tool too
+PICK_CLEARANCE_M = 0.06  # workpiece bottom above the fixture top at a pick or place (> d_act of preset recommended)
+APPROACH_M = 0.15  # approach height above the pick height
+ZONE_INFLATE_M = 0.01
+
+
+@dataclass(frozen=True)
+class CellKind:
+    name: str
+    robots: int
+    description: str
+
+
+CELL_KINDS = {
+    "facing2": CellKind("facing2", 2, "two robots facing each other over a shared table, exchange fixture between"),
+    "side2": CellKind("side2", 2, "two robots side by side at a table, exchange fixture between"),
+    "row3": CellKind("row3", 3, "three robots side by side at a table, an exchange fixture between neighbours"),
+}
+
+
+def _base(x: float, y: float, yaw: float) -> Dict[str, Any]:
+    return {"base_position_m": [x, y, 0.0], "base_rpy_deg": [0.0, 0.0, yaw]}
+
+
+def _target(position: Sequence[float], yaw: float, **extra: Any) -> Dict[str, Any]:
+    return {"position_m": [float(v) for v in position], "tool": "down", "yaw_deg": float(yaw), **extra}
+
+
+def sample_layout(kind: str, rng: np.random.Generator) -> Dict[str, Any]:
+    """A scenario table (as tomllib would read it) of one random cell of a kind, zones not yet derived."""
+    k = CELL_KINDS[kind]
+    top = float(rng.uniform(*TABLE_TOP_RANGE_M))
+    bases: List[Tuple[float, float, float]] = []
+    own: List[np.ndarray] = []
+    shared: List[np.ndarray] = []  # shared[i]: between robot i and i + 1
+    if kind == "facing2":
+        d = float(rng.uniform(0.95, 1.15))
+        bases = [(0.0, 0.0, 0.0), (d, 0.0, 180.0)]
+        side = float(rng.uniform(0.25, 0.40))
+        own = [np.array([rng.uniform(0.30, 0.42), side, 0]), np.array([d - rng.uniform(0.30, 0.42), -side, 0])]
+        shared = [np.array([d / 2 + rng.uniform(-0.05, 0.05), rng.uniform(-0.08, 0.08), 0])]
+        table = ([d / 2, 0.0], [d - 0.54, 1.1])  # 270 mm from each base axis
+        fence_y = 0.75
+    else:
+        s = float(rng.uniform(0.80, 1.00))
+        bases = [(0.0, i * s, 0.0) for i in range(k.robots)]
+        reach = float(rng.uniform(0.40, 0.50))
+        for i in range(k.robots):  # the outer robots' own fixtures lie outside the row
+            outward = -0.30 if i == 0 else 0.30 if i == k.robots - 1 else 0.0
+            own.append(np.array([rng.uniform(0.25, 0.35), i * s + outward, 0]))
+        for i in range(k.robots - 1):
+            shared.append(np.array([reach + rng.uniform(-0.04, 0.04), (i + 0.5) * s + rng.uniform(-0.05, 0.05), 0]))
+        if k.robots == 3:  # the middle robot's own fixture is in front of it, further out
+            own[1] = np.array([rng.uniform(0.55, 0.60), s, 0])
+        width = (k.robots - 1) * s + 1.0
+        table = ([0.495, (k.robots - 1) * s / 2], [0.45, width])  # from 270 mm in front of the bases
+        fence_y = None
+    obstacles = [{"name": "floor", "type": "plane", "point_m": [0, 0, 0], "normal": [0, 0, 1]},
+                 {"name": "table", "type": "box", "center_m": [table[0][0], table[0][1], top / 2],
+                  "size_m": [table[1][0], table[1][1], top], "rpy_deg": [0, 0, 0]}]
+    fixtures = [*(("own", i, p) for i, p in enumerate(own)), *(("exchange", i, p) for i, p in enumerate(shared))]
+    for label, i, p in fixtures:
+        obstacles.append({"name": f"{label}{i}", "type": "box", "center_m": [p[0], p[1], top + FIXTURE_HEIGHT_M / 2],
+                          "size_m": [0.10, 0.10, FIXTURE_HEIGHT_M], "rpy_deg": [0, 0, 0]})
+    if fence_y is not None:
+        obstacles.append({"name": "fence", "type": "box", "center_m": [bases[1][0] / 2, fence_y, 0.8],
+                          "size_m": [2.0, 0.04, 1.6], "rpy_deg": [0, 0, 0]})
+    else:
+        obstacles.append({"name": "fence", "type": "box", "center_m": [-0.55, (k.robots - 1) * s / 2, 0.8],
+                          "size_m": [0.04, width + 0.5, 1.6], "rpy_deg": [0, 0, 0]})
+    pick_z = top + FIXTURE_HEIGHT_M + PICK_CLEARANCE_M + WORKPIECE["p1_m"][2] + WORKPIECE["radius_m"]
+    robots = []
+    for i, (x, y, yaw) in enumerate(bases):
+        heading = math.radians(yaw)
+        home = np.array([x + 0.30 * math.cos(heading), y + 0.30 * math.sin(heading), pick_z + 0.30])
+
+        def yaw_to(p: np.ndarray, x: float = x, y: float = y) -> float:
+            return math.degrees(math.atan2(p[1] - y, p[0] - x))
+
+        up = np.array([0, 0, APPROACH_M])
+        at = np.array([0, 0, pick_z])
+        feed_from = own[i] if i == 0 else shared[i - 1]  # robot 0 feeds from its own fixture, the others take
+        place_at = shared[i] if i < len(shared) else own[i]
+        if i == len(bases) - 1 and i > 0:
+            feed_from, place_at = shared[i - 1], own[i]
+        program = [
+            _target(feed_from + at + up, yaw_to(feed_from)),
+            _target(feed_from + at, yaw_to(feed_from), dwell_s=DWELL_S, attach=WORKPIECE),
+            _target(feed_from + at + up, yaw_to(feed_from)),
+            _target(place_at + at + up, yaw_to(place_at)),
+            _target(place_at + at, yaw_to(place_at), dwell_s=DWELL_S, detach=True),
+            _target(place_at + at + up, yaw_to(place_at)),
+            _target(home, yaw),
+        ]
+        robots.append({"name": "ABC"[i], "model": "kr6r700sixx", **_base(x, y, yaw), "v_max_rad_s": V_MAX,
+                       "a_max_rad_s2": A_MAX, "tool_capsule": TOOL,
+                       "start": _target(home, yaw, seed_deg=[0, -75, 100, 0, 65, 0]), "cycles": CYCLES,
+                       "program": program})
+    return {
+        "name": kind,
+        "description": k.description,
+        "cycle_time_s": CYCLE_TIME_S,
+        "duration_s": DURATION_S,
+        "planner": {"preset": "recommended", "mode": "ssv", "none": {"guard": False},
+                    "zone_blocking": {"guard": False}, "stop_and_wait": {"guard": False},
+                    "interference_zones": {"synchronized": True}},
+        "obstacles": obstacles,
+        "robots": robots,
+    }
+
+
+def _legs(robot: Any) -> List[Tuple[np.ndarray, np.ndarray]]:
+    """Every motion of a robot's program: from the start to the first target, between targets, and from the
+    last target back to the first (the next cycle)."""
+    targets = [e["q"] for e in robot.program]
+    legs = [(robot.start, targets[0])]
+    legs += [(targets[k - 1], targets[k]) for k in range(1, len(targets))]
+    legs.append((targets[-1], targets[0]))
+    return legs
+
+
+def motion_boxes(robot: Any, pieces: int = 16) -> Tuple[np.ndarray, np.ndarray]:
+    """(lower, upper), each (boxes, 3): every capsule over every motion of the robot's program, with the
+    tool and with the workpiece (whichever it carries; both are bounded). The motions of mode
+    interference_zones are time-synchronized (as a vendor's PTP motion), so each stays on its joint-space
+    segment and `pieces` sub-segments bound it (much tighter than the whole joint box)."""
+    model = robot.model
+    lows, highs = [], []
+    tool = WORKPIECE
+    for carried in (None, tool):
+        if carried is not None:
+            model.set_tool_capsule(carried["p0_m"], carried["p1_m"], carried["radius_m"])
+        for a, b in _legs(robot):
+            lo, hi = _core.motion_capsule_bounds(model, a, b, synchronized=True, pieces=pieces)
+            lows.append(lo)
+            highs.append(hi)
+    model.set_tool_capsule(TOOL["p0_m"], TOOL["p1_m"], TOOL["radius_m"])
+    return np.concatenate(lows), np.concatenate(highs)
+
+
+def derive_zones(scenario: Any) -> List[Dict[str, Any]]:
+    """One [[zones]] table per robot pair whose program motions can meet: the bounding box of every
+    intersection of the two robots' capsule bounds, inflated by ZONE_INFLATE_M."""
+    boxes = [motion_boxes(r) for r in scenario.robots]
+    zones = []
+    for a in range(len(boxes)):
+        for b in range(a + 1, len(boxes)):
+            lo = np.maximum(boxes[a][0][:, None, :], boxes[b][0][None, :, :])
+            hi = np.minimum(boxes[a][1][:, None, :], boxes[b][1][None, :, :])
+            meet = np.all(lo < hi, axis=2)
+            if not meet.any():
+                continue
+            zlo = lo[meet].min(axis=0) - ZONE_INFLATE_M
+            zhi = hi[meet].max(axis=0) + ZONE_INFLATE_M
+            zones.append({"name": f"{scenario.robots[a].name}{scenario.robots[b].name}",
+                          "center_m": ((zlo + zhi) / 2).tolist(), "size_m": (zhi - zlo).tolist(),
+                          "rpy_deg": [0.0, 0.0, 0.0]})
+    return zones
+
+
+def _home_in_zone(scenario: Any) -> bool:
+    for robot in scenario.robots:
+        homes = [robot.start, robot.program[-1]["q"]]
+        for q in homes:
+            segments, radii = robot.model.capsules(q)
+            for zone in scenario.zones:
+                for s, r in zip(segments, radii):
+                    if zone.clearance(s[0], s[1], float(r)).clearance <= 0.0:
+                        return True
+    return False
+
+
+def sample_cell(kind: str, rng: np.random.Generator, attempts: int = 200) -> Tuple[Dict[str, Any], Any, int]:
+    """(scenario table with zones, Scenario, rejected samples): targets reachable and not in contact with an
+    obstacle, starts apart, no robot's home inside a derived zone."""
+    from .scenario import ScenarioError, scenario_from_dict
+
+    rejected = 0
+    for _ in range(attempts):
+        table = sample_layout(kind, rng)
+        try:
+            scenario = scenario_from_dict(table)
+            table["zones"] = derive_zones(scenario)
+            zone_tables = table["zones"]
+            lo = np.min([np.asarray(z["center_m"]) - np.asarray(z["size_m"]) / 2 for z in zone_tables], axis=0)
+            hi = np.max([np.asarray(z["center_m"]) + np.asarray(z["size_m"]) / 2 for z in zone_tables], axis=0)
+            table["planner"]["zone_min"] = lo.tolist()  # zone_blocking: the paper's single box
+            table["planner"]["zone_max"] = hi.tolist()
+            scenario = scenario_from_dict(table)
+            if _home_in_zone(scenario):
+                raise ScenarioError("a home lies in a zone")
+            from .programs import build_cell
+
+            build_cell(scenario, "none")  # the C++ checks (starts apart, targets clear)
+            return table, scenario, rejected
+        except (ScenarioError, ValueError):
+            rejected += 1
+    raise RuntimeError(f"{kind}: no valid cell in {attempts} samples")
+
+
+def _metrics(scenario: Any, mode: str) -> Dict[str, Any]:
+    from .programs import build_cell, cell_result, run_cell
+
+    started = time.perf_counter()
+    cell = build_cell(scenario, mode)
+    log = run_cell(cell, int(math.ceil(scenario.duration_s / scenario.cycle_time_s)), pair_clearances=False)
+    result = cell_result(cell, log, scenario.duration_s)
+    completed = [c for c in result["program_completed"] if c is not None]
+    return {
+        "mode": mode,
+        "throughput_per_hour": result["throughput_per_hour"],
+        "collision": bool(np.nanmin(log["min_clearance"]) < 0.0),
+        "obstacle_collision": bool(np.min(log["obstacle_clearance"]) < 0.0),
+        "min_clearance_m": float(np.nanmin(log["min_clearance"])),
+        "min_obstacle_clearance_m": float(np.min(log["obstacle_clearance"])),
+        "programs_completed": int(sum(completed)),
+        "programs": len(completed),
+        "cycles_completed": int(sum(result["cycles_completed"])),
+        "waiting_s": float(np.mean(result["waiting_s"])),
+        "zone_waiting_s": float(np.mean(result["zone_waiting_s"])),
+        "sim_time_s": float(log["t"][-1]),
+        "wall_s": time.perf_counter() - started,
+    }
+
+
+def _run_cell(args: Tuple[str, int, int, Sequence[str]]) -> List[Dict[str, Any]]:
+    kind, seed, index, modes = args
+    rng = np.random.default_rng([seed, index])
+    _, scenario, rejected = sample_cell(kind, rng)
+    rows = []
+    for mode in modes:
+        row = {"cell": index, "kind": kind, "seed": seed, "robots": len(scenario.robots), "zones": len(scenario.zones),
+               "rejected": rejected}
+        row.update(_metrics(scenario, mode))
+        rows.append(row)
+    return rows
+
+
+CSV_FIELDS = ["cell", "kind", "seed", "robots", "zones", "rejected", "mode", "throughput_per_hour", "collision",
+              "obstacle_collision", "min_clearance_m", "min_obstacle_clearance_m", "programs_completed", "programs",
+              "cycles_completed", "waiting_s", "zone_waiting_s", "sim_time_s", "wall_s"]
+
+
+def summarize_rows(rows: List[Dict[str, Any]], modes: Sequence[str]) -> Dict[str, Dict[str, Any]]:
+    table = {}
+    for mode in modes:
+        r = [x for x in rows if x["mode"] == mode]
+        if not r:
+            continue
+        programs = sum(int(x["programs"]) for x in r)
+        table[mode] = {
+            "cells": len(r),
+            "collisions": sum(bool(x["collision"]) for x in r),
+            "obstacle_collisions": sum(bool(x["obstacle_collision"]) for x in r),
+            "programs_completed_pct": 100.0 * sum(int(x["programs_completed"]) for x in r) / max(programs, 1),
+            "throughput_median": float(np.median([float(x["throughput_per_hour"]) for x in r])),
+            "waiting_median_s": float(np.median([float(x["waiting_s"]) for x in r])),
+            "min_clearance_mm": 1000 * min(float(x["min_clearance_m"]) for x in r),
+            "min_obstacle_clearance_mm": 1000 * min(float(x["min_obstacle_clearance_m"]) for x in r),
+        }
+    return table
+
+
+def _bar(show: bool, done: int, total: int, started: float) -> None:
+    if not show:
+        return
+    width = 30
+    filled = int(width * done / max(total, 1))
+    rate = done / max(time.perf_counter() - started, 1e-9)
+    sys.stderr.write(f"\rcells [{'#' * filled}{'.' * (width - filled)}] {done}/{total} ({rate:.2f} cells/s)")
+    sys.stderr.flush()
+
+
+def write_report(table: Dict[str, Dict[str, Any]], kind: str, count: int, seed: int, out: Path,
+                 elapsed_s: float) -> str:
+    lines = [f"# Cell suite: {kind} ({CELL_KINDS[kind].description})", "",
+             f"`ssvplan bench cells --cell {kind} --count {count} --seed {seed}`: {count} cells, "
+             f"{CYCLES} program cycles per robot, every mode on the same cells ({elapsed_s:.0f} s).", "",
+             "| mode | cells | robot-robot collisions | robot-obstacle collisions | programs completed | "
+             "median throughput (cycles/h) | median waiting per robot (s) | min clearance (mm) | "
+             "min obstacle clearance (mm) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for mode, r in table.items():
+        lines.append(f"| {mode} | {r['cells']} | {r['collisions']} | {r['obstacle_collisions']} | "
+                     f"{r['programs_completed_pct']:.1f} % | {r['throughput_median']:.0f} | "
+                     f"{r['waiting_median_s']:.2f} | {r['min_clearance_mm']:.1f} | "
+                     f"{r['min_obstacle_clearance_mm']:.1f} |")
+    if "ssv" in table and "interference_zones" in table:
+        gain = table["ssv"]["throughput_median"] / max(table["interference_zones"]["throughput_median"], 1e-9) - 1
+        lines += ["", f"ssv median throughput vs interference_zones: {100 * gain:+.1f} %"]
+    if "ssv" in table and "none" in table:
+        gap = table["ssv"]["throughput_median"] / max(table["none"]["throughput_median"], 1e-9) - 1
+        lines += [f"ssv median throughput vs none: {100 * gap:+.1f} %"]
+    lines += ["", "![throughput](throughput.png) ![waiting](waiting.png)", "", "![gantt](gantt.png)", ""]
+    text = "\n".join(lines)
+    (out / "report.md").write_text(text)
+    return text
+
+
+def gantt_cell(kind: str, seed: int, modes: Sequence[str], out: Path) -> None:
+    """gantt.png: cell 0 of the suite in every mode, one panel per mode."""
+    from .cell_plots import gantt_axes
+    from .plots import _figure
+    from .programs import simulate_cell
+
+    _, scenario, _ = sample_cell(kind, np.random.default_rng([seed, 0]))
+    runs = [simulate_cell(scenario, mode) for mode in modes]
+    rows = len(scenario.robots) + len(scenario.zones)
+    fig = _figure((11, len(runs) * (0.8 + 0.4 * rows)))
+    for k, run in enumerate(runs):
+        ax = fig.add_subplot(len(runs), 1, k + 1)
+        gantt_axes(ax, run.t, [r.name for r in scenario.robots], run.cell["cell_state"], run.cell["planner_waiting"],
+                   run.cell["zone_names"], run.cell["zone_holder"],
+                   f"{kind} cell 0, {run.mode}: {run.cell['throughput_per_hour']:.0f} cycles/h")
+        ax.set_xlim(0, max(r.t[-1] for r in runs))
+    fig.tight_layout()
+    fig.savefig(out / "gantt.png", dpi=110)
+
+
+def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] = None,
+              modes: Sequence[str] = CELL_MODES, progress: bool = True, figures: bool = True) -> Dict[str, Any]:
+    """The suite: COUNT cells of a kind, every mode on each; writes cells.csv, report.md and the figures."""
+    import os
+
+    if kind not in CELL_KINDS:
+        raise ValueError(f"cell: expected one of {', '.join(CELL_KINDS)}, got '{kind}'")
+    for mode in modes:
+        if mode not in CELL_MODES:
+            raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(CELL_MODES)})")
+    if count < 1:
+        raise ValueError(f"count: must be >= 1, got {count}")
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = jobs or os.cpu_count() or 1
+    started = time.perf_counter()
+    rows: List[Dict[str, Any]] = []
+    work = [(kind, seed, i, tuple(modes)) for i in range(count)]
+    with open(out / "cells.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        for done, result in enumerate(iter_results(_run_cell, work, executor="process", jobs=jobs), start=1):
+            for row in result:
+                writer.writerow(row)
+            handle.flush()
+            rows.extend(result)
+            _bar(progress, done, count, started)
+    if progress:
+        sys.stderr.write("\n")
+    rows.sort(key=lambda r: (r["cell"], list(modes).index(r["mode"])))
+    with open(out / "cells.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+    elapsed = time.perf_counter() - started
+    table = summarize_rows(rows, modes)
+    if figures:
+        from .cell_plots import suite_figures
+
+        suite_figures(rows, modes, out)
+        gantt_cell(kind, seed, modes, out)
+    report = write_report(table, kind, count, seed, out, elapsed)
+    return {"table": table, "elapsed_s": elapsed, "cells": count, "report": report}

@@ -1,0 +1,144 @@
+"""Robot programs and interference zones: the scenario schema and its errors, summary keys, the cell
+runner through Python, and the `bench cells` verb on a tiny count."""
+
+from __future__ import annotations
+
+import copy
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ssvplan
+from ssvplan.cli import main
+from ssvplan.scenario import ScenarioError, scenario_from_dict
+
+ROOT = Path(__file__).resolve().parents[2]
+PICK_PLACE = ROOT / "scenarios" / "pick_place_2kr6.toml"
+
+
+@pytest.fixture(scope="module")
+def table():
+    return tomllib.loads(PICK_PLACE.read_text())
+
+
+def _error(data) -> str:
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(data)
+    return str(info.value)
+
+
+def test_programs_and_zones_load(table):
+    scenario = scenario_from_dict(table)
+    a, b = scenario.robots
+    assert a.cycles == 3 and len(a.program) == 7
+    assert a.program[1]["attach"] is not None and a.program[4]["detach"]
+    assert a.program[1]["dwell_s"] == pytest.approx(0.25)
+    assert [z.name for z in scenario.zones] == ["exchange"]
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda t: t["robots"][1]["program"][2].update(dwell_s=-0.5),
+         "robots[1] ('B').program[2].dwell_s: must be >= 0"),
+        (lambda t: t["robots"][0].update(program=[]), "robots[0] ('A').program: must not be empty"),
+        (lambda t: t["robots"][0]["program"][3].update(position_m=[2.0, 0.0, 0.5]),
+         "robots[0] ('A').program[3].position_m: goal out of reach"),
+        (lambda t: t["robots"][1]["program"][4].update(position_m=[0.64, -0.32, 0.30]),
+         "robots[1] ('B').program[4].position_m: capsule"),
+        (lambda t: t["zones"][0].update(size_m=[0.3, 0.0, 0.3]), "zones[0] ('exchange').size_m: every edge length"),
+        (lambda t: t["robots"][0]["program"][0].update(speed=1.5), "robots[0] ('A').program[0].speed: must be in"),
+        (lambda t: t["robots"][0].update(cycles=0), "robots[0] ('A').cycles: must be >= 1"),
+        (lambda t: t["robots"][0]["program"][1]["attach"].update(radius_m=0.0),
+         "robots[0] ('A').program[1].attach.radius_m: must be > 0"),
+        (lambda t: t["robots"][0]["program"][0].update(wait=1), "robots[0] ('A').program[0]: unknown field 'wait'"),
+    ],
+)
+def test_bad_programs_and_zones_name_robot_entry_and_field(table, edit, expected):
+    data = copy.deepcopy(table)
+    edit(data)
+    assert expected in _error(data)
+
+
+def test_contact_message_names_the_obstacle(table):
+    data = copy.deepcopy(table)
+    data["robots"][1]["program"][4]["position_m"] = [0.64, -0.32, 0.30]
+    assert "fixture_B" in _error(data) or "table" in _error(data)
+
+
+def _short(table, cycles=1):
+    data = copy.deepcopy(table)
+    for robot in data["robots"]:
+        robot["cycles"] = cycles
+    data["duration_s"] = 15.0
+    return data
+
+
+def test_run_in_every_mode_summary_keys(table, tmp_path):
+    scenario = scenario_from_dict(_short(table))
+    runs = {mode: ssvplan.scenario.simulate(scenario, mode) for mode in ("ssv", "interference_zones", "none")}
+    for mode, run in runs.items():
+        summary = ssvplan.scenario.summarize(run)
+        for key in ("program_completed", "cycle_times_s", "waiting_s", "throughput_per_hour", "min_clearance_m",
+                    "collision", "goal_reached"):
+            assert key in summary, (mode, key)
+        assert summary["program_completed"] == [True, True], mode
+        assert all(len(c) == 1 and c[0] > 0 for c in summary["cycle_times_s"])
+        assert summary["throughput_per_hour"] > 0
+        json.dumps(summary)
+    # The interlock: a robot with a capsule in the zone holds it, every state of the run.
+    run = runs["interference_zones"]
+    zone = scenario.zones[0]
+    holder = run.cell["zone_holder"][0]
+    for i, robot in enumerate(scenario.robots):
+        n = robot.model.num_joints
+        for k in range(0, len(run.t), 5):
+            segments, radii = robot.model.capsules(run.q[i, k, :n])
+            inside = any(zone.clearance(s[0], s[1], float(r)).clearance <= 0.0 for s, r in zip(segments, radii))
+            if inside:
+                assert holder[k] == i, (robot.name, k)
+    assert not ssvplan.scenario.summarize(run)["collision"]
+    assert max(run.cell["zone_waiting_s"]) > 0  # someone waited for the zone
+    assert not ssvplan.scenario.summarize(runs["ssv"])["collision"]
+
+
+def test_attach_raises_the_task_priority(table):
+    scenario = scenario_from_dict(_short(table))
+    run = ssvplan.scenario.simulate(scenario, "ssv")
+    target, priority = run.cell["target"][0], run.cell["task_priority"][0]
+    # A holds the workpiece on its way to targets 2..4 (after the pick at 1, until the place at 4).
+    assert np.all(priority[(target >= 2) & (target <= 4) & (run.cell["cell_state"][0] == 0)] == 1)
+    assert np.all(priority[(target == 6) & (run.cell["cell_state"][0] == 0)] == 0)
+
+
+def test_run_scenario_writes_gantt_and_npz(table, tmp_path):
+    summary = ssvplan.run_scenario(PICK_PLACE, tmp_path, mode="interference_zones", replay=False)
+    assert (tmp_path / "gantt.png").stat().st_size > 1000
+    log = np.load(tmp_path / "trajectory.npz")
+    assert log["zone_holder"].shape[0] == 1 and log["cell_state"].shape[0] == 2
+    assert summary["mode"] == "interference_zones"
+
+
+def test_cell_binding_rejects_bad_programs():
+    model = ssvplan.load_robot("kr6r700sixx")
+    q = np.radians([90, -90, 100, 0, 60, 0])
+    robots = [ssvplan.PlannerRobot(model, q, q, a_max=15.0, name="A")]
+    with pytest.raises(ValueError, match="dwell_s"):
+        ssvplan.ProgramTarget(q, dwell_s=-1.0)
+    with pytest.raises(ValueError, match="interlock"):
+        ssvplan.Cell(robots, ssvplan.PlannerSettings(), programs=[ssvplan.RobotProgram([ssvplan.ProgramTarget(q)])],
+                     interlock=True)
+
+
+def test_bench_cells_cli_tiny(tmp_path, capsys):
+    out = tmp_path / "cells"
+    assert main(["bench", "cells", "--cell", "facing2", "--count", "2", "--seed", "3", "--jobs", "1", "--out",
+                 str(out), "--quiet", "--no-figures", "--modes", "ssv,interference_zones"]) == 0
+    rows = (out / "cells.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 2
+    assert "throughput_per_hour" in rows[0]
+    assert (out / "report.md").read_text().count("| ssv |") == 1
+    assert main(["bench", "cells", "--count", "0", "--out", str(out), "--quiet"]) == 2
