@@ -17,8 +17,6 @@ namespace ssvplan::py {
 
 namespace {
 
-constexpr const char* kPlannerObject = "_planner_object";
-
 void check_robot_index(const Cell& cell, int robot) {
   if (robot < 0 || robot >= cell.robot_count())
     throw pyb::index_error("robot: expected 0.." + std::to_string(cell.robot_count() - 1) + ", got " +
@@ -32,11 +30,10 @@ std::vector<int> zone_list(std::uint32_t mask) {
   return out;
 }
 
-/// The Planner's per-cycle diagnostics cache (bound in planner.cpp) is stale after a cell cycle.
+/// The Planner's per-cycle diagnostics cache (bound in planner.cpp) is stale after a cell cycle. Casting
+/// the planner's address finds its Python object when one exists (else makes a new one, without a cache).
 void drop_planner_cache(const pyb::object& self) {
-  pyb::dict attributes = self.attr("__dict__");
-  if (!attributes.contains(kPlannerObject)) return;
-  pyb::object planner = attributes[kPlannerObject];
+  pyb::object planner = pyb::cast(&self.cast<Cell&>().planner(), pyb::return_value_policy::reference);
   pyb::dict planner_attributes = planner.attr("__dict__");
   if (planner_attributes.contains("_diagnostics_cache")) pyb::delattr(planner, "_diagnostics_cache");
 }
@@ -166,14 +163,7 @@ void bind_cell(pyb::module_& m) {
            "keeps its goal); zones: Obstacle.box shapes; interlock: the interference-zone interlock (mode none, no "
            "guard); zone_margin_m: a capsule this close to a zone is inside it. ValueError names robot, entry, field.")
       .def_property_readonly(
-          "planner",
-          [](const pyb::object& self) {
-            pyb::dict attributes = self.attr("__dict__");
-            if (!attributes.contains(kPlannerObject))
-              attributes[kPlannerObject] =
-                  pyb::cast(&self.cast<Cell&>().planner(), pyb::return_value_policy::reference_internal, self);
-            return attributes[kPlannerObject];
-          },
+          "planner", [](Cell& c) -> Planner& { return c.planner(); }, pyb::return_value_policy::reference_internal,
           "The Planner the cell drives (live changes and accessors; do not set goals behind the programs' back).")
       .def(
           "step",

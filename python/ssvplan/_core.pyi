@@ -9,7 +9,7 @@ import numpy.typing
 import ssvplan._status
 import ssvplan.diagnostics
 import typing
-__all__: list[str] = ['ClearanceResult', 'FilterStatus', 'IkResult', 'IkStatus', 'NonlinearFilter', 'Obstacle', 'Planner', 'PlannerRobot', 'PlannerSettings', 'PlannerStatus', 'RobotModel', 'RobotStatus', 'SegmentDistance', 'min_clearance', 'segment_distance']
+__all__: list[str] = ['Cell', 'ClearanceResult', 'FilterStatus', 'IkResult', 'IkStatus', 'NonlinearFilter', 'Obstacle', 'Planner', 'PlannerRobot', 'PlannerSettings', 'PlannerStatus', 'ProgramTarget', 'RobotModel', 'RobotProgram', 'RobotStatus', 'SegmentDistance', 'min_clearance', 'motion_capsule_bounds', 'motion_touches_zone', 'segment_distance']
 class SegmentDistance:
     """
     Closest points of two segments (metres): point_a = p0 + s (p1 - p0).
@@ -799,9 +799,122 @@ class Planner:
         """
         A copy of the settings.
         """
+class ProgramTarget:
+    """
+    One entry of a robot program.
+    """
+    def __init__(self, joints: typing.Any, *, dwell_s: typing.SupportsFloat | typing.SupportsIndex = 0.0, attach: typing.Any = None, detach: bool = False, task_priority: typing.Any = None, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0) -> None:
+        """
+        joints (rad); dwell_s at the target; attach = (p0, p1, radius): a workpiece capsule in the tool frame picked after the dwell (raises the task priority by 1 unless task_priority is given); detach: place it; speed (0, 1]: speed override of the motion to this target.
+        """
+    @property
+    def attach(self) -> bool:
+        ...
+    @property
+    def detach(self) -> bool:
+        ...
+    @property
+    def dwell_s(self) -> float:
+        ...
+    @property
+    def joints(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+        ...
+    @property
+    def speed(self) -> float:
+        ...
+    @property
+    def task_priority(self) -> typing.Any:
+        ...
+class RobotProgram:
+    """
+    A robot's program: targets run in order, `cycles` times.
+    """
+    def __init__(self, targets: collections.abc.Sequence[ProgramTarget] = [], cycles: typing.SupportsInt | typing.SupportsIndex = 1) -> None:
+        ...
+    @property
+    def cycles(self) -> int:
+        ...
+    @property
+    def targets(self) -> list[ProgramTarget]:
+        ...
+class Cell:
+    """
+    A Planner whose robots run programs, with an optional interference-zone interlock.
+    """
+    def __init__(self, robots: collections.abc.Sequence[PlannerRobot], settings: PlannerSettings = ..., obstacles: collections.abc.Sequence[Obstacle] = [], *, programs: collections.abc.Sequence[RobotProgram] = [], zones: collections.abc.Sequence[Obstacle] = [], interlock: bool = False, zone_margin_m: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+        """
+        robots, settings, obstacles: as Planner; programs: one RobotProgram per robot (an empty one: the robot keeps its goal); zones: Obstacle.box shapes; interlock: the interference-zone interlock (mode none, no guard); zone_margin_m: a capsule this close to a zone is inside it. ValueError names robot, entry, field.
+        """
+    def cycle_end_times_s(self, robot: typing.SupportsInt | typing.SupportsIndex) -> list[float]:
+        """
+        Simulated time at which each completed program cycle ended (s).
+        """
+    def cycles_completed(self, robot: typing.SupportsInt | typing.SupportsIndex) -> int:
+        ...
+    def has_program(self, robot: typing.SupportsInt | typing.SupportsIndex) -> bool:
+        ...
+    def motion_zones(self, robot: typing.SupportsInt | typing.SupportsIndex, target: typing.SupportsInt | typing.SupportsIndex, first_cycle: bool = False) -> list[int]:
+        """
+        Zones the motion to `target` can touch (interlock only).
+        """
+    def program_completed(self, robot: typing.SupportsInt | typing.SupportsIndex) -> bool:
+        ...
+    def run(self, max_cycles: typing.SupportsInt | typing.SupportsIndex, stop_when_finished: bool = True, pair_clearances: bool = True) -> dict:
+        """
+        Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program), target, task_priority (K, robots) and zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).
+        """
+    def state(self, robot: typing.SupportsInt | typing.SupportsIndex) -> str:
+        """
+        moving, dwelling, waiting_for_zone, done or no_program.
+        """
+    def step(self) -> PlannerStatus:
+        """
+        One cycle with ideal tracking: the planner's cycle, then the programs and the interlock.
+        """
+    def target_index(self, robot: typing.SupportsInt | typing.SupportsIndex) -> int:
+        ...
+    def waiting_s(self, robot: typing.SupportsInt | typing.SupportsIndex) -> float:
+        """
+        Time waiting for a zone plus time held by the planner on the way (s).
+        """
+    def zone_holder(self, zone: typing.SupportsInt | typing.SupportsIndex) -> int:
+        """
+        The robot holding the zone, -1 if free.
+        """
+    def zone_waiting_s(self, robot: typing.SupportsInt | typing.SupportsIndex) -> float:
+        ...
+    def zones_held(self, robot: typing.SupportsInt | typing.SupportsIndex) -> list[int]:
+        ...
+    @property
+    def finished(self) -> bool:
+        """
+        Every program done (robots without one: at their goal).
+        """
+    @property
+    def planner(self) -> Planner:
+        """
+        The Planner the cell drives (live changes and accessors; do not set goals behind the programs' back).
+        """
+    @property
+    def robot_count(self) -> int:
+        ...
+    @property
+    def time_s(self) -> float:
+        ...
+    @property
+    def zone_count(self) -> int:
+        ...
 def min_clearance(segments_a: typing.Any, radii_a: typing.Any, segments_b: typing.Any, radii_b: typing.Any, out: typing.Any = None) -> typing.Any:
     """
     Minimal clearance between capsule sets a (M, 2, 3)/(M,) and b (N, 2, 3)/(N,), metres. out: a ClearanceResult to fill and return instead of a new one (for loops).
+    """
+def motion_capsule_bounds(model: RobotModel, q_from: typing.Any, q_to: typing.Any, *, synchronized: bool = False, pieces: typing.SupportsInt | typing.SupportsIndex = 8) -> tuple[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"], typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]"]]:
+    """
+    World axis-aligned bounds (lower, upper), each (capsules, 3), of every capsule over a rest-to-rest motion q_from -> q_to (radius included): from `pieces` sub-segments when synchronized, else the whole joint box.
+    """
+def motion_touches_zone(model: RobotModel, q_from: typing.Any, q_to: typing.Any, zone: typing.Any, *, synchronized: bool = False, margin_m: typing.SupportsFloat | typing.SupportsIndex = 0.0, max_evaluations: typing.SupportsInt | typing.SupportsIndex = 48) -> bool:
+    """
+    Whether a rest-to-rest motion q_from -> q_to (straight in joint space) can bring a capsule of the robot within margin_m of the zone (an Obstacle.box), proven over the whole motion; True when not proven.
     """
 def segment_distance(p0: typing.Any, p1: typing.Any, q0: typing.Any, q1: typing.Any) -> SegmentDistance:
     """

@@ -8,7 +8,8 @@ pick from the exchange fixture, place at its own) repeated CYCLES times, and run
 
 The interference zones of mode interference_zones are derived, not drawn: for every pair of robots, every
 capsule of each is bounded over every motion of its program (swept_bound over sub-boxes of the motion's
-joint-space segment: the interlock's motions are time-synchronized PTP motions; the workpiece included) and the zone is the bounding box of all intersections of the two robots' bounds. Two
+joint-space segment: the interlock's motions are time-synchronized PTP motions; the workpiece included)
+and the zone is the bounding box of all intersections of the two robots' bounds. Two
 capsules of different robots that touch are both inside that box, so with the interlock (at most one robot
 inside a zone) the baseline is collision-free by construction; a cell in which a robot's home would lie in
 a zone (that robot would keep the zone whenever it rests at home) is resampled.
@@ -32,7 +33,10 @@ import numpy as np
 from . import _core
 from .executors import iter_results
 
-CELL_MODES = ("ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones")
+CELL_MODES = ("ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones", "ssv_no_lookahead")
+# Variants: a mode with planner overrides. ssv_no_lookahead is preset recommended without the brake-aware
+# lookahead (the paper's activation): it shows what the lookahead costs near fixtures (see README).
+MODE_VARIANTS = {"ssv_no_lookahead": ("ssv", {"lookahead_s": 0.0})}
 CYCLES = 2
 DWELL_S = 0.25
 CYCLE_TIME_S = 0.004
@@ -246,7 +250,11 @@ def _metrics(scenario: Any, mode: str) -> Dict[str, Any]:
     from .programs import build_cell, cell_result, run_cell
 
     started = time.perf_counter()
-    cell = build_cell(scenario, mode)
+    if mode in MODE_VARIANTS:
+        base, overrides = MODE_VARIANTS[mode]
+        cell = build_cell(scenario.with_overrides(overrides), base)
+    else:
+        cell = build_cell(scenario, mode)
     log = run_cell(cell, int(math.ceil(scenario.duration_s / scenario.cycle_time_s)), pair_clearances=False)
     result = cell_result(cell, log, scenario.duration_s)
     completed = [c for c in result["program_completed"] if c is not None]
@@ -348,7 +356,12 @@ def gantt_cell(kind: str, seed: int, modes: Sequence[str], out: Path) -> None:
     from .programs import simulate_cell
 
     _, scenario, _ = sample_cell(kind, np.random.default_rng([seed, 0]))
-    runs = [simulate_cell(scenario, mode) for mode in modes]
+    runs = []
+    for mode in modes:
+        base, overrides = MODE_VARIANTS.get(mode, (mode, {}))
+        run = simulate_cell(scenario.with_overrides(overrides), base)
+        run.mode = mode
+        runs.append(run)
     rows = len(scenario.robots) + len(scenario.zones)
     fig = _figure((11, len(runs) * (0.8 + 0.4 * rows)))
     for k, run in enumerate(runs):
