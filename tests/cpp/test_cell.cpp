@@ -427,6 +427,45 @@ TEST(Cell, LiveChangesAreRealTimeSafeAndTakeEffect) {
   }
 }
 
+// A robot descending onto a pick 15 mm above a fixture decelerates onto its goal and does not pass it:
+// the lookahead must not extrapolate it into the fixture (which made the rule lift every approach).
+TEST(Cell, TheLookaheadDoesNotExtrapolateARobotPastItsGoalIntoAFixture) {
+  RobotModel model = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+  model.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.1), 0.04);
+  const JointVector start = deg({0, -85, 100, 0, 75, 0});
+  const JointVector goal = deg({0, -70, 105, 0, 55, 0});
+  RobotData at_goal(model);
+  ssvplan::forward_kinematics(model, at_goal, goal);
+  const Capsule& tool = at_goal.capsules()[at_goal.capsule_count() - 1];
+  const Eigen::Vector3d over = tool.p0.z() < tool.p1.z() ? tool.p0 : tool.p1;
+  const double lowest = over.z() - tool.radius;
+  const double top = lowest - 0.015;
+  ASSERT_GT(top, 0.1);
+  const std::vector<NamedObstacle> obstacles{
+      {"fixture", Obstacle::box(Eigen::Vector3d(over.x(), over.y(), top - 0.05), Eigen::Vector3d(0.2, 0.2, 0.1))}};
+  const JointVector v = JointVector::Constant(6, 3.0), acc = JointVector::Constant(6, 15.0);
+  const auto arrival = [&](PlannerSettings settings, bool& modified) {
+    Planner planner({PlannerRobot{"A", model, start, goal, v, acc, 0}}, settings, obstacles);
+    modified = false;
+    for (int k = 1; k < 2000; ++k) {
+      const PlannerStatus status = planner.step();
+      modified = modified || planner.diagnostics().robots[0].modified;
+      if (status == PlannerStatus::Finished) return k;
+    }
+    return -1;
+  };
+  PlannerSettings none;
+  none.mode = PlannerMode::None;
+  bool modified = false;
+  const int straight = arrival(none, modified);
+  ASSERT_GT(straight, 0);
+  const PlannerSettings r = recommended();
+  ASSERT_GT(r.lookahead_s, 0.0);
+  const int with_lookahead = arrival(r, modified);
+  EXPECT_FALSE(modified);
+  EXPECT_LE(with_lookahead, straight + 2);
+}
+
 TEST(Cell, PresetsAreDefinedOnceAndUnknownNamesAreRefused) {
   const PlannerSettings paper = PlannerSettings::preset("paper");
   EXPECT_EQ(paper.activation_margin_m, PlannerSettings{}.activation_margin_m);

@@ -65,6 +65,8 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
   Impl::Motion& r = impl.robots[static_cast<std::size_t>(robot)];
   if (radius == 0.0) {
     r.model.clear_tool_capsule();
+    forward_kinematics(r.model, r.data, r.filter.position());
+    impl.measure_goal_obstacles(robot);
     return PlannerStatus::Ok;
   }
   if (r.model.link_capsule_count() >= kMaxCapsules) return PlannerStatus::ErrorInvalidInput;
@@ -80,7 +82,7 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
     return PlannerStatus::Rejected;
   }
   forward_kinematics(r.model, r.data, r.filter.position());
-  impl.lookahead[static_cast<std::size_t>(robot)].has_previous = false;  // the capsule list changed
+  impl.measure_goal_obstacles(robot);  // the goal's clearances and capsules, with the new tool
   return PlannerStatus::Ok;
 }
 

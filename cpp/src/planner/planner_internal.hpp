@@ -72,11 +72,10 @@ struct Planner::Impl {
     bool capsule_moves(int k) const noexcept { return model.capsule_frame(k) >= 0; }
   };
 
-  /// Brake-aware activation: last cycle's capsules and their extrapolation.
+  /// Brake-aware activation: the joint state lookahead_s ahead and its capsules.
   struct Lookahead {
-    std::array<Capsule, kMaxCapsules> previous{};
+    JointVector position{};
     std::array<Capsule, kMaxCapsules> extrapolated{};
-    bool has_previous{false};
   };
 
   /// The guard's joint boxes and inflated capsules of one robot.

@@ -15,21 +15,23 @@ constexpr double kFarM = 0.3;
 }  // namespace
 
 void Planner::Impl::extrapolate(int i) noexcept {
+  // The capsules lookahead_s ahead along the robot's own joint motion at its current velocity, where a
+  // joint heading for its goal stops at it: a robot decelerates onto its goal and does not pass it. (A
+  // straight extrapolation of the capsules took every descent onto a pick into the fixture under it, and
+  // the rule lifted every approach.)
   Motion& robot = robots[static_cast<std::size_t>(i)];
   Lookahead& la = lookahead[static_cast<std::size_t>(i)];
-  const double gain = settings.lookahead_s / settings.cycle_time_s;
-  for (int k = 0; k < robot.data.capsule_count(); ++k) {
-    const Capsule& now = robot.data.capsules()[k];
-    Capsule& ahead = la.extrapolated[static_cast<std::size_t>(k)];
-    ahead = now;
-    if (la.has_previous) {
-      const Capsule& before = la.previous[static_cast<std::size_t>(k)];
-      ahead.p0 = now.p0 + gain * (now.p0 - before.p0);
-      ahead.p1 = now.p1 + gain * (now.p1 - before.p1);
-    }
-    la.previous[static_cast<std::size_t>(k)] = now;
+  const JointVector& q = robot.filter.position();
+  const JointVector& qd = robot.filter.velocity();
+  la.position = q;
+  for (Eigen::Index j = 0; j < q.size(); ++j) {
+    const double shift = settings.lookahead_s * qd[j];
+    const double to_goal = robot.goal[j] - q[j];
+    la.position[j] = shift * to_goal > 0.0 && std::abs(shift) >= std::abs(to_goal) ? robot.goal[j] : q[j] + shift;
   }
-  la.has_previous = true;
+  forward_kinematics(robot.model, robot.scratch, la.position);
+  for (int k = 0; k < robot.scratch.capsule_count(); ++k)
+    la.extrapolated[static_cast<std::size_t>(k)] = robot.scratch.capsules()[k];
 }
 
 bool Planner::Impl::sense_pairs() noexcept {

@@ -314,7 +314,6 @@ void Planner::Impl::reset() noexcept {
     Zone& zone = zones[static_cast<std::size_t>(i)];
     zone.zone_done = false;
     zone.entered_zone = false;
-    lookahead[static_cast<std::size_t>(i)].has_previous = false;
     progress[static_cast<std::size_t>(i)] = Progress{};
     Tracking& tr = tracking[static_cast<std::size_t>(i)];
     for (JointVector& sent : tr.sent) sent = robot.start;
