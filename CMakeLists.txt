@@ -62,12 +62,14 @@ add_library(ssvplan_kinematics
   cpp/src/planner/tracking.cpp
   cpp/src/planner/live.cpp
   cpp/src/planner/cycle.cpp
+  cpp/src/planner/coordination.cpp
   cpp/src/urdf_chain.cpp
 )
 add_library(ssvplan::kinematics ALIAS ssvplan_kinematics)
 set_target_properties(ssvplan_kinematics PROPERTIES EXPORT_NAME kinematics OUTPUT_NAME ssvplan_kinematics)
+find_package(Threads REQUIRED)  # the coordination layer's worker thread
 target_link_libraries(ssvplan_kinematics
-  PUBLIC ssvplan_core
+  PUBLIC ssvplan_core Threads::Threads
   PRIVATE ${orocos_kdl_LIBRARIES} urdfdom::urdfdom_model tomlplusplus::tomlplusplus
           $<BUILD_INTERFACE:ssvplan_warnings>)
 target_include_directories(ssvplan_kinematics PRIVATE ${orocos_kdl_INCLUDE_DIRS})

@@ -339,6 +339,13 @@ const std::vector<SettingField>& setting_fields() {
           [](PlannerSettings& s, const pyb::handle& v) { s.ik.max_iterations = as_int(v, "ik_max_iterations"); }},
       SSVPLAN_INT(goal_blocking_max_cycles, "bound of the goal-blocking simulation per robot in set_goal"),
       SSVPLAN_INT(zone_precompute_max_cycles, "bound of the setup simulations (zone borders, goal blocking)"),
+      SSVPLAN_BOOL(coordination, "coordination layer: rollouts of priority orders and retreats when robots stall"),
+      SSVPLAN_NUMBER(coordination_stall_s, "stall time before the coordination layer is asked (s)"),
+      SSVPLAN_NUMBER(coordination_horizon_s, "simulated time of each coordination rollout (s)"),
+      SSVPLAN_NUMBER(coordination_budget_s, "wall-clock budget of the coordination worker per request (s)"),
+      SSVPLAN_NUMBER(coordination_latency_s,
+                     "a coordination result takes effect this long after its snapshot (s); 0 = when ready"),
+      SSVPLAN_NUMBER(coordination_hold_s, "how long a coordination result holds at most (s)"),
   };
   return fields;
 }
@@ -870,6 +877,29 @@ void bind_planner(pyb::module_& m) {
             return names;
           },
           pyb::arg("robot"), "Same as capsule_names (every capsule is checked); kept for older scripts.")
+      .def(
+          "coordination_stats",
+          [](const Planner& p) {
+            const CoordinationStats& c = p.coordination_stats();
+            pyb::dict d;
+            d["requests"] = c.requests;
+            d["applied"] = c.applied;
+            d["unchanged"] = c.unchanged;
+            d["discarded"] = c.discarded;
+            d["over_budget"] = c.over_budget;
+            d["compute_s_total"] = c.compute_s_total;
+            d["compute_s_max"] = c.compute_s_max;
+            d["last_compute_s"] = c.last_compute_s;
+            d["active_s"] = c.active_s;
+            d["pending"] = c.pending;
+            d["active"] = c.active;
+            d["leader"] = c.leader;
+            d["retreat_robot"] = c.retreat_robot;
+            return d;
+          },
+          "How often and how long the coordination layer worked (since construction or reset): requests, "
+          "results applied / unchanged / discarded, requests over budget, worker compute time (s), time a "
+          "result was in force (s), and the result in force now (leader, retreat_robot; -1 = none).")
       .def(
           "pair_clearances",
           [](const Planner& p, int pair) {

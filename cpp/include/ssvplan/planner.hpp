@@ -40,6 +40,7 @@
 #include <Eigen/Geometry>
 
 #include "ssvplan/capsule.hpp"
+#include "ssvplan/coordination.hpp"
 #include "ssvplan/nonlinear_filter.hpp"
 #include "ssvplan/obstacle.hpp"
 #include "ssvplan/planning_rules.hpp"
@@ -198,10 +199,26 @@ struct PlannerSettings {
   /// Bound of the goal-blocking simulation per robot in set_goal (cycles): see Planner::set_goal.
   int goal_blocking_max_cycles{1000};
 
+  /// Beyond the paper: the coordination layer (coordination.hpp). When a robot has stalled for
+  /// coordination_stall_s, a worker thread owned by the planner rolls the planner itself (same robots,
+  /// settings and obstacles, coordination off) forward from a snapshot for coordination_horizon_s under
+  /// candidate priority orders and retreat poses, and hands the best to the cycle if it beats going on.
+  /// The cycle never waits for it (update()); step() (simulation) waits only when
+  /// coordination_latency_s > 0 and the worker is not done by then, since simulated time is not wall
+  /// time. Off = the paper.
+  bool coordination{false};
+  double coordination_stall_s{0.25};   ///< stall time (s) after which a request is made, > 0
+  double coordination_horizon_s{1.5};  ///< simulated time (s) of each rollout, > 0
+  double coordination_budget_s{0.05};  ///< wall-clock time (s) after which the worker stops, > 0
+  /// > 0: a result takes effect this long (simulated s) after its snapshot, for reproducible runs;
+  /// 0: as soon as the worker is done (real time).
+  double coordination_latency_s{0.05};
+  double coordination_hold_s{2.0};  ///< how long a result holds at most (s), > 0
+
   /// The shipped settings by name: "paper" (the source paper's method, the defaults) and "recommended"
   /// (everything beyond the paper that the task suite shows best: d_act 50 mm with a 0.2 s lookahead, a
-  /// 50 mm via cap, 20 mm sliding, goal-blocking priority, deadlock swap after 0.5 s and the guard with a
-  /// 5 mm margin). Throws std::invalid_argument for another name.
+  /// 50 mm via cap, 20 mm sliding, goal-blocking priority, deadlock swap after 0.5 s, the guard with a
+  /// 5 mm margin and the coordination layer). Throws std::invalid_argument for another name.
   static PlannerSettings preset(const std::string& name);
   /// The names preset() knows.
   static std::vector<std::string> preset_names();
@@ -339,6 +356,13 @@ class Planner {
   /// Disabled: the robot brakes to rest and holds there; the others avoid it. Enabling clears a
   /// tracking error and synchronises the robot with its next measurement.
   PlannerStatus set_enabled(int robot, bool enabled) noexcept;
+  /// Hands a coordination result to the next cycle (e.g. from an external coordinator); the planner's
+  /// own worker uses the same path. ErrorInvalidInput (nothing changed) for a bad index, size, NaN,
+  /// a pose outside the limits or hold_s <= 0; a result for an old snapshot is checked when it would
+  /// take effect and ignored if stale. noexcept, no allocation.
+  PlannerStatus offer_coordination(const CoordinationResult& result) noexcept;
+  /// How often and how long the coordination layer worked.
+  const CoordinationStats& coordination_stats() const noexcept;
 
   int robot_count() const noexcept;
   int pair_count() const noexcept;

@@ -47,6 +47,7 @@ PlannerStatus Planner::Impl::run_cycle(const CycleInput* input, CycleOutput& out
                                                     blocking[static_cast<std::size_t>(i)].blocking_m};
   }
   resolve_deadlock();
+  coordinate(input == nullptr);
 
   // 2. Clearances: robot pairs (every capsule) and robots against the obstacles.
   const bool pair_conflict = sense_pairs();

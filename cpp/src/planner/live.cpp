@@ -22,6 +22,7 @@ PlannerStatus Planner::set_goal(int robot, const JointVector& goal) noexcept {
     return PlannerStatus::ErrorInvalidInput;
   r.goal = goal;
   r.last_valid_reference = goal;
+  ++impl.coordination_robots[static_cast<std::size_t>(robot)].goal_version;  // a result in flight is stale
   forward_kinematics(r.model, r.scratch, goal);
   r.goal_position = r.scratch.tool_pose().translation();
   impl.measure_goal_obstacles(robot);

@@ -9,6 +9,7 @@
 //   deadlock.cpp      progress, stall timers and the priority swap
 //   tracking.cpp      measured states: synchronisation, latency, tolerance, faults
 //   live.cpp          live changes (goal, priority, tool, override, enable)
+//   coordination.cpp  the coordination layer: its worker thread, rollouts and the cycle's handoff
 //   cycle.cpp         the cycle that composes them, and the accessors
 // Nothing here allocates after construction; every rule is noexcept.
 #pragma once
@@ -16,6 +17,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -135,6 +137,58 @@ struct Planner::Impl {
     std::array<double, kMaxCapsules> capsule_min{};  // per capsule, min over obstacles (guard)
   };
 
+  /// Coordination layer: what makes a result computed for an old snapshot stale.
+  struct CoordinationRobot {
+    std::uint64_t goal_version{0};  // bumped by set_goal and reset
+  };
+
+  /// Coordination layer, planner-wide: the result in force and the handoff with the worker.
+  struct Coordination {
+    bool active{false};
+    int leader{-1};
+    int retreat_robot{-1};
+    JointVector retreat_position{};
+    std::int64_t until_cycle{0};
+    std::int64_t next_request_cycle{0};
+    std::int64_t apply_cycle{0};  // a received result takes effect from this cycle
+    bool has_incoming{false};     // a result waits for apply_cycle
+    CoordinationResult incoming{};
+    bool has_offer{false};  // from offer_coordination
+    CoordinationResult offer{};
+    CoordinationStats stats{};
+  };
+
+  /// The worker thread and its simulation planner (coordination.cpp). On the heap: its thread keeps
+  /// pointing at it while the Planner moves.
+  struct Worker;
+  struct WorkerDeleter {
+    void operator()(Worker* worker) const noexcept;
+  };
+
+  /// What the cycle hands to the worker: a fixed-size copy of the state (coordination.cpp).
+  struct SnapshotRobot {
+    JointVector position{};
+    JointVector velocity{};
+    JointVector goal{};
+    JointVector last_valid_reference{};
+    int task_priority{0};
+    double speed_override{1.0};
+    bool movable{false};  // enabled and not faulted
+    bool stalled{false};  // stalled for coordination_stall_s
+    std::uint64_t goal_version{0};
+    double blocking_m{0.0};
+    Progress progress{};
+    Lookahead lookahead{};
+  };
+  struct Snapshot {
+    std::uint64_t id{0};
+    std::int64_t cycle{0};
+    int robot_count{0};
+    int boosted{-1};
+    std::array<SnapshotRobot, kMaxRobots> robots{};
+    std::array<double, kMaxRobotPairs> pair_clearance{};
+  };
+
   // ---- the planner ------------------------------------------------------------------------------
 
   PlannerSettings settings;
@@ -156,6 +210,9 @@ struct Planner::Impl {
   int zone_holder{-1};
   int boosted{-1};
   std::int64_t cycle{0};
+  std::vector<CoordinationRobot> coordination_robots;
+  Coordination coordination;
+  std::unique_ptr<Worker, WorkerDeleter> worker;
 
   int robot_count() const noexcept { return static_cast<int>(robots.size()); }
   int obstacle_count() const noexcept { return static_cast<int>(obstacles.size()); }
@@ -208,6 +265,18 @@ struct Planner::Impl {
   // deadlock.cpp
   void update_progress(int i, double goal_distance_m) noexcept;
   void resolve_deadlock() noexcept;
+
+  // coordination.cpp
+  void start_worker(std::vector<PlannerRobot> robots, std::vector<NamedObstacle> obstacles);
+  void coordinate(bool simulation) noexcept;  // the cycle's handoff: poll, validate, apply, request
+  bool result_valid(const CoordinationResult& result) const noexcept;  // indices, sizes, values
+  bool result_current(const CoordinationResult& result, const Snapshot& snapshot) const noexcept;
+  void apply_result(const CoordinationResult& result) noexcept;
+  void end_coordination() noexcept;
+  void enforce_coordination() noexcept;  // the result in force: priorities and the retreat reference
+  void take_snapshot(Snapshot& snapshot) const noexcept;
+  void load_snapshot(const Snapshot& snapshot) noexcept;  // the worker's simulation planner
+  void reset_coordination() noexcept;
 };
 
 }  // namespace ssvplan

@@ -66,6 +66,7 @@ PlannerSettings PlannerSettings::preset(const std::string& name) {
     s.priority_rule = PriorityRule::TaskThenGoalBlockingThenGoalDistance;
     s.guard = true;
     s.guard_margin_m = 0.005;
+    s.coordination = true;
     return s;
   }
   throw std::invalid_argument("preset: expected 'paper' or 'recommended', got '" + name + "'");
@@ -162,6 +163,15 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
     throw std::invalid_argument("planner: goal_blocking_max_cycles must be >= 1, got " +
                                 std::to_string(settings.goal_blocking_max_cycles));
   if (settings.goal_ik.max_iterations < 1) throw std::invalid_argument("planner: goal_ik.max_iterations must be >= 1");
+  for (const auto& [value, name] : {std::pair{settings.coordination_stall_s, "coordination_stall_s"},
+                                    std::pair{settings.coordination_horizon_s, "coordination_horizon_s"},
+                                    std::pair{settings.coordination_budget_s, "coordination_budget_s"},
+                                    std::pair{settings.coordination_hold_s, "coordination_hold_s"}})
+    if (!(std::isfinite(value) && value > 0.0))
+      throw std::invalid_argument(std::string("planner: ") + name + " must be finite and > 0, got " + fmt(value));
+  if (!(std::isfinite(settings.coordination_latency_s) && settings.coordination_latency_s >= 0.0))
+    throw std::invalid_argument("planner: coordination_latency_s must be finite and >= 0, got " +
+                                fmt(settings.coordination_latency_s));
   if (obstacles.size() > static_cast<std::size_t>(kMaxObstacles))
     throw std::invalid_argument("planner: at most " + std::to_string(kMaxObstacles) + " obstacles, got " +
                                 std::to_string(obstacles.size()));
@@ -177,6 +187,14 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
   }
 
   Impl& impl = *impl_;
+  // The coordination worker's own planner is built from the same robots and obstacles, after these are
+  // validated (below) and moved into this one.
+  std::vector<PlannerRobot> worker_robots;
+  std::vector<NamedObstacle> worker_obstacles;
+  if (settings.coordination) {
+    worker_robots = robots;
+    worker_obstacles = obstacles;
+  }
   impl.robots.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     PlannerRobot& setup = robots[i];
@@ -213,6 +231,7 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
     impl.tracking.emplace_back();
     for (JointVector& sent : impl.tracking.back().sent) sent = robot.start;
     impl.contacts.emplace_back();
+    impl.coordination_robots.emplace_back();
   }
   if (settings.priority_rule == PriorityRule::Fixed)
     for (std::size_t r = 0; r < n; ++r)
@@ -231,6 +250,7 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
   impl.validate_configurations();
   if (impl.settings.mode == PlannerMode::ZoneBlocking) impl.precompute_zone_borders();
   reset();
+  if (impl.settings.coordination) impl.start_worker(std::move(worker_robots), std::move(worker_obstacles));
 }
 
 Planner::~Planner() = default;
@@ -327,6 +347,7 @@ void Planner::Impl::reset() noexcept {
   zone_holder = -1;
   boosted = -1;
   cycle = 0;
+  reset_coordination();
   diagnostics = CycleDiagnostics{};
   diagnostics.robot_count = robot_count();
   diagnostics.pair_count = static_cast<int>(pairs.size());

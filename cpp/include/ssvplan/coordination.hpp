@@ -1,0 +1,48 @@
+// The coordination layer's result and statistics: what a look-ahead above the real-time planner hands to
+// its cycle (a robot that ranks first, and optionally a robot that retreats to an intermediate joint
+// reference first), and how often and how long it worked.
+//
+// The layer only changes references and priorities: the ssv rule and the guard run every cycle
+// unchanged, so the guard's margin never depends on it. A result is validated by the cycle before it
+// takes effect (indices, sizes, finite values within the joint limits, and for a result computed for a
+// snapshot: the same goals and enabled robots, and robots still near the snapshot's state); an invalid
+// or stale result is ignored and counted.
+#pragma once
+
+#include <cstdint>
+
+#include "ssvplan/types.hpp"
+
+namespace ssvplan {
+
+/// What the coordination layer hands to the cycle. It holds until the leader rests at its goal, or for
+/// hold_s seconds at most.
+struct CoordinationResult {
+  /// The snapshot it was computed for (CoordinationStats::last_request); 0 = computed for the current
+  /// state (an external coordinator calling Planner::offer_coordination), checked against nothing older.
+  std::uint64_t request{0};
+  int leader{-1};                  ///< robot that ranks above every other while the result holds; -1 = none
+  int retreat_robot{-1};           ///< robot whose reference is retreat_position instead of its goal; -1 = none
+  JointVector retreat_position{};  ///< rad (m): within the robot's joint limits
+  double hold_s{0.0};              ///< > 0: how long the result holds at most (s)
+};
+
+/// How the coordination layer worked so far (since construction or reset()).
+struct CoordinationStats {
+  std::int64_t requests{0};     ///< snapshots handed to the worker (a robot stalled for coordination_stall_s)
+  std::int64_t applied{0};      ///< results that took effect (a change was found and was still valid)
+  std::int64_t unchanged{0};    ///< results that found nothing better than going on with the local method
+  std::int64_t discarded{0};    ///< results ignored: stale (goal changed, robot disabled or moved) or invalid
+  std::int64_t over_budget{0};  ///< requests whose worker stopped at coordination_budget_s
+  double compute_s_total{0.0};  ///< wall-clock time the worker computed (s)
+  double compute_s_max{0.0};
+  double last_compute_s{0.0};
+  double active_s{0.0};           ///< simulated time a result was in force (s)
+  std::uint64_t last_request{0};  ///< id of the newest snapshot (0 = none yet)
+  bool pending{false};            ///< a request is being worked on
+  bool active{false};             ///< a result is in force this cycle
+  int leader{-1};                 ///< of the result in force
+  int retreat_robot{-1};
+};
+
+}  // namespace ssvplan

@@ -1,0 +1,457 @@
+// The coordination layer: a worker thread beside the cycle that looks further ahead than the local
+// method. When a robot stalls, the cycle copies a fixed-size snapshot of the state into the worker's
+// slot; the worker rolls a second planner (the same robots, settings and obstacles, coordination off)
+// forward from it under candidate changes (a robot that ranks first; that, with the robot nearest to it
+// retreating to its start pose or halfway there) and hands back the best if it beats going on unchanged.
+// The cycle polls for the result without waiting, checks it is still valid, and applies it as a priority
+// override and an intermediate joint reference: the ssv rule and the guard run every cycle unchanged.
+// The worker allocates nothing after setup either (its planner is built once).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <limits>
+#include <mutex>
+#include <thread>
+#include <utility>
+
+#include "planner_internal.hpp"
+
+namespace ssvplan {
+
+namespace {
+
+enum WorkerState : int { kIdle = 0, kRequested = 1, kWorking = 2, kDone = 3 };
+
+/// A result computed for a snapshot is stale once a robot moved further than this from it (rad).
+constexpr double kMaxDriftRad = 0.3;
+/// Robots closer than this (m) to a stalled robot are part of its group (leaders and retreaters).
+constexpr double kGroupClearanceM = 0.15;
+/// A change must beat going on unchanged by this much of the score (robots' worth of progress).
+constexpr double kMinGain = 0.1;
+/// The largest number of candidates per request: unchanged, and per leader itself and two retreats.
+constexpr int kMaxCandidates = 1 + 3 * kMaxRobots;
+
+std::int64_t cycles_of(double seconds, double cycle_time_s) noexcept {
+  return static_cast<std::int64_t>(std::ceil(seconds / cycle_time_s - 1e-9));
+}
+
+}  // namespace
+
+struct Planner::Impl::Worker {
+  explicit Worker(Planner simulation) : sim(std::move(simulation)) {}
+  ~Worker() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      stop = true;
+    }
+    wake.notify_all();
+    if (thread.joinable()) thread.join();
+  }
+  Worker(const Worker&) = delete;
+  Worker& operator=(const Worker&) = delete;
+
+  Planner sim;  // coordination off: the rollouts
+  Snapshot request{};
+  CoordinationResult result{};
+  bool unchanged{false};    // the result is "go on": nothing beat the local method
+  bool over_budget{false};  // stopped at coordination_budget_s
+  double compute_s{0.0};
+  std::atomic<int> state{kIdle};
+  std::mutex mutex;
+  std::condition_variable wake;
+  bool stop{false};  // under mutex
+  std::thread thread;
+
+  void run() noexcept;
+  void compute() noexcept;
+  double rollout(const Snapshot& s, const CoordinationResult* change,
+                 std::chrono::steady_clock::time_point deadline) noexcept;
+};
+
+void Planner::Impl::WorkerDeleter::operator()(Worker* worker) const noexcept { delete worker; }
+
+void Planner::Impl::start_worker(std::vector<PlannerRobot> setup_robots, std::vector<NamedObstacle> setup_obstacles) {
+  PlannerSettings sim_settings = settings;
+  sim_settings.coordination = false;
+  worker.reset(new Worker(Planner(std::move(setup_robots), sim_settings, std::move(setup_obstacles))));
+  Worker* w = worker.get();
+  w->thread = std::thread([w] { w->run(); });
+}
+
+void Planner::Impl::Worker::run() noexcept {
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(mutex);
+      // The cycle sets kRequested under try_lock and notifies; the timed wait also covers a notification
+      // it could not send.
+      while (!stop && state.load(std::memory_order_acquire) != kRequested)
+        wake.wait_for(lock, std::chrono::milliseconds(2));
+      if (stop) return;
+      state.store(kWorking, std::memory_order_relaxed);
+    }
+    const auto started = std::chrono::steady_clock::now();
+    compute();
+    compute_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    state.store(kDone, std::memory_order_release);
+  }
+}
+
+double Planner::Impl::Worker::rollout(const Snapshot& s, const CoordinationResult* change,
+                                      std::chrono::steady_clock::time_point deadline) noexcept {
+  Impl& impl = *sim.impl_;
+  impl.load_snapshot(s);
+  const int n = s.robot_count;
+  const double ts = impl.settings.cycle_time_s;
+  const std::int64_t latency = cycles_of(impl.settings.coordination_latency_s, ts);
+  const std::int64_t horizon = std::max<std::int64_t>(1, cycles_of(impl.settings.coordination_horizon_s, ts));
+  std::array<double, kMaxRobots> start_distance{};
+  std::array<double, kMaxRobots> distance{};
+  std::array<std::int64_t, kMaxRobots> arrived{};
+  arrived.fill(-1);
+  for (int i = 0; i < n; ++i) {
+    Motion& robot = impl.robots[static_cast<std::size_t>(i)];
+    forward_kinematics(robot.model, robot.scratch, robot.filter.position());
+    start_distance[static_cast<std::size_t>(i)] =
+        (robot.scratch.tool_pose().translation() - robot.goal_position).norm();
+    distance[static_cast<std::size_t>(i)] = start_distance[static_cast<std::size_t>(i)];
+    if (s.robots[static_cast<std::size_t>(i)].progress.at_goal) arrived[static_cast<std::size_t>(i)] = 0;
+  }
+  // The local method goes on while the result is computed (latency), then the change takes effect.
+  for (std::int64_t k = 0; k < latency + horizon; ++k) {
+    if (k == latency && change != nullptr) impl.apply_result(*change);
+    const PlannerStatus status = sim.step();
+    if (is_error(status)) return -std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      const RobotDiagnostics& rd = impl.diagnostics.robots[static_cast<std::size_t>(i)];
+      distance[static_cast<std::size_t>(i)] = rd.goal_distance_m;
+      if (rd.at_goal && arrived[static_cast<std::size_t>(i)] < 0) arrived[static_cast<std::size_t>(i)] = k + 1;
+      if (!rd.at_goal) arrived[static_cast<std::size_t>(i)] = -1;  // left its goal again (a retreat)
+    }
+    if (status == PlannerStatus::Finished) break;
+    if ((k & 31) == 31 && std::chrono::steady_clock::now() > deadline) return std::numeric_limits<double>::quiet_NaN();
+  }
+  // Score: a robot at its goal counts 1, plus up to 0.5 the earlier it arrived; one on its way counts
+  // the fraction of its distance it covered (negative when it moved away).
+  double score = 0.0;
+  const double total = static_cast<double>(latency + horizon);
+  for (int i = 0; i < n; ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    if (arrived[u] >= 0) {
+      score += 1.0 + 0.5 * (1.0 - static_cast<double>(arrived[u]) / total);
+    } else {
+      score += (start_distance[u] - distance[u]) / std::max(start_distance[u], 0.05);
+    }
+  }
+  return score;
+}
+
+void Planner::Impl::Worker::compute() noexcept {
+  const Snapshot& s = request;
+  const Impl& sim_impl = *sim.impl_;
+  const PlannerSettings& cfg = sim_impl.settings;
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                             std::chrono::duration<double>(cfg.coordination_budget_s));
+  const int n = s.robot_count;
+  over_budget = false;
+  unchanged = true;
+  result = CoordinationResult{};
+  result.request = s.id;
+  result.hold_s = cfg.coordination_hold_s;
+
+  // Pair clearance lookup from the snapshot.
+  const auto clearance = [&](int a, int b) {
+    if (a > b) std::swap(a, b);
+    // index of pair (a, b) in the planner's order (0,1), (0,2), ..., (1,2), ...
+    const int index = a * n - a * (a + 1) / 2 + (b - a - 1);
+    return s.pair_clearance[static_cast<std::size_t>(index)];
+  };
+  // Leaders: robots on their way that are stalled or near a stalled robot, the longest stalled first.
+  std::array<int, kMaxRobots> leaders{};
+  int leader_count = 0;
+  for (int i = 0; i < n; ++i) {
+    const SnapshotRobot& r = s.robots[static_cast<std::size_t>(i)];
+    if (!r.movable || r.progress.at_goal) continue;
+    bool near = r.stalled;
+    for (int j = 0; j < n && !near; ++j)
+      near = j != i && s.robots[static_cast<std::size_t>(j)].stalled && clearance(i, j) < kGroupClearanceM;
+    if (!near) continue;
+    int m = leader_count++;
+    for (; m > 0 && s.robots[static_cast<std::size_t>(leaders[static_cast<std::size_t>(m - 1)])].progress.stalled_s <
+                        r.progress.stalled_s;
+         --m)
+      leaders[static_cast<std::size_t>(m)] = leaders[static_cast<std::size_t>(m - 1)];
+    leaders[static_cast<std::size_t>(m)] = i;
+  }
+  std::array<CoordinationResult, kMaxCandidates> candidates{};
+  int count = 0;
+  for (int l = 0; l < leader_count; ++l) {
+    const int leader = leaders[static_cast<std::size_t>(l)];
+    CoordinationResult c = result;
+    c.leader = leader;
+    candidates[static_cast<std::size_t>(count++)] = c;
+    // The robot nearest to the leader (at its goal or not) retreats: to its start, or halfway there.
+    int nearest = -1;
+    double best = kGroupClearanceM;
+    for (int j = 0; j < n; ++j) {
+      if (j == leader || !s.robots[static_cast<std::size_t>(j)].movable) continue;
+      if (clearance(leader, j) < best) {
+        best = clearance(leader, j);
+        nearest = j;
+      }
+    }
+    if (nearest < 0) continue;
+    const JointVector& start = sim_impl.robots[static_cast<std::size_t>(nearest)].start;
+    const JointVector& now = s.robots[static_cast<std::size_t>(nearest)].position;
+    c.retreat_robot = nearest;
+    c.retreat_position = start;
+    candidates[static_cast<std::size_t>(count++)] = c;
+    c.retreat_position = 0.5 * (start + now);
+    candidates[static_cast<std::size_t>(count++)] = c;
+  }
+  if (count == 0) return;
+  const double baseline = rollout(s, nullptr, deadline);
+  if (std::isnan(baseline)) {
+    over_budget = true;
+    return;
+  }
+  double best_score = baseline + kMinGain;
+  for (int k = 0; k < count; ++k) {
+    const double score = rollout(s, &candidates[static_cast<std::size_t>(k)], deadline);
+    if (std::isnan(score)) {
+      over_budget = true;
+      break;
+    }
+    if (score > best_score) {
+      best_score = score;
+      result = candidates[static_cast<std::size_t>(k)];
+      unchanged = false;
+    }
+  }
+}
+
+// ---- the cycle's side: noexcept, no allocation, never waits (update) ------------------------------
+
+void Planner::Impl::reset_coordination() noexcept {
+  for (CoordinationRobot& r : coordination_robots) ++r.goal_version;  // an in-flight result is stale
+  Coordination& c = coordination;
+  const bool pending = c.stats.pending;
+  const std::uint64_t last = c.stats.last_request;
+  c.active = false;
+  c.has_incoming = false;
+  c.has_offer = false;
+  c.next_request_cycle = 0;
+  c.stats = CoordinationStats{};
+  c.stats.pending = pending;
+  c.stats.last_request = last;
+}
+
+void Planner::Impl::take_snapshot(Snapshot& s) const noexcept {
+  const int n = robot_count();
+  s.cycle = cycle;
+  s.robot_count = n;
+  s.boosted = boosted;
+  for (int i = 0; i < n; ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    const Motion& robot = robots[u];
+    SnapshotRobot& r = s.robots[u];
+    r.position = robot.filter.position();
+    r.velocity = robot.filter.velocity();
+    r.goal = robot.goal;
+    r.last_valid_reference = robot.last_valid_reference;
+    r.task_priority = robot.task_priority;
+    r.speed_override = robot.speed_override;
+    r.movable = robot.enabled && !tracking[u].fault;
+    r.progress = progress[u];
+    r.stalled = r.movable && !r.progress.at_goal && r.progress.stalled_s >= settings.coordination_stall_s;
+    r.goal_version = coordination_robots[u].goal_version;
+    r.blocking_m = blocking[u].blocking_m;
+    r.lookahead = lookahead[u];
+  }
+  for (std::size_t p = 0; p < pairs.size(); ++p) s.pair_clearance[p] = diagnostics.pairs[p].clearance_m;
+}
+
+void Planner::Impl::load_snapshot(const Snapshot& s) noexcept {
+  for (int i = 0; i < s.robot_count && i < robot_count(); ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    Motion& robot = robots[u];
+    const SnapshotRobot& r = s.robots[u];
+    if (robot.goal != r.goal) {
+      robot.goal = r.goal;
+      forward_kinematics(robot.model, robot.scratch, robot.goal);
+      robot.goal_position = robot.scratch.tool_pose().translation();
+      measure_goal_obstacles(i);
+    }
+    robot.speed_override = r.speed_override;
+    robot.filter.set_limits((r.speed_override > 0.0 ? r.speed_override : 1.0) * robot.v_max, robot.filter.a_max());
+    robot.filter.reset(r.position, r.velocity);
+    robot.reference = r.goal;
+    robot.last_valid_reference = r.last_valid_reference;
+    robot.task_priority = r.task_priority;
+    robot.enabled = r.movable;
+    Tracking& tr = tracking[u];
+    tr.fault = false;
+    tr.invalid = false;
+    tr.synchronise = false;
+    progress[u] = r.progress;
+    lookahead[u] = r.lookahead;
+    blocking[u].blocking_m = r.blocking_m;
+  }
+  boosted = s.boosted;
+  cycle = s.cycle;
+  coordination.active = false;
+  coordination.has_incoming = false;
+  coordination.has_offer = false;
+}
+
+bool Planner::Impl::result_valid(const CoordinationResult& r) const noexcept {
+  const int n = robot_count();
+  if (r.leader < -1 || r.leader >= n || r.retreat_robot < -1 || r.retreat_robot >= n) return false;
+  if (r.leader < 0 && r.retreat_robot < 0) return false;
+  if (r.leader >= 0 && r.leader == r.retreat_robot) return false;
+  if (!(std::isfinite(r.hold_s) && r.hold_s > 0.0)) return false;
+  if (r.retreat_robot >= 0) {
+    const RobotModel& model = robots[static_cast<std::size_t>(r.retreat_robot)].model;
+    const JointVector& q = r.retreat_position;
+    if (q.size() != model.dof() || !q.allFinite() || (q.array() < model.lower().array()).any() ||
+        (q.array() > model.upper().array()).any())
+      return false;
+  }
+  return true;
+}
+
+bool Planner::Impl::result_current(const CoordinationResult& r, const Snapshot& s) const noexcept {
+  if (r.request != s.id || r.request != coordination.stats.last_request || s.robot_count != robot_count()) return false;
+  for (int i = 0; i < robot_count(); ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    const SnapshotRobot& sr = s.robots[u];
+    const bool movable = robots[u].enabled && !tracking[u].fault;
+    if (sr.goal_version != coordination_robots[u].goal_version || sr.movable != movable) return false;
+    if (!((robots[u].filter.position() - sr.position).cwiseAbs().maxCoeff() <= kMaxDriftRad)) return false;
+  }
+  return true;
+}
+
+void Planner::Impl::apply_result(const CoordinationResult& r) noexcept {
+  Coordination& c = coordination;
+  c.active = true;
+  c.leader = r.leader;
+  c.retreat_robot = r.retreat_robot;
+  if (r.retreat_robot >= 0) c.retreat_position = r.retreat_position;
+  c.until_cycle = cycle + cycles_of(r.hold_s, settings.cycle_time_s);
+  if (r.leader >= 0) progress[static_cast<std::size_t>(r.leader)].stalled_s = 0.0;
+  boosted = -1;  // the deadlock swap starts afresh after the result
+  ++c.stats.applied;
+}
+
+void Planner::Impl::end_coordination() noexcept {
+  Coordination& c = coordination;
+  c.active = false;
+  if (c.retreat_robot >= 0) progress[static_cast<std::size_t>(c.retreat_robot)] = Progress{};
+  c.next_request_cycle = cycle + 1;
+}
+
+void Planner::Impl::enforce_coordination() noexcept {
+  Coordination& c = coordination;
+  for (int i = 0; i < robot_count(); ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    priority_inputs[u].boosted = i == c.leader;
+    diagnostics.robots[u].boosted = i == c.leader;
+  }
+  if (c.retreat_robot >= 0) robots[static_cast<std::size_t>(c.retreat_robot)].reference = c.retreat_position;
+  c.stats.active_s += settings.cycle_time_s;
+}
+
+void Planner::Impl::coordinate(bool simulation) noexcept {
+  Coordination& c = coordination;
+  if (!settings.coordination && !c.active && !c.has_offer) return;
+  CoordinationStats& st = c.stats;
+  Worker* w = worker.get();
+
+  // 1. The worker's result: taken when it is done; in simulation with a fixed latency, waited for when
+  // due (simulated time is not wall time). update() never waits.
+  if (w != nullptr && st.pending) {
+    if (simulation && settings.coordination_latency_s > 0.0 && cycle >= c.apply_cycle)
+      while (w->state.load(std::memory_order_acquire) != kDone)
+        std::this_thread::sleep_for(std::chrono::microseconds(50));
+    if (w->state.load(std::memory_order_acquire) == kDone) {
+      st.pending = false;
+      st.last_compute_s = w->compute_s;
+      st.compute_s_total += w->compute_s;
+      st.compute_s_max = std::max(st.compute_s_max, w->compute_s);
+      st.over_budget += w->over_budget ? 1 : 0;
+      if (w->unchanged) {
+        ++st.unchanged;
+        c.next_request_cycle = cycle + cycles_of(settings.coordination_stall_s, settings.cycle_time_s);
+      } else {
+        c.incoming = w->result;
+        c.has_incoming = true;
+      }
+      w->state.store(kIdle, std::memory_order_release);
+    }
+  }
+  // 2. A result offered from outside, or the worker's once due: applied if still valid.
+  if (c.has_offer) {
+    c.has_offer = false;
+    if (result_valid(c.offer) && (c.offer.request == 0 || (w != nullptr && result_current(c.offer, w->request))))
+      apply_result(c.offer);
+    else
+      ++st.discarded;
+  }
+  if (c.has_incoming && cycle >= c.apply_cycle) {
+    c.has_incoming = false;
+    if (!c.active && w != nullptr && result_valid(c.incoming) && result_current(c.incoming, w->request))
+      apply_result(c.incoming);
+    else
+      ++st.discarded;
+  }
+  // 3. The result in force, until the leader rests at its goal, stalls again, cannot move, or hold_s.
+  if (c.active) {
+    const auto stopped = [&](int i) { return i >= 0 && robots[static_cast<std::size_t>(i)].forced_brake; };
+    const bool leader_done =
+        c.leader >= 0 && (progress[static_cast<std::size_t>(c.leader)].at_goal ||
+                          progress[static_cast<std::size_t>(c.leader)].stalled_s >= settings.coordination_stall_s);
+    if (cycle >= c.until_cycle || leader_done || stopped(c.leader) || stopped(c.retreat_robot))
+      end_coordination();
+    else
+      enforce_coordination();
+  }
+  // 4. A new request when a robot has stalled (ssv only; nothing in force or in flight).
+  if (w != nullptr && settings.mode == PlannerMode::Ssv && !st.pending && !c.has_incoming && !c.active &&
+      cycle >= c.next_request_cycle) {
+    bool stalled = false;
+    for (int i = 0; i < robot_count() && !stalled; ++i) {
+      const std::size_t u = static_cast<std::size_t>(i);
+      stalled =
+          !robots[u].forced_brake && !progress[u].at_goal && progress[u].stalled_s >= settings.coordination_stall_s;
+    }
+    if (stalled && w->state.load(std::memory_order_acquire) == kIdle && w->mutex.try_lock()) {
+      take_snapshot(w->request);
+      w->request.id = st.last_request + 1;
+      w->state.store(kRequested, std::memory_order_release);
+      w->mutex.unlock();
+      w->wake.notify_one();
+      st.last_request = w->request.id;
+      st.pending = true;
+      ++st.requests;
+      c.apply_cycle = cycle + cycles_of(settings.coordination_latency_s, settings.cycle_time_s);
+    }
+  }
+  st.active = c.active;
+  st.leader = c.active ? c.leader : -1;
+  st.retreat_robot = c.active ? c.retreat_robot : -1;
+}
+
+PlannerStatus Planner::offer_coordination(const CoordinationResult& result) noexcept {
+  Impl& impl = *impl_;
+  if (!impl.result_valid(result)) return PlannerStatus::ErrorInvalidInput;
+  impl.coordination.offer = result;
+  impl.coordination.has_offer = true;
+  return PlannerStatus::Ok;
+}
+
+const CoordinationStats& Planner::coordination_stats() const noexcept { return impl_->coordination.stats; }
+
+}  // namespace ssvplan
