@@ -50,6 +50,12 @@ class Layout:
     # Per robot: the tool points away from its mounting plane (a ceiling robot working below it) instead of
     # towards it (a floor robot working on a table). Empty: towards, for every robot.
     tool_away: Tuple[bool, ...] = ()
+    # Per robot: a shipped robot name that replaces the suite's --robots (two robot models in one cell).
+    # Empty: every robot is the suite's robot.
+    models: Tuple[str, ...] = ()
+    # IK tries per robot and configuration before the whole task is sampled again (1: as the first
+    # layouts, whose tasks stay as they were; the crowded layouts need more, else 8 robots rarely all fit).
+    ik_tries: int = 1
 
 
 def _facing(spacing: float) -> Layout:
@@ -85,6 +91,60 @@ def _circle(n: int, radius: float, sweep_deg: float = 35.0, reach: float = 0.5) 
         f"{2 * sweep_deg:.0f} deg across the middle towards the next (zone_blocking: a 200 mm column "
         "at the centre)",
         start_boxes=tuple(starts),
+    )
+
+
+def _crowded_circle(n: int, radius: float) -> Layout:
+    """n robots on a circle facing its centre, every task across the middle: each starts on its own side
+    (110-350 mm from its base) and its goal lies 200 mm from the centre towards the gap to the next robot
+    (+-120 mm): every path crosses the middle, where the others pass."""
+    bases, starts, goals = [], [], []
+    for i in range(n):
+        angle = 2 * math.pi * i / n
+        bases.append((radius * math.cos(angle), radius * math.sin(angle), math.degrees(angle) + 180.0))
+        base_xy = radius * np.array([math.cos(angle), math.sin(angle)])
+        c = base_xy + 0.23 * (-base_xy / radius)
+        starts.append(((c[0] - 0.12, c[1] - 0.12, 0.3), (c[0] + 0.12, c[1] + 0.12, 0.6)))
+        ahead = angle + math.pi / n
+        g = 0.2 * np.array([math.cos(ahead), math.sin(ahead)])
+        goals.append(((g[0] - 0.12, g[1] - 0.12, 0.3), (g[0] + 0.12, g[1] + 0.12, 0.6)))
+    return Layout(
+        name=f"cross{n}",
+        bases=tuple(bases),
+        boxes=tuple(goals),
+        zone=((-0.1, -0.1, 0.0), (0.1, 0.1, 1.2)),
+        description=f"{n} robots on a circle of radius {radius * 1000:.0f} mm facing its centre, each from its own "
+        "side across the middle towards the gap to the next robot (zone_blocking: a 200 mm column at the centre)",
+        start_boxes=tuple(starts),
+        ik_tries=20,
+    )
+
+
+def _rows(per_row: int, spacing: float = 0.9, gap: float = 1.0) -> Layout:
+    """Two facing rows of per_row robots, `spacing` apart along x, the rows `gap` apart along y; each
+    robot starts on its own side of the middle line and its goal lies past it, 50-350 mm sideways (row 0
+    to +x, row 1 to -x), so facing robots and their neighbours cross."""
+    bases, starts, goals = [], [], []
+    for row, (y, yaw, sign) in enumerate(((0.0, 90.0, 1.0), (gap, -90.0, -1.0))):
+        for k in range(per_row):
+            x = k * spacing
+            bases.append((x, y, yaw))
+            near = sorted((y + sign * 0.15, y + sign * 0.33))
+            far = sorted((y + sign * (gap / 2 + 0.02), y + sign * (gap / 2 + 0.15)))
+            starts.append(((x - 0.15, near[0], 0.3), (x + 0.15, near[1], 0.6)))
+            # Row 0 reaches to +x, row 1 to -x: partners cross the middle side by side.
+            side = (x + 0.05, x + 0.35) if row == 0 else (x - 0.35, x - 0.05)
+            goals.append(((side[0], far[0], 0.3), (side[1], far[1], 0.6)))
+    width = (per_row - 1) * spacing
+    return Layout(
+        name=f"rows{2 * per_row}",
+        bases=tuple(bases),
+        boxes=tuple(goals),
+        zone=((-0.6, gap / 2 - 0.05, 0.0), (width + 0.6, gap / 2 + 0.05, 1.2)),
+        description=f"two facing rows of {per_row} robots, {spacing * 1000:.0f} mm apart in a row, the rows "
+        f"{gap * 1000:.0f} mm apart, each reaching past the middle line (zone_blocking: a 100 mm slab there)",
+        start_boxes=tuple(starts),
+        ik_tries=20,
     )
 
 
@@ -133,6 +193,22 @@ LAYOUTS: Dict[str, Layout] = {
         start_boxes=(((0.1, -0.4, 0.3), (0.4, -0.1, 0.45)), ((0.1, 0.1, 0.65), (0.4, 0.4, 0.85))),
         tool_away=(False, True),
     ),
+    # The crowded layouts of issue #12: tasks across the shared middle.
+    "cross3": _crowded_circle(3, 0.55),
+    "cross4": _crowded_circle(4, 0.6),
+    "models2": Layout(
+        "models2",
+        # A KR6 R700 facing a Yaskawa GP7 (927 mm reach), 900 mm apart: each reaches past the middle.
+        bases=((0.0, 0.0, 0.0), (0.9, 0.0, 180.0)),
+        boxes=(((0.45, -0.35, 0.25), (0.62, 0.35, 0.6)), ((0.2, -0.35, 0.25), (0.45, 0.35, 0.6))),
+        zone=((0.40, -0.6, 0.0), (0.50, 0.6, 1.2)),
+        description="a KR6 R700 facing a Yaskawa GP7 (longer reach), 900 mm apart, each reaching past the middle",
+        start_boxes=(((0.2, -0.3, 0.3), (0.4, 0.3, 0.6)), ((0.5, -0.3, 0.3), (0.7, 0.3, 0.6))),
+        models=("kr6r700sixx", "gp7"),
+        ik_tries=20,
+    ),
+    "rows6": _rows(3),
+    "rows8": _rows(4),
 }
 
 
@@ -143,7 +219,8 @@ def base_pose(x: float, y: float, yaw_deg: float, z: float = 0.0, roll_deg: floa
 def _models(robot: str, layout: Layout) -> List[Any]:
     from . import load_robot
 
-    return [load_robot(robot, base_pose=base_pose(*b)) for b in layout.bases]
+    names = layout.models or (robot,) * len(layout.bases)
+    return [load_robot(name, base_pose=base_pose(*b)) for name, b in zip(names, layout.bases)]
 
 
 def _solve(
@@ -231,7 +308,10 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
                 elif key == "start":
                     lo, hi = _start_box(layout, i, lo, hi)
                 away = bool(layout.tool_away[i]) if layout.tool_away else False
-                q = _solve(model, bases[i], rng.uniform(lo, hi), math.radians(rng.uniform(-60.0, 60.0)), away)
+                for _ in range(layout.ik_tries):
+                    q = _solve(model, bases[i], rng.uniform(lo, hi), math.radians(rng.uniform(-60.0, 60.0)), away)
+                    if q is not None:
+                        break
                 if q is None:
                     ok = False
                     break
@@ -318,6 +398,20 @@ def _metrics(log: Dict[str, Any], goals: List[np.ndarray], duration_s: float) ->
     }
 
 
+def _coordination_metrics(stats: Dict[str, Any]) -> Dict[str, Any]:
+    """How often and how long the coordination layer worked in one task (all 0 when it is off)."""
+    requests = int(stats["requests"])
+    return {
+        "coord_requests": requests,
+        "coord_applied": int(stats["applied"]),
+        "coord_discarded": int(stats["discarded"]),
+        "coord_over_budget": int(stats["over_budget"]),
+        "coord_compute_ms_mean": 1000.0 * stats["compute_s_total"] / requests if requests else 0.0,
+        "coord_compute_ms_max": 1000.0 * stats["compute_s_max"],
+        "coord_active_s": float(stats["active_s"]),
+    }
+
+
 def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any]]) -> List[Dict[str, Any]]:
     robot, layout_name, task, modes, overrides = args
     layout = LAYOUTS[layout_name]
@@ -337,6 +431,7 @@ def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any
         log = planner.run(int(DURATION_S / CYCLE_TIME_S), stop_when_finished=True)
         row = {"task": task["index"], "mode": mode}
         row.update(_metrics(log, task["goal"], DURATION_S))
+        row.update(_coordination_metrics(planner.coordination_stats()))
         rows.append(row)
     none_rows = [r for r in rows if r["mode"] == "none"]
     conflict = bool(none_rows and none_rows[0]["min_clearance_m"] < 0.0)
@@ -431,6 +526,13 @@ CSV_FIELDS = [
     "max_velocity_ratio",
     "max_acceleration_ratio",
     "avoiding_cycles",
+    "coord_requests",
+    "coord_applied",
+    "coord_discarded",
+    "coord_over_budget",
+    "coord_compute_ms_mean",
+    "coord_compute_ms_max",
+    "coord_active_s",
 ]
 
 
@@ -471,7 +573,29 @@ def summarize_rows(rows: List[Dict[str, Any]], modes: Sequence[str]) -> Dict[str
             "max_velocity_ratio": float(np.max([r["max_velocity_ratio"] for r in mine])),
             "max_acceleration_ratio": float(np.max([r["max_acceleration_ratio"] for r in mine])),
         }
+        table[mode].update(_coordination_summary(mine))
     return table
+
+
+def _coordination_summary(mine: List[Dict[str, Any]]) -> Dict[str, float]:
+    """Per mode: the share of tasks in which the coordination layer was asked, requests and applied
+    results per task, compute time per request (median, p95 and max over tasks' means and maxima) and
+    the time a result was in force per task. Rows of older campaigns without these columns count 0."""
+    requests = np.array([float(r.get("coord_requests", 0) or 0) for r in mine])
+    asked = [r for r in mine if float(r.get("coord_requests", 0) or 0) > 0]
+    means = np.array([float(r["coord_compute_ms_mean"]) for r in asked])
+    maxima = np.array([float(r["coord_compute_ms_max"]) for r in asked])
+    return {
+        "coord_task_rate": float(np.mean(requests > 0)) if requests.size else 0.0,
+        "coord_requests_mean": float(np.mean(requests)) if requests.size else 0.0,
+        "coord_applied_mean": float(np.mean([float(r.get("coord_applied", 0) or 0) for r in mine])),
+        "coord_discarded_total": float(np.sum([float(r.get("coord_discarded", 0) or 0) for r in mine])),
+        "coord_over_budget_total": float(np.sum([float(r.get("coord_over_budget", 0) or 0) for r in mine])),
+        "coord_compute_ms_median": float(np.median(means)) if means.size else math.nan,
+        "coord_compute_ms_p95": float(np.percentile(maxima, 95)) if maxima.size else math.nan,
+        "coord_compute_ms_max": float(np.max(maxima)) if maxima.size else math.nan,
+        "coord_active_s_mean": float(np.mean([float(r.get("coord_active_s", 0) or 0) for r in mine])),
+    }
 
 
 def paired_makespans(rows: List[Dict[str, Any]], baselines: Sequence[str]) -> Dict[str, Tuple[int, int, float]]:
@@ -537,6 +661,23 @@ def _write_report(
         "closer to it. Makespan ratios over tasks where both the mode and `none` reached the goals.",
         "",
     ]
+    asked = {m: t for m, t in table.items() if t.get("coord_requests_mean", 0.0) > 0}
+    if asked:
+        lines += [
+            "## The coordination layer",
+            "",
+            "| mode | tasks it was asked in | requests / task | applied / task | discarded | over budget "
+            "| compute ms median | p95 | max | in force s / task |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for mode, t in asked.items():
+            lines.append(
+                f"| {mode} | {100 * t['coord_task_rate']:.1f} % | {t['coord_requests_mean']:.2f} | "
+                f"{t['coord_applied_mean']:.2f} | {t['coord_discarded_total']:.0f} | "
+                f"{t['coord_over_budget_total']:.0f} | {t['coord_compute_ms_median']:.1f} | "
+                f"{t['coord_compute_ms_p95']:.1f} | {t['coord_compute_ms_max']:.1f} | {t['coord_active_s_mean']:.3f} |"
+            )
+        lines.append("")
     paired = paired_makespans(rows, [m for m in table if m not in ("ssv", "none")])
     if "ssv" in table and paired:
         lines += [
