@@ -366,6 +366,7 @@ void Planner::Impl::enforce_coordination() noexcept {
 
 void Planner::Impl::coordinate(bool simulation) noexcept {
   Coordination& c = coordination;
+  c.waited_s = 0.0;
   if (!settings.coordination && !c.active && !c.has_offer) return;
   CoordinationStats& st = c.stats;
   Worker* w = worker.get();

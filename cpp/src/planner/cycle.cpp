@@ -153,7 +153,9 @@ PlannerStatus Planner::Impl::run_cycle(const CycleInput* input, CycleOutput& out
                 : all_at_goal ? PlannerStatus::Finished
                               : PlannerStatus::Ok;
   out.status = diag.status;
-  diag.step_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  // Without the time step() waited for the coordination worker (simulation with a fixed latency only).
+  diag.step_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() - coordination.waited_s;
   return diag.status;
 }
 

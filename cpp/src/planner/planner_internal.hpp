@@ -156,6 +156,7 @@ struct Planner::Impl {
     bool has_offer{false};  // from offer_coordination
     CoordinationResult offer{};
     CoordinationStats stats{};
+    double waited_s{0.0};  // this cycle: how long step() waited for the worker (simulation only)
   };
 
   /// The worker thread and its simulation planner (coordination.cpp). On the heap: its thread keeps
