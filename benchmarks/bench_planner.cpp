@@ -1,13 +1,17 @@
 // Planner::step for the paper scenario (2 robots x 6 joints): mean, p99 and max, split into cycles
 // with and without a conflict (IK runs only in a conflict), without (0) and with (1) the guard; and the
 // controller's cycle, Planner::update with measured states, in the cell (the same robots over a table,
-// a fixture rail, a fence and the floor), guard on.
+// a fixture rail, a fence and the floor), guard on; and a crowded cell of 8 KR6 R700 in two facing rows
+// (28 pairs, guard on, preset "recommended" with the coordination layer running beside the cycle in real
+// time), and the coordination layer's compute time per result for 4 KR6 on a circle.
 //
 //   ./build/bench/benchmarks/bench_planner --benchmark_repetitions=3
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <string>
 #include <vector>
 
 #include "../examples/paper_scenario.hpp"
@@ -83,6 +87,77 @@ void BM_CellControllerCycle(benchmark::State& state) {
 BENCHMARK(BM_CellControllerCycle)->MinTime(2.0);
 
 BENCHMARK(BM_PlannerStep)->Arg(0)->Arg(1)->MinTime(2.0);
+
+ssvplan::JointVector deg(std::initializer_list<double> values) {
+  ssvplan::JointVector q(static_cast<Eigen::Index>(values.size()));
+  int j = 0;
+  for (double v : values) q[j++] = v * M_PI / 180.0;
+  return q;
+}
+
+ssvplan::RobotModel kr6_at(double x, double y, double yaw_rad) {
+  Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+  base.translation() = Eigen::Vector3d(x, y, 0.0);
+  base.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return ssvplan::RobotModel::from_description_file(std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml", base);
+}
+
+// Two facing rows of 4 KR6 (900 mm apart in a row, the rows 1 m apart); each sweeps joint 1 from -40 to
+// +40 deg, so facing robots pass each other in the middle.
+std::vector<ssvplan::PlannerRobot> rows8() {
+  std::vector<ssvplan::PlannerRobot> robots;
+  const ssvplan::JointVector v = ssvplan::JointVector::Constant(6, 3.0), a = ssvplan::JointVector::Constant(6, 15.0);
+  for (int row = 0; row < 2; ++row)
+    for (int k = 0; k < 4; ++k)
+      robots.push_back({"R" + std::to_string(4 * row + k), kr6_at(0.9 * k, row, row == 0 ? M_PI / 2 : -M_PI / 2),
+                        deg({-40, -75, 100, 0, 65, 0}), deg({40, -75, 100, 0, 65, 0}), v, a, 0});
+  return robots;
+}
+
+// The real-time cycle of 8 robots (28 pairs), guard on, the coordination layer on (real-time mode: its
+// results take effect when the worker is done; the cycle never waits).
+void BM_EightRobotCycle(benchmark::State& state) {
+  ssvplan::PlannerSettings s = ssvplan::PlannerSettings::preset("recommended");
+  s.coordination_latency_s = 0.0;
+  ssvplan::Planner planner(rows8(), s);
+  run(state, planner, [&] { return planner.step(); });
+  state.counters["coordination_requests"] = static_cast<double>(planner.coordination_stats().requests);
+}
+BENCHMARK(BM_EightRobotCycle)->MinTime(2.0);
+
+// The coordination layer's compute time per result for 4 KR6 on a circle (radius 0.45 m) facing the
+// centre, each sweeping joint 1 from -50 to +50 deg (a cell where the local method stalls), with the
+// shipped settings (budget included) and the fixed latency: the median and max over the results.
+void BM_CoordinationFourRobots(benchmark::State& state) {
+  std::vector<ssvplan::PlannerRobot> robots;
+  const ssvplan::JointVector v = ssvplan::JointVector::Constant(6, 3.0), a = ssvplan::JointVector::Constant(6, 15.0);
+  for (int i = 0; i < 4; ++i) {
+    const double angle = M_PI / 2 * i;
+    robots.push_back({"R" + std::to_string(i), kr6_at(0.45 * std::cos(angle), 0.45 * std::sin(angle), angle + M_PI),
+                      deg({-50, -75, 100, 0, 65, 0}), deg({50, -75, 100, 0, 65, 0}), v, a, 0});
+  }
+  ssvplan::Planner planner(robots, ssvplan::PlannerSettings::preset("recommended"));
+  std::vector<double> compute_ms;
+  std::int64_t seen = 0;
+  for (auto _ : state) {
+    const ssvplan::PlannerStatus status = planner.step();
+    const ssvplan::CoordinationStats& c = planner.coordination_stats();
+    const std::int64_t results = c.applied + c.unchanged + c.discarded;
+    if (results > seen) compute_ms.push_back(1e3 * c.last_compute_s);
+    seen = results;
+    if (status == ssvplan::PlannerStatus::Finished || planner.diagnostics().time_s > 6.0) {
+      planner.reset();
+      seen = 0;
+    }
+  }
+  std::sort(compute_ms.begin(), compute_ms.end());
+  if (!compute_ms.empty()) {
+    state.counters["results"] = static_cast<double>(compute_ms.size());
+    state.counters["compute_median_ms"] = compute_ms[compute_ms.size() / 2];
+    state.counters["compute_max_ms"] = compute_ms.back();
+  }
+}
+BENCHMARK(BM_CoordinationFourRobots)->Iterations(6000);
 
 }  // namespace
 

@@ -374,9 +374,13 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
   // 1. The worker's result: taken when it is done; in simulation with a fixed latency, waited for when
   // due (simulated time is not wall time). update() never waits.
   if (w != nullptr && st.pending) {
-    if (simulation && settings.coordination_latency_s > 0.0 && cycle >= c.apply_cycle)
+    if (simulation && settings.coordination_latency_s > 0.0 && cycle >= c.apply_cycle &&
+        w->state.load(std::memory_order_acquire) != kDone) {
+      const auto waiting = std::chrono::steady_clock::now();
       while (w->state.load(std::memory_order_acquire) != kDone)
         std::this_thread::sleep_for(std::chrono::microseconds(50));
+      c.waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - waiting).count();
+    }
     if (w->state.load(std::memory_order_acquire) == kDone) {
       st.pending = false;
       st.last_compute_s = w->compute_s;
