@@ -425,7 +425,7 @@ class PlannerSettings:
     Settings of the Planner (SI units). PlannerSettings(preset='paper', **settings): a named preset ('paper' or 'recommended'), then every keyword overrides it. Every setting is also a read-write attribute.
     """
     __hash__: typing.ClassVar[None]  # type: ignore[assignment]
-    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles']
+    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s']
     @staticmethod
     def preset(name: str) -> PlannerSettings:
         """
@@ -459,6 +459,54 @@ class PlannerSettings:
         """
     @activation_margin_m.setter
     def activation_margin_m(self, arg1: float) -> None:
+        ...
+    @property
+    def coordination(self) -> bool:
+        """
+        coordination layer: rollouts of priority orders and retreats when robots stall
+        """
+    @coordination.setter
+    def coordination(self, arg1: bool) -> None:
+        ...
+    @property
+    def coordination_budget_s(self) -> float:
+        """
+        wall-clock budget of the coordination worker per request (s)
+        """
+    @coordination_budget_s.setter
+    def coordination_budget_s(self, arg1: float) -> None:
+        ...
+    @property
+    def coordination_hold_s(self) -> float:
+        """
+        how long a coordination result holds at most (s)
+        """
+    @coordination_hold_s.setter
+    def coordination_hold_s(self, arg1: float) -> None:
+        ...
+    @property
+    def coordination_horizon_s(self) -> float:
+        """
+        simulated time of each coordination rollout (s)
+        """
+    @coordination_horizon_s.setter
+    def coordination_horizon_s(self, arg1: float) -> None:
+        ...
+    @property
+    def coordination_latency_s(self) -> float:
+        """
+        a coordination result takes effect this long after its snapshot (s); 0 = when ready
+        """
+    @coordination_latency_s.setter
+    def coordination_latency_s(self, arg1: float) -> None:
+        ...
+    @property
+    def coordination_stall_s(self) -> float:
+        """
+        stall time before the coordination layer is asked (s)
+        """
+    @coordination_stall_s.setter
+    def coordination_stall_s(self, arg1: float) -> None:
         ...
     @property
     def cycle_time_s(self) -> float:
@@ -699,6 +747,10 @@ class Planner:
     def checked_capsule_names(self, robot: typing.SupportsInt | typing.SupportsIndex) -> list[str]:
         """
         Same as capsule_names (every capsule is checked); kept for older scripts.
+        """
+    def coordination_stats(self) -> dict:
+        """
+        How often and how long the coordination layer worked (since construction or reset): requests, results applied / unchanged / discarded, requests over budget, worker compute time (s), time a result was in force (s), and the result in force now (leader, retreat_robot; -1 = none).
         """
     def enabled(self, robot: typing.SupportsInt | typing.SupportsIndex) -> bool:
         ...
