@@ -11,7 +11,7 @@ from ssvplan import bench, executors
 from ssvplan.bench import run_suite
 
 # Wall-clock columns: they differ from run to run whatever the executor.
-WALL_CLOCK = {"step_us_mean", "step_us_p99", "step_us_max"}
+WALL_CLOCK = {"step_us_mean", "step_us_p99", "step_us_max", "coord_compute_ms_mean", "coord_compute_ms_max"}
 COUNT, SEED = 6, 11
 
 

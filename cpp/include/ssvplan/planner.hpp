@@ -209,7 +209,9 @@ struct PlannerSettings {
   bool coordination{false};
   double coordination_stall_s{0.25};   ///< stall time (s) after which a request is made, > 0
   double coordination_horizon_s{1.5};  ///< simulated time (s) of each rollout, > 0
-  double coordination_budget_s{0.05};  ///< wall-clock time (s) after which the worker stops, > 0
+  /// Wall-clock time (s) after which the worker stops, > 0; real-time mode only (latency 0): with a
+  /// fixed latency every candidate is evaluated, so that runs are reproducible.
+  double coordination_budget_s{0.05};
   /// > 0: a result takes effect this long (simulated s) after its snapshot, for reproducible runs;
   /// 0: as soon as the worker is done (real time).
   double coordination_latency_s{0.05};

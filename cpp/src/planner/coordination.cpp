@@ -151,9 +151,12 @@ void Planner::Impl::Worker::compute() noexcept {
   const Snapshot& s = request;
   const Impl& sim_impl = *sim.impl_;
   const PlannerSettings& cfg = sim_impl.settings;
+  // With a fixed latency (reproducible runs) every candidate is evaluated: a wall-clock cut would make
+  // the result depend on the machine's load. In real time the budget bounds the worker.
+  const auto budget = cfg.coordination_latency_s > 0.0 ? std::chrono::duration<double>(3600.0)
+                                                       : std::chrono::duration<double>(cfg.coordination_budget_s);
   const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                             std::chrono::duration<double>(cfg.coordination_budget_s));
+      std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(budget);
   const int n = s.robot_count;
   over_budget = false;
   unchanged = true;
