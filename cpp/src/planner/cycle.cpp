@@ -47,6 +47,7 @@ PlannerStatus Planner::Impl::run_cycle(const CycleInput* input, CycleOutput& out
                                                     blocking[static_cast<std::size_t>(i)].blocking_m};
   }
   resolve_deadlock();
+  coordinate(input == nullptr);
 
   // 2. Clearances: robot pairs (every capsule) and robots against the obstacles.
   const bool pair_conflict = sense_pairs();
@@ -152,7 +153,9 @@ PlannerStatus Planner::Impl::run_cycle(const CycleInput* input, CycleOutput& out
                 : all_at_goal ? PlannerStatus::Finished
                               : PlannerStatus::Ok;
   out.status = diag.status;
-  diag.step_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  // Without the time step() waited for the coordination worker (simulation with a fixed latency only).
+  diag.step_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() - coordination.waited_s;
   return diag.status;
 }
 
