@@ -16,6 +16,11 @@ namespace {
 
 struct Split {
   std::vector<double> conflict_ns, free_ns;
+  // Deterministic work per cycle, summed: guard evaluations (FK + inflated clearances) and exact
+  // capsule-obstacle queries, and the largest number of guard evaluations in one cycle.
+  struct Work {
+    double evaluations{0.0}, queries{0.0}, cycles{0.0}, max_evaluations{0.0};
+  } conflict_work, free_work;
 };
 
 void report(benchmark::State& state, Split& split) {
@@ -34,6 +39,14 @@ void report(benchmark::State& state, Split& split) {
   };
   stats(split.conflict_ns, "conflict");
   stats(split.free_ns, "free");
+  const auto work = [&](const Split::Work& w, const char* name) {
+    if (w.cycles == 0.0) return;
+    state.counters[std::string(name) + "_guard_evals"] = w.evaluations / w.cycles;
+    state.counters[std::string(name) + "_guard_evals_max"] = w.max_evaluations;
+    state.counters[std::string(name) + "_obstacle_queries"] = w.queries / w.cycles;
+  };
+  work(split.conflict_work, "conflict");
+  work(split.free_work, "free");
 }
 
 /// A cycle is a conflict cycle when a robot pair or a robot and an obstacle are in conflict (IK runs).
@@ -56,8 +69,16 @@ void run(benchmark::State& state, ssvplan::Planner& planner, Cycle cycle) {
     const ssvplan::PlannerStatus status = cycle();
     const auto t1 = std::chrono::steady_clock::now();
     const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count();
-    if (split.conflict_ns.size() < split.conflict_ns.capacity() && split.free_ns.size() < split.free_ns.capacity())
-      (in_conflict(planner) ? split.conflict_ns : split.free_ns).push_back(ns);
+    if (split.conflict_ns.size() < split.conflict_ns.capacity() && split.free_ns.size() < split.free_ns.capacity()) {
+      const bool conflict = in_conflict(planner);
+      (conflict ? split.conflict_ns : split.free_ns).push_back(ns);
+      Split::Work& w = conflict ? split.conflict_work : split.free_work;
+      const ssvplan::CycleDiagnostics& d = planner.diagnostics();
+      w.evaluations += d.guard_evaluations;
+      w.queries += d.obstacle_queries;
+      w.cycles += 1.0;
+      w.max_evaluations = std::max(w.max_evaluations, static_cast<double>(d.guard_evaluations));
+    }
     if (status == ssvplan::PlannerStatus::Finished) planner.reset();
   }
   report(state, split);

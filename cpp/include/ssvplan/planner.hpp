@@ -258,6 +258,7 @@ struct CycleDiagnostics {
   double min_obstacle_clearance_m{std::numeric_limits<double>::infinity()};  ///< robot-obstacle
   double step_time_s{0.0};                                                   ///< wall-clock time the cycle took
   int guard_evaluations{0};  ///< interval evaluations (FK + clearance) the guard made this cycle
+  int obstacle_queries{0};   ///< exact capsule-obstacle clearance queries this cycle (sensing and guard)
   int pair_count{0};
   int robot_count{0};
   std::array<PairDiagnostics, kMaxRobotPairs> pairs{};

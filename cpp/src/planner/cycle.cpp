@@ -48,6 +48,7 @@ PlannerStatus Planner::Impl::run_cycle(const CycleInput* input, CycleOutput& out
   }
   resolve_deadlock();
 
+  diag.obstacle_queries = 0;
   // 2. Clearances: robot pairs (every capsule) and robots against the obstacles.
   const bool pair_conflict = sense_pairs();
   const bool obstacle_conflict = sense_obstacles();

@@ -186,6 +186,7 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations) noexcept {
         if (!robot.capsule_moves(k)) continue;
         const Capsule& c = box.inflated[static_cast<std::size_t>(k)];
         if (capsule_obstacle_lower_bound(c, shape) >= settings.guard_margin_m) continue;
+        ++diagnostics.obstacle_queries;
         if (!(capsule_obstacle_clearance(c, shape).clearance >= settings.guard_margin_m)) return false;
       }
     }

@@ -175,7 +175,7 @@ struct Planner::Impl {
   void extrapolate(int i) noexcept;
   bool sense_pairs() noexcept;      // returns whether any pair is in conflict
   bool sense_obstacles() noexcept;  // whether any robot is in conflict with an obstacle (d_act)
-  void obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out) const noexcept;
+  void obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out) noexcept;
   double obstacle_activation(int i, int o) const noexcept;
   void measure_goal_obstacles(int i) noexcept;
 

@@ -77,7 +77,7 @@ bool Planner::Impl::sense_pairs() noexcept {
 }
 
 void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Capsule* capsules,
-                                        ObstacleContact& out) const noexcept {
+                                        ObstacleContact& out) noexcept {
   // Per obstacle, the capsules in the order of a cheap lower bound of their clearance, so that the exact
   // query runs only while a capsule can still beat the best: usually once or twice. Capsules that are not
   // queried keep their lower bound in capsule_min (a valid lower bound for the guard) unless it is within
@@ -114,6 +114,7 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
         continue;
       }
       const ClearanceResult r = capsule_obstacle_clearance(capsules[k], shape);
+      ++diagnostics.obstacle_queries;
       capsule_best = std::min(capsule_best, r.clearance);
       if (r.clearance < best) {
         best = r.clearance;
