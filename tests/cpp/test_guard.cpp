@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -453,9 +454,18 @@ TEST(Guard, SweepBoundCoversRandomChains) {
       ssvplan::forward_kinematics(model, centre_data, centre);
       ssvplan::forward_kinematics(model, data, q);
       ssvplan::forward_kinematics(model, reference_data, reference);
+      // The batch form (every capsule at once, or the selected ones) is the same bound bit for bit.
+      std::array<double, ssvplan::kMaxCapsules> all{}, selected{};
+      std::array<bool, ssvplan::kMaxCapsules> needed{};
+      for (int c = 0; c < model.capsule_count(); ++c) needed[static_cast<std::size_t>(c)] = (c + trial) % 2 == 0;
+      selected.fill(-1.0);
+      ssvplan::capsule_sweep_bounds(model, centre_data, half, all.data());
+      ssvplan::capsule_sweep_bounds(model, centre_data, half, selected.data(), needed.data());
       for (int c = 0; c < model.capsule_count(); ++c) {
         const double bound = ssvplan::capsule_sweep_bound(model, centre_data, c, half);
         const double from_reference = ssvplan::capsule_sweep_bound(model, reference_data, c, far);
+        EXPECT_EQ(all[static_cast<std::size_t>(c)], bound) << "chain " << m << ", capsule " << c;
+        EXPECT_EQ(selected[static_cast<std::size_t>(c)], needed[static_cast<std::size_t>(c)] ? bound : -1.0);
         for (double w : {0.0, 0.5, 0.81, 1.0}) {
           const auto point = [&](const RobotData& d) {
             return Eigen::Vector3d((1 - w) * d.capsules()[c].p0 + w * d.capsules()[c].p1);

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 
 #include <Eigen/Core>
 
@@ -40,11 +41,45 @@ inline double capsule_sweep_bound(const RobotModel& model, const RobotData& cent
       const Eigen::Isometry3d& f = centre.segment_frame(segment);
       const Eigen::Vector3d axis = f.linear() * s.axis;
       const Eigen::Vector3d on_axis = f * s.axis_point;
-      rho = std::max(axis.cross(c.p0 - on_axis).norm(), axis.cross(c.p1 - on_axis).norm());
+      // One square root: sqrt is monotone and correctly rounded, so this is the larger of the two norms.
+      rho = std::sqrt(std::max(axis.cross(c.p0 - on_axis).squaredNorm(), axis.cross(c.p1 - on_axis).squaredNorm()));
     }
     bound += rho * half[j];
   }
   return bound;
+}
+
+/// capsule_sweep_bound for the capsules k < centre.capsule_count() at once, bit for bit the same values,
+/// with every joint axis transformed once for all of them: bounds[k], for every k or, with `needed`, for
+/// the k where needed[k] is true (the other entries are left as they are). noexcept, no allocation.
+inline void capsule_sweep_bounds(const RobotModel& model, const RobotData& centre, const JointVector& half,
+                                 double* bounds, const bool* needed = nullptr) noexcept {
+  const KinematicChain& chain = model.chain();
+  const int count = centre.capsule_count();
+  for (int k = 0; k < count; ++k)
+    if (needed == nullptr || needed[k]) bounds[k] = 0.0;
+  for (int j = 0; j < model.dof(); ++j) {
+    if (half[j] == 0.0) continue;
+    const int segment = chain.joint_segment(j);
+    const ChainSegment& s = chain.segment(segment);
+    const bool revolute = s.type == JointType::Revolute;
+    Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+    Eigen::Vector3d on_axis = Eigen::Vector3d::Zero();
+    if (revolute) {
+      const Eigen::Isometry3d& f = centre.segment_frame(segment);
+      axis = f.linear() * s.axis;
+      on_axis = f * s.axis_point;
+    }
+    for (int k = 0; k < count; ++k) {
+      if ((needed != nullptr && !needed[k]) || model.capsule_frame(k) < segment) continue;
+      double rho = 1.0;  // prismatic
+      if (revolute) {
+        const Capsule& c = centre.capsules()[k];
+        rho = std::sqrt(std::max(axis.cross(c.p0 - on_axis).squaredNorm(), axis.cross(c.p1 - on_axis).squaredNorm()));
+      }
+      bounds[k] += rho * half[j];
+    }
+  }
 }
 
 }  // namespace ssvplan
