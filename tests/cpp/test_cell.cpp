@@ -427,6 +427,68 @@ TEST(Cell, LiveChangesAreRealTimeSafeAndTakeEffect) {
   }
 }
 
+// Sensing answers most capsule-obstacle queries with a lower bound (the last exact clearance minus how far
+// the capsule can have moved since, or the midpoint bound) and queries exactly only where the answer can
+// matter. The reported clearances must stay exact below 0.3 m (kFarM) and never exceed the exact value,
+// across live tool changes, a new goal and a reset.
+TEST(Cell, ObstacleClearancesAreExactBelowFarAndLowerBoundsAbove) {
+  int exact_checks = 0;
+  int bound_checks = 0;
+  // The cell, and a cell whose obstacles (a box and a sphere) stay 0.3-1 m away.
+  const std::vector<std::vector<NamedObstacle>> cells = {
+      cell_obstacles(),
+      {{"far box", Obstacle::box(Eigen::Vector3d(0.45, 1.5, 0.6), Eigen::Vector3d(0.6, 0.6, 1.2),
+                                 Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix())},
+       {"far sphere", Obstacle::sphere(Eigen::Vector3d(0.45, -1.4, 0.9), 0.2)}}};
+  for (const std::vector<NamedObstacle>& obstacles : cells) {
+    Planner planner(cell_robots(), recommended(0.002, 1), obstacles);
+    CycleInput input;
+    CycleOutput output;
+    for (int k = 0; k < 900; ++k) {
+      if (k == 60) {
+        EXPECT_EQ(planner.set_tool_capsule(0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), 0.0),
+                  PlannerStatus::Ok);
+      }
+      if (k == 90) planner.set_tool_capsule(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.12), 0.05);
+      if (k == 200) {
+        EXPECT_EQ(planner.set_goal(1, deg({-30, -75.31, 100.67, 0, 64.64, 0})), PlannerStatus::Ok);
+      }
+      if (k == 450) planner.reset();
+      std::vector<JointVector> q;
+      for (int i = 0; i < 2; ++i) {
+        q.push_back(planner.position(i));
+        input.robots[static_cast<std::size_t>(i)].position = planner.position(i);
+      }
+      ASSERT_FALSE(ssvplan::is_error(planner.update(input, output)));
+      double all = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < 2; ++i) {
+        RobotData data(planner.model(i));
+        ssvplan::forward_kinematics(planner.model(i), data, q[static_cast<std::size_t>(i)]);
+        double exact = std::numeric_limits<double>::infinity();
+        for (const NamedObstacle& o : obstacles)
+          for (int c = 0; c < data.capsule_count(); ++c)
+            if (planner.model(i).capsule_frame(c) >= 0)
+              exact = std::min(exact, ssvplan::capsule_obstacle_clearance(data.capsules()[c], o.shape).clearance);
+        const double reported = planner.diagnostics().robots[static_cast<std::size_t>(i)].obstacle_clearance_m;
+        if (exact < 0.3) {
+          EXPECT_EQ(reported, exact) << "cycle " << k << " robot " << i;
+          ++exact_checks;
+        } else {
+          EXPECT_LE(reported, exact) << "cycle " << k << " robot " << i;
+          EXPECT_GE(reported, 0.3) << "cycle " << k << " robot " << i;
+          ++bound_checks;
+        }
+        all = std::min(all, exact);
+      }
+      if (all < 0.3) {
+        EXPECT_EQ(planner.diagnostics().min_obstacle_clearance_m, all) << "cycle " << k;
+      }
+    }
+  }
+  EXPECT_GT(exact_checks, 100);  // the test sees both cases
+  EXPECT_GT(bound_checks, 0);
+}
+
 TEST(Cell, PresetsAreDefinedOnceAndUnknownNamesAreRefused) {
   const PlannerSettings paper = PlannerSettings::preset("paper");
   EXPECT_EQ(paper.activation_margin_m, PlannerSettings{}.activation_margin_m);

@@ -242,7 +242,9 @@ struct RobotDiagnostics {
   double goal_blocking_m{0.0};  ///< PriorityInput::goal_blocking_m (0 unless the rule computes it)
   Eigen::Vector3d via_point{Eigen::Vector3d::Zero()};  ///< world, when modified
   /// Smallest clearance of its capsules to the static obstacles (infinity without obstacles), the model
-  /// capsule and the obstacle index attaining it, and whether the ssv rule reacted to an obstacle.
+  /// capsule and the obstacle index attaining it, and whether the ssv rule reacted to an obstacle. Exact
+  /// below 0.3 m (and below 2 d_act); above it, a lower bound that is itself at least 0.3 m (far obstacles
+  /// are not queried exactly every cycle; the capsule and obstacle are then those of the bound).
   double obstacle_clearance_m{std::numeric_limits<double>::infinity()};
   int obstacle_capsule{-1};
   int obstacle{-1};
@@ -255,7 +257,7 @@ struct CycleDiagnostics {
   double time_s{0.0};  ///< simulated time at the end of the cycle
   PlannerStatus status{PlannerStatus::Ok};
   double min_clearance_m{std::numeric_limits<double>::infinity()};           ///< robot-robot
-  double min_obstacle_clearance_m{std::numeric_limits<double>::infinity()};  ///< robot-obstacle
+  double min_obstacle_clearance_m{std::numeric_limits<double>::infinity()};  ///< robot-obstacle, exact below 0.3 m
   double step_time_s{0.0};                                                   ///< wall-clock time the cycle took
   int guard_evaluations{0};  ///< interval evaluations (FK + clearance) the guard made this cycle
   int obstacle_queries{0};   ///< exact capsule-obstacle clearance queries this cycle (sensing and guard)

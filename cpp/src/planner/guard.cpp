@@ -4,6 +4,7 @@
 // from the last checked state is always safe.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "planner_internal.hpp"
 
@@ -61,20 +62,32 @@ void Planner::Impl::sweep_from_current(int i) noexcept {
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
   box.half = (box.hi - robot.before.position()).cwiseMax(robot.before.position() - box.lo);
-  for (int k = 0; k < robot.data.capsule_count(); ++k)
-    box.sweep[static_cast<std::size_t>(k)] = capsule_sweep_bound(robot.model, robot.data, k, box.half);
+  capsule_sweep_bounds(robot.model, robot.data, box.half, box.sweep.data());
 }
 
-void Planner::Impl::inflate_box(int i) noexcept {
-  // FK at the centre of the current box and every capsule inflated by its swept bound.
+void Planner::Impl::sweep_whole_motion(int i, int last) noexcept {
+  // The robot-obstacle and the robot-pair proofs start from the same sweep whenever their `last` agree.
+  GuardBox& box = boxes[static_cast<std::size_t>(i)];
+  if (box.swept_last == last) return;
+  motion_box(i, -1, last);
+  sweep_from_current(i);
+  box.swept_last = last;
+}
+
+void Planner::Impl::inflate_box(int i, const bool* needed) noexcept {
+  // FK at the centre of the current box and every capsule (or the `needed` ones) inflated by its swept
+  // bound.
   Motion& robot = robots[static_cast<std::size_t>(i)];
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
   box.centre = 0.5 * (box.lo + box.hi);
   box.half = 0.5 * (box.hi - box.lo);
   forward_kinematics(robot.model, robot.scratch, box.centre);
+  std::array<double, kMaxCapsules> sweep{};
+  capsule_sweep_bounds(robot.model, robot.scratch, box.half, sweep.data(), needed);
   for (int k = 0; k < robot.scratch.capsule_count(); ++k) {
+    if (needed != nullptr && !needed[k]) continue;
     Capsule c = robot.scratch.capsules()[k];
-    c.radius += capsule_sweep_bound(robot.model, robot.scratch, k, box.half);
+    c.radius += sweep[static_cast<std::size_t>(k)];
     box.inflated[static_cast<std::size_t>(k)] = c;
   }
 }
@@ -135,29 +148,42 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations) noexcept {
   const int last = std::max({brake_cycles(a), brake_cycles(b), 0});
   // First, without FK: the whole motion's box around the current state, whose FK (data) and capsule
   // clearances (pair_clearances) this cycle has already computed.
-  motion_box(a, -1, last);
-  motion_box(b, -1, last);
-  sweep_from_current(a);
-  sweep_from_current(b);
+  sweep_whole_motion(a, last);
+  sweep_whole_motion(b, last);
   const double* matrix = pair_clearances.data() + pair * kMaxCapsules * kMaxCapsules;
   const GuardBox& ba = boxes[static_cast<std::size_t>(a)];
   const GuardBox& bb = boxes[static_cast<std::size_t>(b)];
-  double worst = std::numeric_limits<double>::infinity();
+  // A capsule pair whose clearance now exceeds the two sweeps over the whole motion by the margin keeps
+  // it over every part of the motion too (each interval's boxes lie in the whole motion's boxes): the
+  // intervals check only the others ("open"), and sweep only the capsules those involve.
+  std::array<std::uint8_t, kMaxCapsules * kMaxCapsules> open{};
+  std::array<bool, kMaxCapsules> needed_a{};
+  std::array<bool, kMaxCapsules> needed_b{};
+  int open_count = 0;
   for (int k = 0; k < count_a; ++k)
-    for (int l = 0; l < count_b; ++l)
-      worst = std::min(worst, matrix[k * count_b + l] - ba.sweep[static_cast<std::size_t>(k)] -
-                                  bb.sweep[static_cast<std::size_t>(l)]);
-  if (worst >= settings.guard_margin_m) return true;
+    for (int l = 0; l < count_b; ++l) {
+      if (matrix[k * count_b + l] - ba.sweep[static_cast<std::size_t>(k)] - bb.sweep[static_cast<std::size_t>(l)] >=
+          settings.guard_margin_m)
+        continue;
+      open[static_cast<std::size_t>(open_count++)] = static_cast<std::uint8_t>(k * kMaxCapsules + l);
+      needed_a[static_cast<std::size_t>(k)] = true;
+      needed_b[static_cast<std::size_t>(l)] = true;
+    }
+  if (open_count == 0) return true;
   return prove_intervals(last, settings.guard_max_evaluations, evaluations, [&](int n0, int n1) {
     motion_box(a, n0, n1);
     motion_box(b, n0, n1);
-    inflate_box(a);
-    inflate_box(b);
-    ClearanceResult result;
-    // A failed query cannot happen for finite states; if it did, braking is the safe answer.
-    return min_clearance(ba.inflated.data(), static_cast<std::size_t>(count_a), bb.inflated.data(),
-                         static_cast<std::size_t>(count_b), result) == Result::Ok &&
-           result.clearance >= settings.guard_margin_m;
+    inflate_box(a, needed_a.data());
+    inflate_box(b, needed_b.data());
+    // Non-finite capsules fail the comparison: braking is the safe answer.
+    for (int m = 0; m < open_count; ++m) {
+      const int e = open[static_cast<std::size_t>(m)];
+      if (!(capsule_clearance(ba.inflated[static_cast<std::size_t>(e / kMaxCapsules)],
+                              bb.inflated[static_cast<std::size_t>(e % kMaxCapsules)])
+                .clearance >= settings.guard_margin_m))
+        return false;
+    }
+    return true;
   });
 }
 
@@ -166,29 +192,48 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations) noexcept {
   if (obstacles.empty()) return true;
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   const GuardBox& box = boxes[static_cast<std::size_t>(i)];
-  const ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
+  ObstacleCache& cache = obstacle_cache[static_cast<std::size_t>(i)];
   const int count = robot.data.capsule_count();
   const int last = std::max(brake_cycles(i), 0);
-  motion_box(i, -1, last);
-  sweep_from_current(i);
-  double worst = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < count; ++k)
-    if (robot.capsule_moves(k))
-      worst =
-          std::min(worst, contact.capsule_min[static_cast<std::size_t>(k)] - box.sweep[static_cast<std::size_t>(k)]);
-  if (worst >= settings.guard_margin_m) return true;
+  sweep_whole_motion(i, last);
+  // First, without FK: a capsule and obstacle whose clearance now (sensing's lower bound, made exact here
+  // only where the bound is not enough) exceeds the capsule's sweep over the whole motion by the margin
+  // keep it over the whole motion and over every part of it (each interval's box lies in the whole
+  // motion's box). The intervals check only the others ("open").
+  std::array<std::uint16_t, kMaxCapsules * kMaxObstacles> open{};
+  std::array<bool, kMaxCapsules> needed{};
+  int open_count = 0;
+  for (int k = 0; k < count; ++k) {
+    if (!robot.capsule_moves(k)) continue;
+    const double sweep = box.sweep[static_cast<std::size_t>(k)];
+    for (int o = 0; o < obstacle_count(); ++o) {
+      const std::size_t e = cache_entry(k, o);
+      if (cache.now[e] - sweep >= settings.guard_margin_m) continue;
+      if (!cache.exact[e]) {
+        const double c =
+            capsule_obstacle_clearance(robot.data.capsules()[k], obstacles[static_cast<std::size_t>(o)].shape)
+                .clearance;
+        ++diagnostics.obstacle_queries;
+        cache.now[e] = c;
+        cache.exact[e] = true;
+        cache.anchored[e] = c + cache.travelled[static_cast<std::size_t>(k)];
+        if (c - sweep >= settings.guard_margin_m) continue;
+      }
+      open[static_cast<std::size_t>(open_count++)] = static_cast<std::uint16_t>(e);
+      needed[static_cast<std::size_t>(k)] = true;
+    }
+  }
+  if (open_count == 0) return true;
   return prove_intervals(last, settings.guard_max_evaluations, evaluations, [&](int n0, int n1) {
     motion_box(i, n0, n1);
-    inflate_box(i);
-    for (int o = 0; o < obstacle_count(); ++o) {
-      const Obstacle& shape = obstacles[static_cast<std::size_t>(o)].shape;
-      for (int k = 0; k < count; ++k) {
-        if (!robot.capsule_moves(k)) continue;
-        const Capsule& c = box.inflated[static_cast<std::size_t>(k)];
-        if (capsule_obstacle_lower_bound(c, shape) >= settings.guard_margin_m) continue;
-        ++diagnostics.obstacle_queries;
-        if (!(capsule_obstacle_clearance(c, shape).clearance >= settings.guard_margin_m)) return false;
-      }
+    inflate_box(i, needed.data());
+    for (int m = 0; m < open_count; ++m) {
+      const int e = open[static_cast<std::size_t>(m)];
+      const Obstacle& shape = obstacles[static_cast<std::size_t>(e % kMaxObstacles)].shape;
+      const Capsule& c = box.inflated[static_cast<std::size_t>(e / kMaxObstacles)];
+      if (capsule_obstacle_lower_bound(c, shape) >= settings.guard_margin_m) continue;
+      ++diagnostics.obstacle_queries;
+      if (!(capsule_obstacle_clearance(c, shape).clearance >= settings.guard_margin_m)) return false;
     }
     return true;
   });
@@ -199,6 +244,7 @@ void Planner::Impl::brake(int i, std::array<bool, kMaxRobots>& braking) noexcept
   robot.filter = robot.before;
   robot.filter.brake();
   braking[static_cast<std::size_t>(i)] = true;
+  boxes[static_cast<std::size_t>(i)].swept_last = -2;
 }
 
 void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
@@ -208,6 +254,7 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
   // that already brakes (disabled or faulted) is handled like one the guard made brake: its braking was
   // checked last cycle, unless its state was just replaced from a measurement, which no proof covers.
   int evaluations = 0;
+  for (GuardBox& box : boxes) box.swept_last = -2;
   std::array<bool, kMaxRobotPairs> verified{};
   const auto start_braking = [&](int i, std::size_t pair) {
     brake(i, braking);
@@ -247,6 +294,7 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
         continue;
       }
       rh.filter = bh.candidate;
+      bh.swept_last = -2;
       braking[static_cast<std::size_t>(high)] = false;
       start_braking(low, p);
       if (pair_safe(p, evaluations)) continue;
@@ -262,26 +310,31 @@ double Planner::Impl::immediate_clearance(int i) noexcept {
   Motion& robot = robots[static_cast<std::size_t>(i)];
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
   forward_kinematics(robot.model, robot.data, robot.filter.position());
+  std::array<double, kMaxCapsules> sweep{};
+  capsule_sweep_bounds(robot.model, robot.data, box.tolerance, sweep.data());
   for (int k = 0; k < robot.data.capsule_count(); ++k) {
     Capsule c = robot.data.capsules()[k];
-    c.radius += capsule_sweep_bound(robot.model, robot.data, k, box.tolerance);
+    c.radius += sweep[static_cast<std::size_t>(k)];
     box.inflated[static_cast<std::size_t>(k)] = c;
   }
   double worst = std::numeric_limits<double>::infinity();
   for (int o = 0; o < obstacle_count(); ++o)
-    for (int k = 0; k < robot.data.capsule_count(); ++k)
-      if (robot.capsule_moves(k))
-        worst = std::min(worst, capsule_obstacle_clearance(box.inflated[static_cast<std::size_t>(k)],
-                                                           obstacles[static_cast<std::size_t>(o)].shape)
-                                    .clearance);
+    for (int k = 0; k < robot.data.capsule_count(); ++k) {
+      if (!robot.capsule_moves(k)) continue;
+      const Capsule& c = box.inflated[static_cast<std::size_t>(k)];
+      const Obstacle& shape = obstacles[static_cast<std::size_t>(o)].shape;
+      if (capsule_obstacle_lower_bound(c, shape) >= worst) continue;  // cannot lower the minimum
+      worst = std::min(worst, capsule_obstacle_clearance(c, shape).clearance);
+    }
   for (int j = 0; j < robot_count(); ++j) {
     if (j == i) continue;
     Motion& other = robots[static_cast<std::size_t>(j)];
     GuardBox& ob = boxes[static_cast<std::size_t>(j)];
     forward_kinematics(other.model, other.scratch, other.filter.position());
+    capsule_sweep_bounds(other.model, other.scratch, ob.tolerance, sweep.data());
     for (int k = 0; k < other.scratch.capsule_count(); ++k) {
       Capsule c = other.scratch.capsules()[k];
-      c.radius += capsule_sweep_bound(other.model, other.scratch, k, ob.tolerance);
+      c.radius += sweep[static_cast<std::size_t>(k)];
       ob.inflated[static_cast<std::size_t>(k)] = c;
     }
     ClearanceResult r;

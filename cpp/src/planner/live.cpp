@@ -65,6 +65,7 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
   Impl::Motion& r = impl.robots[static_cast<std::size_t>(robot)];
   if (radius == 0.0) {
     r.model.clear_tool_capsule();
+    impl.obstacle_cache[static_cast<std::size_t>(robot)].valid = false;
     return PlannerStatus::Ok;
   }
   if (r.model.link_capsule_count() >= kMaxCapsules) return PlannerStatus::ErrorInvalidInput;
@@ -81,6 +82,7 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
   }
   forward_kinematics(r.model, r.data, r.filter.position());
   impl.lookahead[static_cast<std::size_t>(robot)].has_previous = false;  // the capsule list changed
+  impl.obstacle_cache[static_cast<std::size_t>(robot)].valid = false;
   return PlannerStatus::Ok;
 }
 

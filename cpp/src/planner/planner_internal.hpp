@@ -89,6 +89,7 @@ struct Planner::Impl {
     JointVector tolerance{};  // per joint: the real robot may be this far from the command
     std::array<Capsule, kMaxCapsules> inflated{};
     std::array<double, kMaxCapsules> sweep{};
+    int swept_last{-2};  // the `last` that sweep covers from the current state; -2: none (the state changed)
 
     explicit GuardBox(const DynamicNonlinearFilter& filter) : candidate(filter) {}
   };
@@ -135,6 +136,22 @@ struct Planner::Impl {
     std::array<double, kMaxCapsules> capsule_min{};  // per capsule, min over obstacles (guard)
   };
 
+  /// Robot-obstacle sensing across cycles, per capsule k and obstacle o (index k * kMaxObstacles + o):
+  /// this cycle's lower bound of the clearance (exact where `exact` is set), and the last exact clearance
+  /// carried forward by how far the capsule can have moved since (capsule_sweep_bound of every cycle's
+  /// joint step, summed in `travelled`), so that most exact queries are answered by a bound.
+  struct ObstacleCache {
+    std::array<double, kMaxCapsules * kMaxObstacles> now{};       // lower bound of this cycle's clearance
+    std::array<bool, kMaxCapsules * kMaxObstacles> exact{};       // `now` is the exact clearance
+    std::array<double, kMaxCapsules * kMaxObstacles> anchored{};  // exact clearance + travelled[k] then
+    std::array<double, kMaxCapsules> travelled{};                 // per capsule, summed sweep bounds (m)
+    JointVector position{};                                       // the state `travelled` was last advanced to
+    bool valid{false};  // cleared by anything that changes the geometry or jumps the state
+  };
+  static std::size_t cache_entry(int capsule, int obstacle) noexcept {
+    return static_cast<std::size_t>(capsule * kMaxObstacles + obstacle);
+  }
+
   // ---- the planner ------------------------------------------------------------------------------
 
   PlannerSettings settings;
@@ -146,6 +163,7 @@ struct Planner::Impl {
   std::vector<Progress> progress;
   std::vector<Tracking> tracking;
   std::vector<ObstacleContact> contacts;
+  std::array<ObstacleCache, kMaxRobots> obstacle_cache{};
   std::vector<NamedObstacle> obstacles;
   std::vector<std::pair<int, int>> pairs;
   std::vector<double> pair_clearances;  // pairs x kMaxCapsules^2
@@ -175,7 +193,9 @@ struct Planner::Impl {
   void extrapolate(int i) noexcept;
   bool sense_pairs() noexcept;      // returns whether any pair is in conflict
   bool sense_obstacles() noexcept;  // whether any robot is in conflict with an obstacle (d_act)
-  void obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out) noexcept;
+  void obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out,
+                           ObstacleCache* cache = nullptr) noexcept;
+  void advance_obstacle_cache(int i) noexcept;  // the current state (data), before obstacle_clearances
   double obstacle_activation(int i, int o) const noexcept;
   void measure_goal_obstacles(int i) noexcept;
 
@@ -196,7 +216,8 @@ struct Planner::Impl {
   void brake(int i, std::array<bool, kMaxRobots>& braking) noexcept;
   void motion_box(int i, int n0, int n1) noexcept;
   void sweep_from_current(int i) noexcept;
-  void inflate_box(int i) noexcept;
+  void sweep_whole_motion(int i, int last) noexcept;  // motion_box(i, -1, last) and its sweep, once per state
+  void inflate_box(int i, const bool* needed = nullptr) noexcept;  // needed: per capsule, or all
   int brake_cycles(int i) const noexcept;
   double guarded_position(int i, int j, int n) const noexcept;
   /// Clearance of robot i's capsules (at data) inflated by the tolerance sweep to everything else now.

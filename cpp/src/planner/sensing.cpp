@@ -8,9 +8,8 @@
 namespace ssvplan {
 
 namespace {
-/// Beyond this (m) a capsule's cheap lower bound stands in for its clearance to an obstacle that
-/// another capsule is nearer to: the guard's first check stays conservative with a lower bound, and a
-/// capsule that far rarely decides it.
+/// Below this (m) a robot's clearance to an obstacle is exact (the diagnostics and summaries report it);
+/// above it sensing may report a lower bound instead, which no rule reads as more than "far".
 constexpr double kFarM = 0.3;
 }  // namespace
 
@@ -76,14 +75,44 @@ bool Planner::Impl::sense_pairs() noexcept {
   return any_conflict;
 }
 
-void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Capsule* capsules,
-                                        ObstacleContact& out) noexcept {
-  // Per obstacle, the capsules in the order of a cheap lower bound of their clearance, so that the exact
-  // query runs only while a capsule can still beat the best: usually once or twice. Capsules that are not
-  // queried keep their lower bound in capsule_min (a valid lower bound for the guard) unless it is within
-  // kFarM, where the guard needs the exact value.
+void Planner::Impl::advance_obstacle_cache(int i) noexcept {
+  // Every axis point of a capsule at the cache's last state is within capsule_sweep_bound(|q - q_last|)
+  // of where it is now (the bound covers the whole joint box around q), so an exact clearance c computed
+  // then is at least c minus the sum of those bounds since: the cache's lower bound now.
+  const Motion& robot = robots[static_cast<std::size_t>(i)];
+  ObstacleCache& cache = obstacle_cache[static_cast<std::size_t>(i)];
+  const JointVector& q = robot.filter.position();
+  const int count = robot.data.capsule_count();
+  // Started again once a capsule's sum passes kRestartM, so that it stays small next to the clearances
+  // subtracted from it (no rounding worth the name).
+  constexpr double kRestartM = 100.0;
+  if (!cache.valid || cache.position.size() != q.size() ||
+      *std::max_element(cache.travelled.begin(), cache.travelled.begin() + count) > kRestartM) {
+    std::fill(cache.anchored.begin(), cache.anchored.end(), -std::numeric_limits<double>::infinity());
+    std::fill(cache.travelled.begin(), cache.travelled.end(), 0.0);
+    cache.position = q;
+    cache.valid = true;
+    return;
+  }
+  const JointVector step = (q - cache.position).cwiseAbs();
+  if (!(step.maxCoeff() > 0.0)) return;  // at rest: nothing moved
+  std::array<double, kMaxCapsules> moved{};
+  capsule_sweep_bounds(robot.model, robot.data, step, moved.data());
+  for (int k = 0; k < count; ++k) cache.travelled[static_cast<std::size_t>(k)] += moved[static_cast<std::size_t>(k)];
+  cache.position = q;
+}
+
+void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out,
+                                        ObstacleCache* cache) noexcept {
+  // Per obstacle, the capsules in the order of a lower bound of their clearance (the obstacle's signed
+  // distance at the midpoint, and with a cache the last exact clearance carried forward), so that the
+  // exact query runs only while a capsule can still beat the best and the answer can matter: below
+  // exact_below. An obstacle whose every bound is above it gets the smallest bound, a lower bound that
+  // no rule reads as more than "far". Capsules not queried keep their bound (capsule_min, the cache's
+  // `now`): the guard queries them itself where a bound is not enough.
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   const int count = data.capsule_count();
+  const double exact_below = std::max(kFarM, 2.0 * settings.activation_margin_m);
   for (int k = 0; k < count; ++k)
     out.capsule_min[static_cast<std::size_t>(k)] = std::numeric_limits<double>::infinity();
   std::array<double, kMaxCapsules> bound{};
@@ -93,7 +122,9 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
     int moving = 0;
     for (int k = 0; k < count; ++k) {
       if (!robot.capsule_moves(k)) continue;
-      const double b = capsule_obstacle_lower_bound(capsules[k], shape);
+      double b = cache != nullptr ? cache->anchored[cache_entry(k, o)] - cache->travelled[static_cast<std::size_t>(k)]
+                                  : -std::numeric_limits<double>::infinity();
+      if (b < exact_below) b = std::max(b, capsule_obstacle_lower_bound(capsules[k], shape));
       int m = moving++;
       for (; m > 0 && bound[static_cast<std::size_t>(m - 1)] > b; --m) {
         bound[static_cast<std::size_t>(m)] = bound[static_cast<std::size_t>(m - 1)];
@@ -105,21 +136,37 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
     double best = std::numeric_limits<double>::infinity();
     int best_k = -1;
     Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();
-    for (int m = 0; m < moving; ++m) {
-      const int k = order[static_cast<std::size_t>(m)];
-      double& capsule_best = out.capsule_min[static_cast<std::size_t>(k)];
+    int m = 0;
+    for (; m < moving; ++m) {
       const double b = bound[static_cast<std::size_t>(m)];
-      if (b >= best && (b >= capsule_best || b >= kFarM)) {
-        capsule_best = std::min(capsule_best, b);
-        continue;
-      }
+      if (b >= best || b >= exact_below) break;
+      const int k = order[static_cast<std::size_t>(m)];
       const ClearanceResult r = capsule_obstacle_clearance(capsules[k], shape);
       ++diagnostics.obstacle_queries;
+      double& capsule_best = out.capsule_min[static_cast<std::size_t>(k)];
       capsule_best = std::min(capsule_best, r.clearance);
+      if (cache != nullptr) {
+        cache->now[cache_entry(k, o)] = r.clearance;
+        cache->exact[cache_entry(k, o)] = true;
+        cache->anchored[cache_entry(k, o)] = r.clearance + cache->travelled[static_cast<std::size_t>(k)];
+      }
       if (r.clearance < best) {
         best = r.clearance;
         best_k = k;
         direction = r.direction;
+      }
+    }
+    if (m < moving && bound[static_cast<std::size_t>(m)] < best) {  // a lower bound at or above exact_below
+      best = bound[static_cast<std::size_t>(m)];
+      best_k = order[static_cast<std::size_t>(m)];
+    }
+    for (; m < moving; ++m) {
+      const int k = order[static_cast<std::size_t>(m)];
+      double& capsule_best = out.capsule_min[static_cast<std::size_t>(k)];
+      capsule_best = std::min(capsule_best, bound[static_cast<std::size_t>(m)]);
+      if (cache != nullptr) {
+        cache->now[cache_entry(k, o)] = bound[static_cast<std::size_t>(m)];
+        cache->exact[cache_entry(k, o)] = false;
       }
     }
     out.clearance[static_cast<std::size_t>(o)] = best;
@@ -152,7 +199,8 @@ bool Planner::Impl::sense_obstacles() noexcept {
     Motion& robot = robots[static_cast<std::size_t>(i)];
     ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
     RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
-    obstacle_clearances(i, robot.data, robot.data.capsules(), contact);
+    advance_obstacle_cache(i);
+    obstacle_clearances(i, robot.data, robot.data.capsules(), contact, &obstacle_cache[static_cast<std::size_t>(i)]);
     for (int o = 0; o < obstacle_count(); ++o) {
       const double c = contact.clearance[static_cast<std::size_t>(o)];
       if (c < rd.obstacle_clearance_m) {

@@ -315,6 +315,7 @@ void Planner::Impl::reset() noexcept {
     zone.zone_done = false;
     zone.entered_zone = false;
     lookahead[static_cast<std::size_t>(i)].has_previous = false;
+    obstacle_cache[static_cast<std::size_t>(i)].valid = false;
     progress[static_cast<std::size_t>(i)] = Progress{};
     Tracking& tr = tracking[static_cast<std::size_t>(i)];
     for (JointVector& sent : tr.sent) sent = robot.start;

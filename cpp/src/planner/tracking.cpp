@@ -25,6 +25,7 @@ void Planner::Impl::read_measurement(int i, const RobotMeasurement* measurement)
     robot.filter.reset(q, has_velocity ? qd : robot.zero);
     for (JointVector& sent : tr.sent) sent = q;
     tr.synchronise = false;
+    obstacle_cache[static_cast<std::size_t>(i)].valid = false;  // the state jumped
     return;
   }
   if (tr.fault) {  // the command follows the measured state while the robot is brought to rest
