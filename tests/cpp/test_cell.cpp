@@ -6,7 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -487,6 +490,73 @@ TEST(Cell, ObstacleClearancesAreExactBelowFarAndLowerBoundsAbove) {
   }
   EXPECT_GT(exact_checks, 100);  // the test sees both cases
   EXPECT_GT(bound_checks, 0);
+}
+
+// The guard's robot-obstacle proof by brute force: in seeded random cells (the cell plus a random sphere
+// and a random oriented box near the paths), from every third committed state all robots are braked to
+// rest (brake_axis_step) and the braking is sampled 4 times per cycle: no moving capsule comes closer
+// than the margin to an obstacle. The proof starts from sensing's lower bounds and checks only the
+// capsule-obstacle pairs those do not clear, so this checks that nothing it skipped mattered.
+TEST(Cell, BrakingFromEveryCheckedStateKeepsTheMarginToRandomObstacles) {
+  std::mt19937 rng(2026);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const auto near_paths = [&] {
+    return Eigen::Vector3d(0.9 * unit(rng), -0.6 + 0.9 * unit(rng), 0.55 + 0.35 * unit(rng));
+  };
+  int cells = 0;
+  int checks = 0;
+  double worst = std::numeric_limits<double>::infinity();
+  for (int trial = 0; trial < 40 && cells < 12; ++trial) {
+    std::vector<NamedObstacle> obstacles = cell_obstacles();
+    obstacles.push_back({"ball", Obstacle::sphere(near_paths(), 0.03 + 0.05 * unit(rng))});
+    const Eigen::Vector3d size(0.05 + 0.15 * unit(rng), 0.05 + 0.15 * unit(rng), 0.05 + 0.15 * unit(rng));
+    obstacles.push_back({"block", Obstacle::box(near_paths(), size, random_rotation(rng))});
+    std::unique_ptr<Planner> made;
+    try {
+      made = std::make_unique<Planner>(cell_robots(), recommended(), obstacles);
+    } catch (const std::invalid_argument&) {
+      continue;  // a start or goal in contact with the new obstacles
+    }
+    ++cells;
+    Planner& planner = *made;
+    const double T = planner.settings().cycle_time_s;
+    for (int k = 0; k < 500; ++k) {
+      const PlannerStatus status = planner.step();
+      ASSERT_FALSE(ssvplan::is_error(status));
+      if (k % 3 == 0) {
+        std::vector<JointVector> x, v, q(2);
+        for (int i = 0; i < 2; ++i) {
+          x.push_back(planner.position(i));
+          v.push_back(planner.velocity(i));
+        }
+        for (bool rest = false; !rest;) {
+          rest = true;
+          std::vector<JointVector> x1 = x, v1 = v;
+          for (std::size_t i = 0; i < 2; ++i)
+            for (int j = 0; j < x[i].size(); ++j) {
+              const ssvplan::AxisFilterOutput o =
+                  ssvplan::brake_axis_step(x[i][j], v[i][j], T, planner.a_max(static_cast<int>(i))[j]);
+              x1[i][j] = o.position;
+              v1[i][j] = o.velocity;
+              rest = rest && o.velocity == 0.0;
+            }
+          for (int s = 1; s <= 4; ++s) {
+            const double t = T * s / 4.0;
+            for (std::size_t i = 0; i < 2; ++i) q[i] = x[i] + v[i] * t + 0.5 * t * t * ((v1[i] - v[i]) / T);
+            worst = std::min(worst, measure(planner, obstacles, q).obstacles);
+            ++checks;
+          }
+          x = x1;
+          v = v1;
+        }
+      }
+      if (status == PlannerStatus::Finished) break;
+    }
+  }
+  std::printf("random obstacles: %d cells, %d braking samples, closest %.4f m\n", cells, checks, worst);
+  EXPECT_GE(cells, 8);
+  EXPECT_GT(checks, 1000);
+  EXPECT_GE(worst, 0.005 - 1e-9);
 }
 
 TEST(Cell, PresetsAreDefinedOnceAndUnknownNamesAreRefused) {
