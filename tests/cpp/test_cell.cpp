@@ -6,7 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -464,6 +467,135 @@ TEST(Cell, TheLookaheadDoesNotExtrapolateARobotPastItsGoalIntoAFixture) {
   const int with_lookahead = arrival(r, modified);
   EXPECT_FALSE(modified);
   EXPECT_LE(with_lookahead, straight + 2);
+}
+
+// Sensing answers most capsule-obstacle queries with a lower bound (the last exact clearance minus how far
+// the capsule can have moved since, or the midpoint bound) and queries exactly only where the answer can
+// matter. The reported clearances must stay exact below 0.3 m (kFarM) and never exceed the exact value,
+// across live tool changes, a new goal and a reset.
+TEST(Cell, ObstacleClearancesAreExactBelowFarAndLowerBoundsAbove) {
+  int exact_checks = 0;
+  int bound_checks = 0;
+  // The cell, and a cell whose obstacles (a box and a sphere) stay 0.3-1 m away.
+  const std::vector<std::vector<NamedObstacle>> cells = {
+      cell_obstacles(),
+      {{"far box", Obstacle::box(Eigen::Vector3d(0.45, 1.5, 0.6), Eigen::Vector3d(0.6, 0.6, 1.2),
+                                 Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix())},
+       {"far sphere", Obstacle::sphere(Eigen::Vector3d(0.45, -1.4, 0.9), 0.2)}}};
+  for (const std::vector<NamedObstacle>& obstacles : cells) {
+    Planner planner(cell_robots(), recommended(0.002, 1), obstacles);
+    CycleInput input;
+    CycleOutput output;
+    for (int k = 0; k < 900; ++k) {
+      if (k == 60) {
+        EXPECT_EQ(planner.set_tool_capsule(0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), 0.0),
+                  PlannerStatus::Ok);
+      }
+      if (k == 90) planner.set_tool_capsule(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.12), 0.05);
+      if (k == 200) {
+        EXPECT_EQ(planner.set_goal(1, deg({-30, -75.31, 100.67, 0, 64.64, 0})), PlannerStatus::Ok);
+      }
+      if (k == 450) planner.reset();
+      std::vector<JointVector> q;
+      for (int i = 0; i < 2; ++i) {
+        q.push_back(planner.position(i));
+        input.robots[static_cast<std::size_t>(i)].position = planner.position(i);
+      }
+      ASSERT_FALSE(ssvplan::is_error(planner.update(input, output)));
+      double all = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < 2; ++i) {
+        RobotData data(planner.model(i));
+        ssvplan::forward_kinematics(planner.model(i), data, q[static_cast<std::size_t>(i)]);
+        double exact = std::numeric_limits<double>::infinity();
+        for (const NamedObstacle& o : obstacles)
+          for (int c = 0; c < data.capsule_count(); ++c)
+            if (planner.model(i).capsule_frame(c) >= 0)
+              exact = std::min(exact, ssvplan::capsule_obstacle_clearance(data.capsules()[c], o.shape).clearance);
+        const double reported = planner.diagnostics().robots[static_cast<std::size_t>(i)].obstacle_clearance_m;
+        if (exact < 0.3) {
+          EXPECT_EQ(reported, exact) << "cycle " << k << " robot " << i;
+          ++exact_checks;
+        } else {
+          EXPECT_LE(reported, exact) << "cycle " << k << " robot " << i;
+          EXPECT_GE(reported, 0.3) << "cycle " << k << " robot " << i;
+          ++bound_checks;
+        }
+        all = std::min(all, exact);
+      }
+      if (all < 0.3) {
+        EXPECT_EQ(planner.diagnostics().min_obstacle_clearance_m, all) << "cycle " << k;
+      }
+    }
+  }
+  EXPECT_GT(exact_checks, 100);  // the test sees both cases
+  EXPECT_GT(bound_checks, 0);
+}
+
+// The guard's robot-obstacle proof by brute force: in seeded random cells (the cell plus a random sphere
+// and a random oriented box near the paths), from every third committed state all robots are braked to
+// rest (brake_axis_step) and the braking is sampled 4 times per cycle: no moving capsule comes closer
+// than the margin to an obstacle. The proof starts from sensing's lower bounds and checks only the
+// capsule-obstacle pairs those do not clear, so this checks that nothing it skipped mattered.
+TEST(Cell, BrakingFromEveryCheckedStateKeepsTheMarginToRandomObstacles) {
+  std::mt19937 rng(2026);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const auto near_paths = [&] {
+    return Eigen::Vector3d(0.9 * unit(rng), -0.6 + 0.9 * unit(rng), 0.55 + 0.35 * unit(rng));
+  };
+  int cells = 0;
+  int checks = 0;
+  double worst = std::numeric_limits<double>::infinity();
+  for (int trial = 0; trial < 40 && cells < 12; ++trial) {
+    std::vector<NamedObstacle> obstacles = cell_obstacles();
+    obstacles.push_back({"ball", Obstacle::sphere(near_paths(), 0.03 + 0.05 * unit(rng))});
+    const Eigen::Vector3d size(0.05 + 0.15 * unit(rng), 0.05 + 0.15 * unit(rng), 0.05 + 0.15 * unit(rng));
+    obstacles.push_back({"block", Obstacle::box(near_paths(), size, random_rotation(rng))});
+    std::unique_ptr<Planner> made;
+    try {
+      made = std::make_unique<Planner>(cell_robots(), recommended(), obstacles);
+    } catch (const std::invalid_argument&) {
+      continue;  // a start or goal in contact with the new obstacles
+    }
+    ++cells;
+    Planner& planner = *made;
+    const double T = planner.settings().cycle_time_s;
+    for (int k = 0; k < 500; ++k) {
+      const PlannerStatus status = planner.step();
+      ASSERT_FALSE(ssvplan::is_error(status));
+      if (k % 3 == 0) {
+        std::vector<JointVector> x, v, q(2);
+        for (int i = 0; i < 2; ++i) {
+          x.push_back(planner.position(i));
+          v.push_back(planner.velocity(i));
+        }
+        for (bool rest = false; !rest;) {
+          rest = true;
+          std::vector<JointVector> x1 = x, v1 = v;
+          for (std::size_t i = 0; i < 2; ++i)
+            for (int j = 0; j < x[i].size(); ++j) {
+              const ssvplan::AxisFilterOutput o =
+                  ssvplan::brake_axis_step(x[i][j], v[i][j], T, planner.a_max(static_cast<int>(i))[j]);
+              x1[i][j] = o.position;
+              v1[i][j] = o.velocity;
+              rest = rest && o.velocity == 0.0;
+            }
+          for (int s = 1; s <= 4; ++s) {
+            const double t = T * s / 4.0;
+            for (std::size_t i = 0; i < 2; ++i) q[i] = x[i] + v[i] * t + 0.5 * t * t * ((v1[i] - v[i]) / T);
+            worst = std::min(worst, measure(planner, obstacles, q).obstacles);
+            ++checks;
+          }
+          x = x1;
+          v = v1;
+        }
+      }
+      if (status == PlannerStatus::Finished) break;
+    }
+  }
+  std::printf("random obstacles: %d cells, %d braking samples, closest %.4f m\n", cells, checks, worst);
+  EXPECT_GE(cells, 8);
+  EXPECT_GT(checks, 1000);
+  EXPECT_GE(worst, 0.005 - 1e-9);
 }
 
 TEST(Cell, PresetsAreDefinedOnceAndUnknownNamesAreRefused) {

@@ -49,6 +49,7 @@ PlannerStatus Planner::Impl::run_cycle(const CycleInput* input, CycleOutput& out
   resolve_deadlock();
   coordinate(input == nullptr);
 
+  diag.obstacle_queries = 0;
   // 2. Clearances: robot pairs (every capsule) and robots against the obstacles.
   const bool pair_conflict = sense_pairs();
   const bool obstacle_conflict = sense_obstacles();

@@ -68,6 +68,7 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
     r.model.clear_tool_capsule();
     forward_kinematics(r.model, r.data, r.filter.position());
     impl.measure_goal_obstacles(robot);
+    impl.obstacle_cache[static_cast<std::size_t>(robot)].valid = false;
     return PlannerStatus::Ok;
   }
   if (r.model.link_capsule_count() >= kMaxCapsules) return PlannerStatus::ErrorInvalidInput;
@@ -84,6 +85,7 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
   }
   forward_kinematics(r.model, r.data, r.filter.position());
   impl.measure_goal_obstacles(robot);  // the goal's clearances and capsules, with the new tool
+  impl.obstacle_cache[static_cast<std::size_t>(robot)].valid = false;
   return PlannerStatus::Ok;
 }
 
