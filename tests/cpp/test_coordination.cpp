@@ -196,10 +196,12 @@ TEST(Coordination, AResultThatArrivesAfterItsGoalChangedIsIgnored) {
     ASSERT_TRUE(second);
     ASSERT_GE(step_until_request(*second, 1500), 0);
     ASSERT_EQ(second->set_goal(0, second->goal(0)), PlannerStatus::Ok);
-    while (second->coordination_stats().pending) second->step();
-    for (int k = 0; k < 21; ++k) second->step();
+    // Until the first result's fate is decided (at its snapshot + latency). In the cycle that discards
+    // it, a robot that is still stalled may make the next request, which is not this result.
     const CoordinationStats& st = second->coordination_stats();
-    EXPECT_EQ(st.requests, 1);
+    for (int k = 0; k < 1000 && st.applied + st.discarded + st.unchanged == 0; ++k) second->step();
+    EXPECT_GE(st.requests, 1);
+    EXPECT_EQ(st.unchanged, 0) << "seed " << seed;
     EXPECT_EQ(st.applied, 0) << "seed " << seed;
     EXPECT_EQ(st.discarded, 1) << "seed " << seed;
   }
