@@ -217,8 +217,11 @@ TEST(Interlock, NoCapsuleInAZoneItDoesNotHold) {
     Cell cell(std::move(planner), programs, zones, CellSettings{true});
     std::vector<RobotData> data;
     for (int i = 0; i < 2; ++i) data.emplace_back(cell.planner().model(i));
+    long allocations = 0;
     for (int k = 0; k < 6000 && !cell.finished(); ++k) {
+      const long before = g_allocations.load();
       cell.step();
+      allocations += g_allocations.load() - before;
       for (int i = 0; i < 2; ++i) {
         ssvplan::forward_kinematics(cell.planner().model(i), data[static_cast<std::size_t>(i)],
                                     cell.planner().position(i));
@@ -229,6 +232,7 @@ TEST(Interlock, NoCapsuleInAZoneItDoesNotHold) {
       waited += cell.state(0) == CellRobotState::WaitingForZone || cell.state(1) == CellRobotState::WaitingForZone;
     }
     EXPECT_TRUE(cell.finished()) << "trial " << trial;
+    EXPECT_EQ(allocations, 0);  // requests, grants, releases and their motion checks allocate nothing
   }
   EXPECT_GT(waited, 0);  // the interlock was exercised
 }
