@@ -207,6 +207,59 @@ TEST(ForwardKinematics, MatchesKdlsRecursiveSolverForEverySegment) {
   }
 }
 
+// The forward pass's fast path (a revolute axis +-x, +-y or +-z through the joint frame's origin, with or
+// without a rotated origin) against the general transform product origin * joint_motion, on random
+// chains that mix it with general axes, axes off the origin, prismatic and fixed segments.
+TEST(ForwardKinematics, CoordinateAxisFastPathMatchesTheGeneralProduct) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, 9);
+  int fast_segments = 0;
+  double worst = 0.0;
+  for (int trial = 0; trial < 200; ++trial) {
+    KinematicChain chain;
+    const int n = 1 + static_cast<int>(rng() % static_cast<unsigned>(kMaxDof));
+    for (int i = 0; i < n; ++i) {
+      ChainSegment s;
+      s.origin.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng));
+      if (pick(rng) < 5)
+        s.origin.linear() = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+      const int kind = pick(rng);
+      s.type = kind == 9 ? JointType::Prismatic : JointType::Revolute;
+      if (kind < 6) {
+        s.axis = Eigen::Vector3d::Zero();
+        s.axis[kind % 3] = kind < 3 ? 1.0 : -1.0;
+      } else {
+        s.axis = Eigen::Vector3d(u(rng), u(rng), u(rng));
+      }
+      if (kind == 8) s.axis_point = Eigen::Vector3d(u(rng), u(rng), u(rng));
+      chain.add_segment(s);
+      if (pick(rng) == 0) {
+        ChainSegment fixed;
+        fixed.origin.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng));
+        if (chain.segment_count() < kMaxSegments) chain.add_segment(fixed);
+      }
+    }
+    for (int i = 0; i < chain.segment_count(); ++i) fast_segments += chain.segment(i).unit_axis >= 0 ? 1 : 0;
+    Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+    base.linear() = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+    base.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng));
+    std::array<double, kMaxDof> q{};
+    for (int j = 0; j < chain.dof(); ++j) q[static_cast<std::size_t>(j)] = 4.0 * u(rng);
+    std::array<Eigen::Isometry3d, kMaxSegments> frames;
+    chain_forward(chain, base, q.data(), frames.data());
+    Eigen::Isometry3d reference = base;
+    for (int i = 0; i < chain.segment_count(); ++i) {
+      const ChainSegment& s = chain.segment(i);
+      reference = reference * s.origin;
+      if (s.type != JointType::Fixed) reference = reference * joint_motion(s, q[static_cast<std::size_t>(s.q_index)]);
+      worst = std::max(worst, (frames[static_cast<std::size_t>(i)].matrix() - reference.matrix()).cwiseAbs().maxCoeff());
+    }
+  }
+  EXPECT_GT(fast_segments, 300);  // the fast path was exercised
+  EXPECT_LT(worst, 1e-13);
+}
+
 TEST(KdlConversion, KeepsJointTypesAxesAndLimits) {
   const std::string urdf = test_data_dir() + "/arm7.urdf";
   const auto parsed = detail::parse_urdf(read_file(urdf), urdf);

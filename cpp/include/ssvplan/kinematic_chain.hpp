@@ -12,6 +12,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -44,6 +45,11 @@ struct ChainSegment {
   Eigen::Vector3d axis_point{Eigen::Vector3d::Zero()};      ///< a point of the rotation axis (m)
   JointType type{JointType::Fixed};
   int q_index{-1};  ///< index of this joint's coordinate in q; -1 for a fixed segment
+  // Set by KinematicChain::add_segment for the forward pass's fast path (most URDF chains): the origin
+  // has no rotation, and a revolute axis is +-x, +-y or +-z through the joint frame's origin.
+  bool origin_translation_only{false};
+  int unit_axis{-1};         ///< 0, 1, 2 for an axis +-x, +-y, +-z through the origin; -1 otherwise
+  double unit_axis_sign{1.0};  ///< +1 or -1: the sign of that axis
 };
 
 /// Joint-space Jacobian with the joint count known only at run time, capped at kMaxDof columns.
@@ -63,6 +69,9 @@ class KinematicChain {
                                   " has a non-finite origin or axis");
     ChainSegment s = segment;
     s.q_index = -1;
+    s.unit_axis = -1;
+    s.unit_axis_sign = 1.0;
+    s.origin_translation_only = s.origin.linear() == Eigen::Matrix3d::Identity();
     if (s.type != JointType::Fixed) {
       if (dof_ >= kMaxDof)
         throw std::length_error("kinematic chain: more than kMaxDof = " + std::to_string(kMaxDof) + " joints");
@@ -72,6 +81,13 @@ class KinematicChain {
                                     " has a zero joint axis");
       s.axis /= n;
       s.q_index = dof_;
+      for (int k = 0; k < 3; ++k) {
+        const int a = (k + 1) % 3, b = (k + 2) % 3;
+        if (std::abs(s.axis[k]) == 1.0 && s.axis[a] == 0.0 && s.axis[b] == 0.0 && s.axis_point.isZero(0.0)) {
+          s.unit_axis = k;
+          s.unit_axis_sign = s.axis[k] > 0.0 ? 1.0 : -1.0;
+        }
+      }
       joint_segment_[static_cast<std::size_t>(dof_)] = segment_count_;
       ++dof_;
     }
@@ -114,7 +130,22 @@ inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& 
   for (int i = 0; i < chain.segment_count(); ++i) {
     const ChainSegment& s = chain.segment(i);
     Eigen::Isometry3d& out = frames[i];
-    if (s.type == JointType::Fixed) {
+    if (s.type == JointType::Revolute && s.unit_axis >= 0) {
+      // Fast path: T = parent * origin * Rot(axis_k, q) with the axis through the joint frame's origin.
+      // The rotation about a coordinate axis changes two columns of the rotation only.
+      out.translation() = parent->linear() * s.origin.translation() + parent->translation();
+      if (s.origin_translation_only)
+        out.linear() = parent->linear();
+      else
+        out.linear() = parent->linear() * s.origin.linear();
+      const double angle = s.unit_axis_sign * q[s.q_index];
+      const double c = std::cos(angle), sn = std::sin(angle);
+      const int a = (s.unit_axis + 1) % 3, b = (s.unit_axis + 2) % 3;
+      const Eigen::Vector3d col_a = out.linear().col(a), col_b = out.linear().col(b);
+      out.linear().col(a) = c * col_a + sn * col_b;
+      out.linear().col(b) = c * col_b - sn * col_a;
+      out.makeAffine();  // the caller's frames need not be initialised
+    } else if (s.type == JointType::Fixed) {
       out = (*parent) * s.origin;
     } else {
       out = ((*parent) * s.origin) * joint_motion(s, q[s.q_index]);
