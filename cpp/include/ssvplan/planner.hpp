@@ -236,7 +236,9 @@ struct PairDiagnostics {
   bool conflict{false};     ///< clearance < d_act
   bool both_modify{false};  ///< the prediction made the higher-priority robot modify too
   double predicted_clearance_m{std::numeric_limits<double>::infinity()};  ///< next cycle, after yielding
-  double lookahead_clearance_m{std::numeric_limits<double>::infinity()};  ///< extrapolated (lookahead_s)
+  /// Extrapolated (lookahead_s): exact below d_act; at or above it, a lower bound (the clearance now minus
+  /// how far the capsules move to the extrapolation) that no rule reads.
+  double lookahead_clearance_m{std::numeric_limits<double>::infinity()};
   Eigen::Vector3d point_a{Eigen::Vector3d::Zero()};                       ///< closest point on robot_a's capsule axis
   Eigen::Vector3d point_b{Eigen::Vector3d::Zero()};
   Eigen::Vector3d direction{Eigen::Vector3d::UnitX()};  ///< unit, from point_b to point_a

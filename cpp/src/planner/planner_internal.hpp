@@ -78,6 +78,9 @@ struct Planner::Impl {
   struct Lookahead {
     JointVector position{};
     std::array<Capsule, kMaxCapsules> extrapolated{};
+    /// How far any axis point of any capsule moves from now to the extrapolation (m): the largest end
+    /// point shift (a point of a segment moves at most as far as its end points).
+    double shift{0.0};
   };
 
   /// The guard's joint boxes and inflated capsules of one robot.

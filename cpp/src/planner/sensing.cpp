@@ -29,8 +29,15 @@ void Planner::Impl::extrapolate(int i) noexcept {
     la.position[j] = shift * to_goal > 0.0 && std::abs(shift) >= std::abs(to_goal) ? robot.goal[j] : q[j] + shift;
   }
   forward_kinematics(robot.model, robot.scratch, la.position);
-  for (int k = 0; k < robot.scratch.capsule_count(); ++k)
-    la.extrapolated[static_cast<std::size_t>(k)] = robot.scratch.capsules()[k];
+  la.shift = 0.0;
+  for (int k = 0; k < robot.scratch.capsule_count(); ++k) {
+    const Capsule& ahead = robot.scratch.capsules()[k];
+    la.extrapolated[static_cast<std::size_t>(k)] = ahead;
+    if (k < robot.data.capsule_count()) {
+      const Capsule& now = robot.data.capsules()[k];
+      la.shift = std::max({la.shift, (ahead.p0 - now.p0).norm(), (ahead.p1 - now.p1).norm()});
+    }
+  }
 }
 
 bool Planner::Impl::sense_pairs() noexcept {
@@ -62,6 +69,17 @@ bool Planner::Impl::sense_pairs() noexcept {
     pd.direction = result.direction;
     pd.conflict = result.clearance < settings.activation_margin_m;
     if (settings.lookahead_s > 0.0) {
+      // The extrapolated capsules are within the two shifts of the current ones, so the lookahead
+      // clearance is at least the current one minus both: where that clears d_act, no rule reads the
+      // exact value (it is only read in conflict), and the bound is reported instead.
+      const double bound = result.clearance - lookahead[static_cast<std::size_t>(a)].shift -
+                           lookahead[static_cast<std::size_t>(b)].shift;
+      if (bound >= settings.activation_margin_m) {
+        pd.lookahead_clearance_m = bound;
+        any_conflict |= pd.conflict;
+        diag.min_clearance_m = std::min(diag.min_clearance_m, result.clearance);
+        continue;
+      }
       ClearanceResult ahead;
       if (min_clearance(lookahead[static_cast<std::size_t>(a)].extrapolated.data(),
                         static_cast<std::size_t>(da.capsule_count()),
@@ -217,12 +235,7 @@ bool Planner::Impl::sense_obstacles() noexcept {
       // moves at most as far as its end points), so the lookahead clearance is at least the current one
       // minus `shift`: where that already clears the activation, the exact query is not needed.
       const Lookahead& la = lookahead[static_cast<std::size_t>(i)];
-      double shift = 0.0;
-      for (int k = 0; k < robot.data.capsule_count(); ++k) {
-        const Capsule& now = robot.data.capsules()[k];
-        const Capsule& ahead = la.extrapolated[static_cast<std::size_t>(k)];
-        shift = std::max({shift, (ahead.p0 - now.p0).norm(), (ahead.p1 - now.p1).norm()});
-      }
+      const double shift = la.shift;
       bool needed = false;
       for (int o = 0; o < obstacle_count(); ++o) {
         contact.lookahead[static_cast<std::size_t>(o)] = contact.clearance[static_cast<std::size_t>(o)] - shift;
