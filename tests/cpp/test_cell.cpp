@@ -471,12 +471,13 @@ TEST(Cell, TheLookaheadDoesNotExtrapolateARobotPastItsGoalIntoAFixture) {
 
 // Sensing answers most capsule-obstacle queries with a lower bound (the last exact clearance minus how far
 // the capsule can have moved since, or the midpoint bound) and queries exactly only where the answer can
-// matter. The reported clearances must stay exact below 0.3 m (kFarM) and never exceed the exact value,
-// across live tool changes, a new goal and a reset.
+// matter. The reported clearances must stay exact below obstacle_clearance_exact_below(d_act) and never
+// exceed the exact value, across live tool changes, a new goal and a reset.
 TEST(Cell, ObstacleClearancesAreExactBelowFarAndLowerBoundsAbove) {
   int exact_checks = 0;
   int bound_checks = 0;
   // The cell, and a cell whose obstacles (a box and a sphere) stay 0.3-1 m away.
+  const double exact_below = ssvplan::obstacle_clearance_exact_below(recommended().activation_margin_m);
   const std::vector<std::vector<NamedObstacle>> cells = {
       cell_obstacles(),
       {{"far box", Obstacle::box(Eigen::Vector3d(0.45, 1.5, 0.6), Eigen::Vector3d(0.6, 0.6, 1.2),
@@ -512,17 +513,17 @@ TEST(Cell, ObstacleClearancesAreExactBelowFarAndLowerBoundsAbove) {
             if (planner.model(i).capsule_frame(c) >= 0)
               exact = std::min(exact, ssvplan::capsule_obstacle_clearance(data.capsules()[c], o.shape).clearance);
         const double reported = planner.diagnostics().robots[static_cast<std::size_t>(i)].obstacle_clearance_m;
-        if (exact < 0.3) {
+        if (exact < exact_below) {
           EXPECT_EQ(reported, exact) << "cycle " << k << " robot " << i;
           ++exact_checks;
         } else {
           EXPECT_LE(reported, exact) << "cycle " << k << " robot " << i;
-          EXPECT_GE(reported, 0.3) << "cycle " << k << " robot " << i;
+          EXPECT_GE(reported, exact_below) << "cycle " << k << " robot " << i;
           ++bound_checks;
         }
         all = std::min(all, exact);
       }
-      if (all < 0.3) {
+      if (all < exact_below) {
         EXPECT_EQ(planner.diagnostics().min_obstacle_clearance_m, all) << "cycle " << k;
       }
     }

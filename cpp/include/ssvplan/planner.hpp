@@ -245,6 +245,13 @@ struct PairDiagnostics {
 };
 
 /// One robot in one cycle.
+/// Below this clearance (m) the per-cycle robot-obstacle clearances of the diagnostics are exact:
+/// max(0.1 m, 2 d_act), at least twice what a rule reads (the ssv rule reacts below d_act and keeps off
+/// obstacles within 2 d_act). Above it sensing may report a lower bound, which is cheaper to keep.
+constexpr double obstacle_clearance_exact_below(double activation_margin_m) noexcept {
+  return 2.0 * activation_margin_m > 0.1 ? 2.0 * activation_margin_m : 0.1;
+}
+
 struct RobotDiagnostics {
   RobotStatus status{RobotStatus::Moving};
   int rank{0};                              ///< 0 = highest priority this cycle
@@ -264,8 +271,9 @@ struct RobotDiagnostics {
   Eigen::Vector3d via_point{Eigen::Vector3d::Zero()};  ///< world, when modified
   /// Smallest clearance of its capsules to the static obstacles (infinity without obstacles), the model
   /// capsule and the obstacle index attaining it, and whether the ssv rule reacted to an obstacle. Exact
-  /// below 0.3 m (and below 2 d_act); above it, a lower bound that is itself at least 0.3 m (far obstacles
-  /// are not queried exactly every cycle; the capsule and obstacle are then those of the bound).
+  /// below obstacle_clearance_exact_below(d_act); above it, a lower bound that is itself at least that
+  /// (far obstacles are not queried exactly every cycle; the capsule and obstacle are then those of the
+  /// bound). Planner::run's logs and the summaries compute exact clearances of their own.
   double obstacle_clearance_m{std::numeric_limits<double>::infinity()};
   int obstacle_capsule{-1};
   int obstacle{-1};
@@ -278,7 +286,8 @@ struct CycleDiagnostics {
   double time_s{0.0};  ///< simulated time at the end of the cycle
   PlannerStatus status{PlannerStatus::Ok};
   double min_clearance_m{std::numeric_limits<double>::infinity()};           ///< robot-robot
-  double min_obstacle_clearance_m{std::numeric_limits<double>::infinity()};  ///< robot-obstacle, exact below 0.3 m
+  /// Robot-obstacle, exact below obstacle_clearance_exact_below(d_act), a lower bound at least that above.
+  double min_obstacle_clearance_m{std::numeric_limits<double>::infinity()};
   double step_time_s{0.0};                                                   ///< wall-clock time the cycle took
   int guard_evaluations{0};  ///< interval evaluations (FK + clearance) the guard made this cycle
   int obstacle_queries{0};   ///< exact capsule-obstacle clearance queries this cycle (sensing and guard)

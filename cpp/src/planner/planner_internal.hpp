@@ -137,6 +137,7 @@ struct Planner::Impl {
     std::array<double, kMaxObstacles> activation{};  // min(d_act, clearance at the goal)
     std::array<Eigen::Vector3d, kMaxObstacles> direction{};
     std::array<int, kMaxObstacles> capsule{};
+    std::array<bool, kMaxObstacles> exact{};  // clearance (and direction) from an exact query, not a bound
     std::array<double, kMaxCapsules> capsule_min{};  // per capsule, min over obstacles (guard)
   };
 
@@ -253,8 +254,9 @@ struct Planner::Impl {
   void extrapolate(int i) noexcept;
   bool sense_pairs() noexcept;      // returns whether any pair is in conflict
   bool sense_obstacles() noexcept;  // whether any robot is in conflict with an obstacle (d_act)
+  /// all_exact: exact for every obstacle, however far (where a rule needs the closest capsule's direction).
   void obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out,
-                           ObstacleCache* cache = nullptr) noexcept;
+                           ObstacleCache* cache = nullptr, bool all_exact = false) noexcept;
   void advance_obstacle_cache(int i) noexcept;  // the current state (data), before obstacle_clearances
   double obstacle_activation(int i, int o) const noexcept;
   void measure_goal_obstacles(int i) noexcept;

@@ -7,11 +7,6 @@
 
 namespace ssvplan {
 
-namespace {
-/// Below this (m) a robot's clearance to an obstacle is exact (the diagnostics and summaries report it);
-/// above it sensing may report a lower bound instead, which no rule reads as more than "far".
-constexpr double kFarM = 0.3;
-}  // namespace
 
 void Planner::Impl::extrapolate(int i) noexcept {
   // The capsules lookahead_s ahead along the robot's own joint motion at its current velocity, where a
@@ -123,7 +118,7 @@ void Planner::Impl::advance_obstacle_cache(int i) noexcept {
 }
 
 void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out,
-                                        ObstacleCache* cache) noexcept {
+                                        ObstacleCache* cache, bool all_exact) noexcept {
   // Per obstacle, the capsules in the order of a lower bound of their clearance (the obstacle's signed
   // distance at the midpoint, and with a cache the last exact clearance carried forward), so that the
   // exact query runs only while a capsule can still beat the best and the answer can matter: below
@@ -132,7 +127,8 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
   // `now`): the guard queries them itself where a bound is not enough.
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   const int count = data.capsule_count();
-  const double exact_below = std::max(kFarM, 2.0 * settings.activation_margin_m);
+  const double exact_below = all_exact ? std::numeric_limits<double>::infinity()
+                                       : obstacle_clearance_exact_below(settings.activation_margin_m);
   for (int k = 0; k < count; ++k)
     out.capsule_min[static_cast<std::size_t>(k)] = std::numeric_limits<double>::infinity();
   std::array<double, kMaxCapsules> bound{};
@@ -155,6 +151,7 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
     }
     double best = std::numeric_limits<double>::infinity();
     int best_k = -1;
+    bool exact = false;
     Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();
     int m = 0;
     for (; m < moving; ++m) {
@@ -174,11 +171,13 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
         best = r.clearance;
         best_k = k;
         direction = r.direction;
+        exact = true;
       }
     }
     if (m < moving && bound[static_cast<std::size_t>(m)] < best) {  // a lower bound at or above exact_below
       best = bound[static_cast<std::size_t>(m)];
       best_k = order[static_cast<std::size_t>(m)];
+      exact = false;
     }
     for (; m < moving; ++m) {
       const int k = order[static_cast<std::size_t>(m)];
@@ -192,6 +191,7 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
     out.clearance[static_cast<std::size_t>(o)] = best;
     out.capsule[static_cast<std::size_t>(o)] = best_k;
     out.direction[static_cast<std::size_t>(o)] = direction;
+    out.exact[static_cast<std::size_t>(o)] = exact;
   }
 }
 
@@ -220,16 +220,10 @@ bool Planner::Impl::sense_obstacles() noexcept {
     ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
     RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
     advance_obstacle_cache(i);
-    obstacle_clearances(i, robot.data, robot.data.capsules(), contact, &obstacle_cache[static_cast<std::size_t>(i)]);
-    for (int o = 0; o < obstacle_count(); ++o) {
-      const double c = contact.clearance[static_cast<std::size_t>(o)];
-      if (c < rd.obstacle_clearance_m) {
-        rd.obstacle_clearance_m = c;
-        rd.obstacle = o;
-        rd.obstacle_capsule = contact.capsule[static_cast<std::size_t>(o)];
-      }
-      contact.lookahead[static_cast<std::size_t>(o)] = c;
-    }
+    ObstacleCache* cache = &obstacle_cache[static_cast<std::size_t>(i)];
+    obstacle_clearances(i, robot.data, robot.data.capsules(), contact, cache);
+    for (int o = 0; o < obstacle_count(); ++o)
+      contact.lookahead[static_cast<std::size_t>(o)] = contact.clearance[static_cast<std::size_t>(o)];
     if (settings.lookahead_s > 0.0 && obstacle_count() > 0) {
       // The extrapolated capsules are at most `shift` from the current ones (every point of a segment
       // moves at most as far as its end points), so the lookahead clearance is at least the current one
@@ -244,13 +238,25 @@ bool Planner::Impl::sense_obstacles() noexcept {
       if (needed) {
         ObstacleContact ahead;
         obstacle_clearances(i, robot.data, la.extrapolated.data(), ahead);
-        for (int o = 0; o < obstacle_count(); ++o)
-          contact.lookahead[static_cast<std::size_t>(o)] = ahead.clearance[static_cast<std::size_t>(o)];
+        bool refine = false;
+        for (int o = 0; o < obstacle_count(); ++o) {
+          const std::size_t e = static_cast<std::size_t>(o);
+          contact.lookahead[e] = ahead.clearance[e];
+          // In conflict through the lookahead only: the rule moves away along the current closest
+          // capsule's direction, so that must come from an exact query however far it is.
+          refine |= ahead.clearance[e] < obstacle_activation(i, o) && !contact.exact[e];
+        }
+        if (refine) obstacle_clearances(i, robot.data, robot.data.capsules(), contact, cache, true);
       }
     }
     for (int o = 0; o < obstacle_count(); ++o) {
-      const double worst =
-          std::min(contact.clearance[static_cast<std::size_t>(o)], contact.lookahead[static_cast<std::size_t>(o)]);
+      const double c = contact.clearance[static_cast<std::size_t>(o)];
+      if (c < rd.obstacle_clearance_m) {
+        rd.obstacle_clearance_m = c;
+        rd.obstacle = o;
+        rd.obstacle_capsule = contact.capsule[static_cast<std::size_t>(o)];
+      }
+      const double worst = std::min(c, contact.lookahead[static_cast<std::size_t>(o)]);
       any_conflict |= worst < obstacle_activation(i, o);
     }
     diagnostics.min_obstacle_clearance_m = std::min(diagnostics.min_obstacle_clearance_m, rd.obstacle_clearance_m);
