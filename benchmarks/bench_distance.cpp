@@ -57,6 +57,17 @@ void BM_CapsuleClearance(benchmark::State& state) {
 }
 BENCHMARK(BM_CapsuleClearance);
 
+// Distance only (no closest points, no direction): the like-for-like row for BM_FclCapsuleDistanceOnly.
+void BM_CapsuleClearanceValue(benchmark::State& state) {
+  const auto input = pairs();
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto& [a, b] = input[i++ & (kPool - 1)];
+    benchmark::DoNotOptimize(ssvplan::capsule_clearance_value(a, b));
+  }
+}
+BENCHMARK(BM_CapsuleClearanceValue);
+
 constexpr std::size_t kSets = 64;  // distinct set pairs, cycled
 
 /// The capsule sets of the batch benchmarks, ours and FCL's: kSets pairs of an M-set and an N-set.
@@ -89,6 +100,23 @@ BENCHMARK(BM_MinClearanceBatch<1, 1>)->Name("BM_MinClearanceBatch/1x1");
 BENCHMARK(BM_MinClearanceBatch<4, 4>)->Name("BM_MinClearanceBatch/4x4");
 BENCHMARK(BM_MinClearanceBatch<6, 6>)->Name("BM_MinClearanceBatch/6x6");
 
+// The set minimum only (min_clearance_value): like for like with BM_FclCapsuleSetsDistanceOnly.
+template <std::size_t M, std::size_t N>
+void BM_MinClearanceValueBatch(benchmark::State& state) {
+  const auto [as, bs] = capsule_sets<M, N>();
+  std::size_t i = 0;
+  double clearance = 0.0;
+  for (auto _ : state) {
+    const std::size_t k = i++ & (kSets - 1);
+    benchmark::DoNotOptimize(ssvplan::min_clearance_value(as[k], bs[k], clearance));
+    benchmark::DoNotOptimize(clearance);
+  }
+  state.counters["ns_per_pair"] = benchmark::Counter(static_cast<double>(state.iterations() * M * N),
+                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_MinClearanceValueBatch<4, 4>)->Name("BM_MinClearanceValueBatch/4x4");
+BENCHMARK(BM_MinClearanceValueBatch<6, 6>)->Name("BM_MinClearanceValueBatch/6x6");
+
 template <std::size_t M, std::size_t N>
 void BM_MinClearanceBatchTimed(benchmark::State& state) {
   const auto [as, bs] = capsule_sets<M, N>();
@@ -112,7 +140,7 @@ fcl::Transform3d capsule_pose(const ssvplan::Capsule& c) {
   return pose;
 }
 
-void BM_FclCapsuleDistance(benchmark::State& state) {
+void fcl_capsule_distance(benchmark::State& state, bool nearest_points) {
   const auto input = pairs();
   struct Prepared {
     std::shared_ptr<fcl::Capsuled> a, b;
@@ -124,7 +152,7 @@ void BM_FclCapsuleDistance(benchmark::State& state) {
                         std::make_shared<fcl::Capsuled>(b.radius, (b.p1 - b.p0).norm()), capsule_pose(a),
                         capsule_pose(b)});
   fcl::DistanceRequestd request;
-  request.enable_nearest_points = true;
+  request.enable_nearest_points = nearest_points;
   std::size_t i = 0;
   for (auto _ : state) {
     const Prepared& p = prepared[i++ & (kPool - 1)];
@@ -132,7 +160,12 @@ void BM_FclCapsuleDistance(benchmark::State& state) {
     benchmark::DoNotOptimize(fcl::distance(p.a.get(), p.pose_a, p.b.get(), p.pose_b, request, result));
   }
 }
+// With nearest points, as BM_CapsuleClearance (which also forms the separation direction).
+void BM_FclCapsuleDistance(benchmark::State& state) { fcl_capsule_distance(state, true); }
 BENCHMARK(BM_FclCapsuleDistance);
+// The distance only, as BM_CapsuleClearanceValue.
+void BM_FclCapsuleDistanceOnly(benchmark::State& state) { fcl_capsule_distance(state, false); }
+BENCHMARK(BM_FclCapsuleDistanceOnly);
 
 /// FCL objects for the capsule sets of capsule_sets<M, N>.
 struct FclCapsule {
@@ -162,13 +195,13 @@ double fcl_min_distance(const std::array<FclCapsule, M>& a, const std::array<Fcl
 }
 
 // The same sets as BM_MinClearanceBatch, every pair through fcl::distance (with nearest points, as ours).
-template <std::size_t M, std::size_t N>
+template <std::size_t M, std::size_t N, bool NearestPoints = true>
 void BM_FclCapsuleSets(benchmark::State& state) {
   const auto [as, bs] = capsule_sets<M, N>();
   const auto fa = fcl_sets(as);
   const auto fb = fcl_sets(bs);
   fcl::DistanceRequestd request;
-  request.enable_nearest_points = true;
+  request.enable_nearest_points = NearestPoints;
   std::size_t i = 0;
   for (auto _ : state) {
     const std::size_t k = i++ & (kSets - 1);
@@ -180,6 +213,8 @@ void BM_FclCapsuleSets(benchmark::State& state) {
 BENCHMARK(BM_FclCapsuleSets<1, 1>)->Name("BM_FclCapsuleSets/1x1");
 BENCHMARK(BM_FclCapsuleSets<4, 4>)->Name("BM_FclCapsuleSets/4x4");
 BENCHMARK(BM_FclCapsuleSets<6, 6>)->Name("BM_FclCapsuleSets/6x6");
+// The distance only, as BM_MinClearanceValueBatch.
+BENCHMARK(BM_FclCapsuleSets<4, 4, false>)->Name("BM_FclCapsuleSetsDistanceOnly/4x4");
 
 template <std::size_t M, std::size_t N>
 void BM_FclCapsuleSetsTimed(benchmark::State& state) {

@@ -416,3 +416,126 @@ TEST(Capsule, BatchEqualsPairwiseBruteForceOnSeededRandomSets) {
     }
   }
 }
+
+// The distance-only kernels share the arithmetic of the full queries: the same bits on the general and
+// the nearly parallel random pairs, and hence the same agreement with the quad-precision reference
+// (checked here on the value kernel itself, so that the test fails if the two ever drift apart).
+TEST(SegmentDistance, ValueKernelEqualsFullQueryAndMatchesReference) {
+  std::mt19937_64 rng(20261216);
+  ErrorStats stats;
+  for (int i = 0; i < 40000; ++i) {
+    const Pair p = i % 2 ? random_pair(rng) : near_parallel_pair(rng, std::pow(10.0, -(i % 12) - 1.0));
+    const double value = ssvplan::segment_distance_value(p.p0, p.p1, p.q0, p.q1);
+    ASSERT_EQ(value, segment_distance(p.p0, p.p1, p.q0, p.q1).distance) << "case " << i;
+    stats.add(std::abs(value - reference_distance(p.p0, p.p1, p.q0, p.q1)) / problem_scale(p.p0, p.p1, p.q0, p.q1));
+  }
+  std::printf("value kernel: %zu cases, %zu above 1e-12, worst %.3g (relative to scale)\n", stats.count,
+              stats.above_1e12, stats.worst);
+  EXPECT_LE(static_cast<double>(stats.above_1e12), 0.001 * static_cast<double>(stats.count));
+  EXPECT_LE(stats.worst, 1e-9);
+  for (const ExactCase& c : exact_cases())
+    EXPECT_NEAR(ssvplan::segment_distance_value(c.p0, c.p1, c.q0, c.q1), c.distance, 1e-15) << c.name;
+}
+
+TEST(Capsule, ClearanceValueEqualsFullQuery) {
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 20000; ++i) {
+    const Pair p = i % 2 ? random_pair(rng) : near_parallel_pair(rng, std::pow(10.0, -(i % 12) - 1.0));
+    const ssvplan::Capsule a{p.p0, p.p1, 0.1 * (u(rng) + 1.0)};
+    const ssvplan::Capsule b{p.q0, p.q1, 0.1 * (u(rng) + 1.0)};
+    ASSERT_EQ(ssvplan::capsule_clearance_value(a, b), ssvplan::capsule_clearance(a, b).clearance) << "case " << i;
+  }
+}
+
+// Branch and bound against brute force on sets of 1 to 20 capsules (beyond the 16 kept in stack buffers,
+// where the bound is formed per pair), mixing spheres, parallel axes, exact ties and touching capsules:
+// min_clearance and min_clearance_value give the brute-force minimum bit for bit, and the first pair
+// that attains it in row-major order.
+TEST(Capsule, BranchAndBoundEqualsBruteForceUpToLargeSets) {
+  std::mt19937_64 rng(20261216);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> size(1, 20);
+  std::uniform_int_distribution<int> kind(0, 9);
+  auto random_capsule = [&](double shift) {
+    const Vector3d p0(u(rng) + shift, u(rng), u(rng));
+    Vector3d p1(u(rng) + shift, u(rng), u(rng));
+    const int k = kind(rng);
+    if (k == 0) p1 = p0;
+    if (k == 1) p1 = p0 + Vector3d(1, 0, 0);
+    return ssvplan::Capsule{p0, p1, k == 2 ? 0.0 : 0.05 + 0.05 * u(rng)};
+  };
+  int evaluated_sets = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const int na = size(rng);
+    const int nb = size(rng);
+    const double shift = trial % 3 == 0 ? 0.0 : 1.0 + 2.0 * (u(rng) + 1.0);
+    std::vector<ssvplan::Capsule> a, b;
+    for (int i = 0; i < na; ++i) a.push_back(random_capsule(0.0));
+    for (int j = 0; j < nb; ++j) b.push_back(random_capsule(shift));
+    if (trial % 5 == 0) b[static_cast<std::size_t>(nb - 1)] = b[0];  // a tie within set b
+    if (trial % 7 == 0) {
+      // Two collinear pairs with the same clearance, where the bound equals the clearance: the later pair
+      // in row-major order has the closer centres and is evaluated first, so the earlier one, which the
+      // brute force returns, is found only if a bound equal to the best so far is not skipped.
+      const Vector3d x(100.0, 0.0, 0.0);
+      a[0] = {x - Vector3d(0.5, 0, 0), x, 0.5};
+      b[0] = {x + Vector3d(0.3, 0, 0), x + Vector3d(0.8, 0, 0), 0.5};
+      b.push_back({x + Vector3d(0.3, 0, 0), x + Vector3d(0.4, 0, 0), 0.5});
+    }
+    const int nb_all = static_cast<int>(b.size());
+    double brute = std::numeric_limits<double>::infinity();
+    int bi = -1, bj = -1;
+    for (int i = 0; i < na; ++i)
+      for (int j = 0; j < nb_all; ++j) {
+        const double c = ssvplan::capsule_clearance(a[i], b[j]).clearance;
+        if (c < brute) brute = c, bi = i, bj = j;
+      }
+    ssvplan::ClearanceResult r;
+    double value = 0.0;
+    ASSERT_EQ(ssvplan::min_clearance(a, b, r), ssvplan::Result::Ok);
+    ASSERT_EQ(ssvplan::min_clearance_value(a, b, value), ssvplan::Result::Ok);
+    ASSERT_EQ(r.clearance, brute) << "trial " << trial;
+    ASSERT_EQ(value, brute) << "trial " << trial;
+    ASSERT_EQ(r.index_a, bi) << "trial " << trial;
+    ASSERT_EQ(r.index_b, bj) << "trial " << trial;
+    const ssvplan::ClearanceResult expected = ssvplan::capsule_clearance(a[bi], b[bj]);
+    EXPECT_EQ(r.distance, expected.distance);
+    EXPECT_EQ(r.point_a, expected.point_a);
+    EXPECT_EQ(r.point_b, expected.point_b);
+    EXPECT_EQ(r.direction, expected.direction);
+    evaluated_sets += na > 16 || nb_all > 16;
+  }
+  EXPECT_GT(evaluated_sets, 500);  // the unbuffered path ran
+}
+
+TEST(Capsule, ValueBatchRejectsBadInputAndLeavesResultUntouched) {
+  std::array<ssvplan::Capsule, 2> a{{{{0, 0, 0}, {1, 0, 0}, 0.0}, {{0, 0, 1}, {1, 0, 1}, 0.0}}};
+  std::array<ssvplan::Capsule, 2> b{{{{0, 2, 0}, {1, 2, 0}, 0.1}, {{0, 3, 0}, {1, 3, 0}, 0.1}}};
+  double clearance = 42.0;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int field = 0; field < 7; ++field) {
+    for (double bad : {nan, inf, -inf}) {
+      auto broken = b;
+      if (field < 3) broken[1].p0[field] = bad;
+      if (field >= 3 && field < 6) broken[1].p1[field - 3] = bad;
+      if (field == 6) broken[1].radius = bad;
+      EXPECT_EQ(ssvplan::min_clearance_value(a, broken, clearance), ssvplan::Result::ErrorInvalidInput) << field;
+      ssvplan::ClearanceResult r;
+      EXPECT_EQ(ssvplan::min_clearance(broken, a, r), ssvplan::Result::ErrorInvalidInput) << field;
+    }
+  }
+  b[1].radius = -0.1;
+  EXPECT_EQ(ssvplan::min_clearance_value(a, b, clearance), ssvplan::Result::ErrorInvalidInput);
+  b[1].radius = 0.1;
+  EXPECT_EQ(ssvplan::min_clearance_value(a.data(), 0, b.data(), 2, clearance), ssvplan::Result::ErrorEmptyInput);
+  EXPECT_EQ(ssvplan::min_clearance_value(nullptr, 2, b.data(), 2, clearance), ssvplan::Result::ErrorInvalidInput);
+  EXPECT_EQ(clearance, 42.0);
+  // Large finite coordinates whose sums overflow are still valid input.
+  std::array<ssvplan::Capsule, 1> far{{{{1e308, 0, 0}, {1e308, 1, 0}, 0.1}}};
+  std::array<ssvplan::Capsule, 1> far_b{{{{1e308, 0, 0}, {1.7e308, 0, 0}, 0.1}}};
+  EXPECT_EQ(ssvplan::min_clearance_value(far, far_b, clearance), ssvplan::Result::Ok);
+  EXPECT_EQ(ssvplan::min_clearance_value(a, b, clearance), ssvplan::Result::Ok);
+  EXPECT_NEAR(clearance, 1.9, 1e-15);
+}

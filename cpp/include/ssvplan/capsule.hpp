@@ -70,8 +70,10 @@ inline Eigen::Vector3d any_orthogonal(const Eigen::Vector3d& v) noexcept {
 inline Eigen::Vector3d separation_direction(const Capsule& a, const Capsule& b, const SegmentDistance& sd) noexcept {
   const Eigen::Vector3d d1 = a.p1 - a.p0;
   const Eigen::Vector3d d2 = b.p1 - b.p0;
-  const double scale = std::max({d1.norm(), d2.norm(), (a.p0 - b.p0).norm(), 1e-300});
-  if (sd.distance > 1e-12 * scale) return sd.offset / sd.distance;
+  // distance > 1e-12 * scale, compared squared: no square root for the scale on the common path, and a
+  // single division (the reciprocal) for the unit vector.
+  const double scale_squared = std::max({d1.squaredNorm(), d2.squaredNorm(), (a.p0 - b.p0).squaredNorm()});
+  if (sd.distance * sd.distance > 1e-24 * scale_squared) return sd.offset * (1.0 / sd.distance);
   const Eigen::Vector3d mid_offset = 0.5 * ((a.p0 - b.p0) + (a.p1 - b.p1));
   Eigen::Vector3d n = internal::accurate_cross(d1, d2);
   const double nn = n.norm();
@@ -101,62 +103,222 @@ inline ClearanceResult capsule_clearance(const Capsule& a, const Capsule& b) noe
   return out;
 }
 
+/// Clearance only between two capsules: the same value as capsule_clearance().clearance, bit for bit,
+/// without closest points or direction (one square root). Real-time safe: noexcept, no allocation.
+inline double capsule_clearance_value(const Capsule& a, const Capsule& b) noexcept {
+  return segment_distance_value(a.p0, a.p1, b.p0, b.p1) - a.radius - b.radius;
+}
+
+namespace internal {
+
+/// The pair of two capsule sets with the smallest clearance, and its segment parameters.
+struct PairMinimum {
+  double clearance{std::numeric_limits<double>::infinity()};
+  double distance{std::numeric_limits<double>::infinity()};
+  std::size_t index_a{0};
+  std::size_t index_b{0};
+  double s{0.0};
+  double t{0.0};
+};
+
+/// Axis distance of one pair with the arithmetic of segment_distance(), keeping the parameters.
+inline double pair_distance(const Capsule& a, const Capsule& b, double& s, double& t) noexcept {
+  const Eigen::Vector3d d1 = a.p1 - a.p0;
+  const Eigen::Vector3d d2 = b.p1 - b.p0;
+  const Eigen::Vector3d r = a.p0 - b.p0;
+  closest_parameters(r, d1, d2, s, t);
+  return (r + s * d1 - t * d2).norm();
+}
+
+/// Takes pair (i, j) if it is below the best so far, or ties it earlier in row-major order: the result
+/// is then the pair the exhaustive row-major loop with a strict < finds, whatever the evaluation order.
+inline void consider_pair(const Capsule* a, const Capsule* b, std::size_t i, std::size_t j, std::size_t count_b,
+                          PairMinimum& best) noexcept {
+  double s = 0.0;
+  double t = 0.0;
+  const double distance = pair_distance(a[i], b[j], s, t);
+  const double clearance = distance - a[i].radius - b[j].radius;
+  if (clearance < best.clearance ||
+      (clearance == best.clearance && i * count_b + j < best.index_a * count_b + best.index_b)) {
+    best = {clearance, distance, i, j, s, t};
+  }
+}
+
+/// Relative slack on the bounding-sphere lower bound: it covers the rounding of the bound itself and the
+/// error of the computed pair clearance (far below 1e-9 of the pair's scale, see segment_distance.hpp),
+/// so that a pair is skipped only if its computed clearance cannot reach the best so far.
+constexpr double kBoundSlack = 1e-8;
+/// Sets up to this size keep centres and reaches in stack buffers (16 x 16 pairs: the robots' capsule
+/// cap, and under a page, so no stack probing on entry); larger sets form them per pair.
+constexpr std::size_t kBufferedCapsules = 16;
+
+/// True when no pair with centre distance^2 `center_distance_squared` and reach sum `reach` (half
+/// lengths plus radii) can have a clearance at or below `best`: the bound
+/// (1 - slack) |c_a - c_b| - (1 + slack) reach > best, compared squared (no square root per pair).
+/// A NaN anywhere gives false: the pair is evaluated.
+inline bool bound_exceeds(double center_distance_squared, double reach, double best) noexcept {
+  constexpr double kInverseLowerSlack = 1.0 / (1.0 - kBoundSlack);
+  const double limit = (best + (1.0 + kBoundSlack) * reach) * kInverseLowerSlack;
+  return limit < 0.0 || center_distance_squared > limit * limit;
+}
+
+/// Half length plus radius of a capsule: the radius of its bounding sphere about the axis midpoint.
+inline double reach(const Capsule& c) noexcept { return 0.5 * (c.p1 - c.p0).norm() + c.radius; }
+
+/// The minimum over all pairs, by branch and bound. |c_a - c_b| - h_a - h_b - r_a - r_b (c: axis
+/// midpoint, h: half length, r: radius) bounds a pair's clearance from below. The pair with the closest
+/// centres is evaluated first; its clearance then skips nearly every other pair in one row-major pass
+/// that evaluates only the pairs whose bound does not exceed the best so far. Same pair, same value as
+/// the exhaustive loop. Inputs must be valid and the sets non-empty.
+inline PairMinimum search_min_clearance(const Capsule* a, std::size_t count_a, const Capsule* b,
+                                        std::size_t count_b) noexcept {
+  PairMinimum best;
+  if (count_a * count_b == 1) {
+    consider_pair(a, b, 0, 0, count_b, best);
+    return best;
+  }
+  auto center = [](const Capsule& c) -> Eigen::Vector3d { return 0.5 * (c.p0 + c.p1); };
+  if (count_a > kBufferedCapsules || count_b > kBufferedCapsules) {
+    for (std::size_t i = 0; i < count_a; ++i) {
+      const Eigen::Vector3d center_a = center(a[i]);
+      const double reach_a = reach(a[i]);
+      for (std::size_t j = 0; j < count_b; ++j)
+        if (!bound_exceeds((center_a - center(b[j])).squaredNorm(), reach_a + reach(b[j]), best.clearance))
+          consider_pair(a, b, i, j, count_b, best);
+    }
+    return best;
+  }
+  // Structure of arrays: centres, and reaches whose square roots run in single precision, four to a
+  // packed SSE2 instruction (Eigen arrays): a double square root costs as much as a whole bound here.
+  // The float length is rounded up (relative error of the conversions and the root below 2e-7, plus an
+  // absolute 1e-19 m for lengths whose square underflows a float), so the bound stays a lower bound.
+  alignas(16) double ax[kBufferedCapsules], ay[kBufferedCapsules], az[kBufferedCapsules];
+  alignas(16) double bx[kBufferedCapsules], by[kBufferedCapsules], bz[kBufferedCapsules];
+  alignas(16) double reach_a[kBufferedCapsules], reach_b[kBufferedCapsules];
+  auto fill = [&center](const Capsule* c, std::size_t count, double* x, double* y, double* z, double* r) {
+    alignas(16) float length[kBufferedCapsules];
+    for (std::size_t k = 0; k < count; ++k) {
+      const Eigen::Vector3d m = center(c[k]);
+      x[k] = m.x();
+      y[k] = m.y();
+      z[k] = m.z();
+      length[k] = static_cast<float>((c[k].p1 - c[k].p0).squaredNorm());
+    }
+    Eigen::Map<Eigen::ArrayXf> lengths(length, static_cast<Eigen::Index>(count));
+    lengths = lengths.sqrt();
+    for (std::size_t k = 0; k < count; ++k)
+      r[k] = (0.5 * (1.0 + 1e-6)) * static_cast<double>(length[k]) + 1e-19 + c[k].radius;
+  };
+  fill(a, count_a, ax, ay, az, reach_a);
+  fill(b, count_b, bx, by, bz, reach_b);
+  alignas(16) double center_distance_squared[kBufferedCapsules * kBufferedCapsules];
+  for (std::size_t i = 0; i < count_a; ++i) {
+    double* row = center_distance_squared + i * count_b;
+    for (std::size_t j = 0; j < count_b; ++j) {
+      const double dx = ax[i] - bx[j];
+      const double dy = ay[i] - by[j];
+      const double dz = az[i] - bz[j];
+      row[j] = dx * dx + dy * dy + dz * dz;
+    }
+  }
+  std::size_t first = 0;
+  const std::size_t pairs = count_a * count_b;
+  for (std::size_t k = 1; k < pairs; ++k)
+    if (center_distance_squared[k] < center_distance_squared[first]) first = k;
+  consider_pair(a, b, first / count_b, first % count_b, count_b, best);
+  for (std::size_t i = 0; i < count_a; ++i) {
+    const double* row = center_distance_squared + i * count_b;
+    for (std::size_t j = 0; j < count_b; ++j)
+      if (i * count_b + j != first && !bound_exceeds(row[j], reach_a[i] + reach_b[j], best.clearance))
+        consider_pair(a, b, i, j, count_b, best);
+  }
+  return best;
+}
+
+/// The error check shared by the set queries, without a branch per capsule: x * 0 is 0 for every
+/// finite x and NaN otherwise, so sums of such products tell whether every coordinate is finite.
+inline Result check_sets(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b) noexcept {
+  if (count_a == 0 || count_b == 0) return Result::ErrorEmptyInput;
+  if (a == nullptr || b == nullptr) return Result::ErrorInvalidInput;
+  Eigen::Vector3d zero_if_finite = Eigen::Vector3d::Zero();
+  double radius_zero_if_finite = 0.0;
+  double min_radius = std::numeric_limits<double>::infinity();
+  auto add = [&](const Capsule& c) {
+    zero_if_finite += c.p0 * 0.0 + c.p1 * 0.0;
+    radius_zero_if_finite += c.radius * 0.0;
+    min_radius = std::min(min_radius, c.radius);
+  };
+  for (std::size_t i = 0; i < count_a; ++i) add(a[i]);
+  for (std::size_t j = 0; j < count_b; ++j) add(b[j]);
+  const bool finite = zero_if_finite.x() == 0.0 && zero_if_finite.y() == 0.0 && zero_if_finite.z() == 0.0 &&
+                      radius_zero_if_finite == 0.0;
+  return finite && min_radius >= 0.0 ? Result::Ok : Result::ErrorInvalidInput;
+}
+
+}  // namespace internal
+
 /// Minimal clearance over all pairs (i, j) of set a (count_a capsules) and set b (count_b capsules).
 ///
 /// If `pair_clearances` is not null it receives the clearance of every pair, row-major
 /// (pair_clearances[i * count_b + j]); it must hold count_a * count_b doubles.
 /// Returns Result::Ok, or an error with `out` untouched: ErrorEmptyInput for an empty set,
 /// ErrorInvalidInput for a null pointer, a non-finite coordinate or a negative radius.
-/// Real-time safe: noexcept, no allocation, cost count_a * count_b segment queries.
+/// Without `pair_clearances` the pairs are searched by branch and bound on bounding spheres (see
+/// internal::search_min_clearance): the same pair and the same value, bit for bit, as the exhaustive
+/// loop, which runs when `pair_clearances` is given. Ties go to the first pair in row-major order.
+/// Real-time safe: noexcept, no allocation, cost at most count_a * count_b segment queries.
 inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
                             ClearanceResult& out, double* pair_clearances = nullptr) noexcept {
-  if (count_a == 0 || count_b == 0) return Result::ErrorEmptyInput;
-  if (a == nullptr || b == nullptr) return Result::ErrorInvalidInput;
-  for (std::size_t i = 0; i < count_a; ++i)
-    if (!is_valid(a[i])) return Result::ErrorInvalidInput;
-  for (std::size_t j = 0; j < count_b; ++j)
-    if (!is_valid(b[j])) return Result::ErrorInvalidInput;
+  const Result status = internal::check_sets(a, count_a, b, count_b);
+  if (status != Result::Ok) return status;
 
-  // Inner loop: parameters and distance only; points and direction are formed for the best pair.
-  // Without a per-pair output, a pair whose bounding-sphere lower bound cannot beat the best so far is
-  // skipped: |c_a - c_b| - h_a - h_b is a lower bound of the segment distance (c: midpoint, h: half
-  // length), so the result is the same as the exhaustive loop.
-  double best = std::numeric_limits<double>::infinity();
-  std::size_t best_i = 0;
-  std::size_t best_j = 0;
-  for (std::size_t i = 0; i < count_a; ++i) {
-    const Eigen::Vector3d d1 = a[i].p1 - a[i].p0;
-    const Eigen::Vector3d center_a = a[i].p0 + 0.5 * d1;
-    const double reach_a = 0.5 * d1.norm() + a[i].radius;
-    for (std::size_t j = 0; j < count_b; ++j) {
-      const Eigen::Vector3d d2 = b[j].p1 - b[j].p0;
-      if (pair_clearances == nullptr && best < std::numeric_limits<double>::infinity()) {
-        const double margin = best + reach_a + 0.5 * d2.norm() + b[j].radius;
-        if (margin > 0.0 && (center_a - (b[j].p0 + 0.5 * d2)).squaredNorm() >= margin * margin) continue;
+  internal::PairMinimum best;
+  if (pair_clearances != nullptr) {
+    // Every pair is wanted: the exhaustive row-major loop.
+    for (std::size_t i = 0; i < count_a; ++i)
+      for (std::size_t j = 0; j < count_b; ++j) {
+        double s = 0.0;
+        double t = 0.0;
+        const double distance = internal::pair_distance(a[i], b[j], s, t);
+        const double clearance = distance - a[i].radius - b[j].radius;
+        pair_clearances[i * count_b + j] = clearance;
+        if (clearance < best.clearance) best = {clearance, distance, i, j, s, t};
       }
-      const Eigen::Vector3d r = a[i].p0 - b[j].p0;
-      double s = 0.0;
-      double t = 0.0;
-      internal::closest_parameters(r, d1, d2, s, t);
-      const double clearance = (r + s * d1 - t * d2).norm() - a[i].radius - b[j].radius;
-      if (pair_clearances != nullptr) pair_clearances[i * count_b + j] = clearance;
-      if (clearance < best) {
-        best = clearance;
-        best_i = i;
-        best_j = j;
-      }
-    }
+  } else {
+    best = internal::search_min_clearance(a, count_a, b, count_b);
   }
-  const SegmentDistance best_sd = segment_distance(a[best_i].p0, a[best_i].p1, b[best_j].p0, b[best_j].p1);
-  out.clearance = best_sd.distance - a[best_i].radius - b[best_j].radius;
-  out.distance = best_sd.distance;
-  out.index_a = static_cast<int>(best_i);
-  out.index_b = static_cast<int>(best_j);
-  out.s = best_sd.s;
-  out.t = best_sd.t;
-  out.point_a = best_sd.point_a;
-  out.point_b = best_sd.point_b;
-  out.direction = separation_direction(a[best_i], b[best_j], best_sd);
+  // Points and direction for the best pair only, from its parameters: the arithmetic of segment_distance().
+  const Capsule& ca = a[best.index_a];
+  const Capsule& cb = b[best.index_b];
+  const Eigen::Vector3d d1 = ca.p1 - ca.p0;
+  const Eigen::Vector3d d2 = cb.p1 - cb.p0;
+  SegmentDistance sd;
+  sd.s = best.s;
+  sd.t = best.t;
+  sd.offset = (ca.p0 - cb.p0) + best.s * d1 - best.t * d2;
+  sd.distance = best.distance;  // sd.offset.norm(), already formed by the search
+  sd.point_a = ca.p0 + best.s * d1;
+  sd.point_b = cb.p0 + best.t * d2;
+  out.clearance = best.clearance;
+  out.distance = sd.distance;
+  out.index_a = static_cast<int>(best.index_a);
+  out.index_b = static_cast<int>(best.index_b);
+  out.s = sd.s;
+  out.t = sd.t;
+  out.point_a = sd.point_a;
+  out.point_b = sd.point_b;
+  out.direction = separation_direction(ca, cb, sd);
+  return Result::Ok;
+}
+
+/// The minimal clearance only (metres): the same value as min_clearance().clearance, bit for bit,
+/// without closest points or direction. Same errors (with `clearance` untouched).
+/// Real-time safe: noexcept, no allocation.
+inline Result min_clearance_value(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
+                                  double& clearance) noexcept {
+  const Result status = internal::check_sets(a, count_a, b, count_b);
+  if (status != Result::Ok) return status;
+  clearance = internal::search_min_clearance(a, count_a, b, count_b).clearance;
   return Result::Ok;
 }
 
@@ -165,6 +327,12 @@ template <class ContainerA, class ContainerB>
 Result min_clearance(const ContainerA& a, const ContainerB& b, ClearanceResult& out,
                      double* pair_clearances = nullptr) noexcept {
   return min_clearance(a.data(), a.size(), b.data(), b.size(), out, pair_clearances);
+}
+
+/// min_clearance_value() over any two contiguous containers of Capsule.
+template <class ContainerA, class ContainerB>
+Result min_clearance_value(const ContainerA& a, const ContainerB& b, double& clearance) noexcept {
+  return min_clearance_value(a.data(), a.size(), b.data(), b.size(), clearance);
 }
 
 }  // namespace ssvplan

@@ -130,4 +130,18 @@ inline SegmentDistance segment_distance(const Eigen::Vector3d& a0, const Eigen::
   return out;
 }
 
+/// Distance only between segment a0-a1 and segment b0-b1: the same arithmetic as
+/// segment_distance().distance, bit for bit, without forming the closest points. One square root.
+/// Real-time safe: noexcept, no allocation.
+inline double segment_distance_value(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1, const Eigen::Vector3d& b0,
+                                     const Eigen::Vector3d& b1) noexcept {
+  const Eigen::Vector3d d1 = a1 - a0;
+  const Eigen::Vector3d d2 = b1 - b0;
+  const Eigen::Vector3d r = a0 - b0;
+  double s = 0.0;
+  double t = 0.0;
+  internal::closest_parameters(r, d1, d2, s, t);
+  return (r + s * d1 - t * d2).norm();
+}
+
 }  // namespace ssvplan
