@@ -27,11 +27,11 @@ void Planner::Impl::compute_goal_blocking(int max_cycles) noexcept {
       for (int i = 0; i < robot_count(); ++i) {
         if (i == j) continue;
         GoalBlocking& resting = blocking[static_cast<std::size_t>(i)];
-        ClearanceResult c;
-        if (min_clearance(resting.goal_capsules.data(), static_cast<std::size_t>(resting.goal_capsule_count),
-                          mover.scratch.capsules(), static_cast<std::size_t>(mover.scratch.capsule_count()),
-                          c) == Result::Ok)
-          resting.blocking_m = std::max(resting.blocking_m, settings.activation_margin_m - c.clearance);
+        double clearance = 0.0;
+        if (min_clearance_value(resting.goal_capsules.data(), static_cast<std::size_t>(resting.goal_capsule_count),
+                                mover.scratch.capsules(), static_cast<std::size_t>(mover.scratch.capsule_count()),
+                                clearance) == Result::Ok)
+          resting.blocking_m = std::max(resting.blocking_m, settings.activation_margin_m - clearance);
       }
       if (sim.status() == FilterStatus::Arrived && sim.position() == mover.goal) break;
       sim.step(mover.goal, mover.zero);

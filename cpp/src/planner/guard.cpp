@@ -178,9 +178,9 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations) noexcept {
     // Non-finite capsules fail the comparison: braking is the safe answer.
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
-      if (!(capsule_clearance(ba.inflated[static_cast<std::size_t>(e / kMaxCapsules)],
-                              bb.inflated[static_cast<std::size_t>(e % kMaxCapsules)])
-                .clearance >= settings.guard_margin_m))
+      if (!(capsule_clearance_value(ba.inflated[static_cast<std::size_t>(e / kMaxCapsules)],
+                                    bb.inflated[static_cast<std::size_t>(e % kMaxCapsules)]) >=
+            settings.guard_margin_m))
         return false;
     }
     return true;
@@ -337,10 +337,11 @@ double Planner::Impl::immediate_clearance(int i) noexcept {
       c.radius += sweep[static_cast<std::size_t>(k)];
       ob.inflated[static_cast<std::size_t>(k)] = c;
     }
-    ClearanceResult r;
-    if (min_clearance(box.inflated.data(), static_cast<std::size_t>(robot.data.capsule_count()), ob.inflated.data(),
-                      static_cast<std::size_t>(other.scratch.capsule_count()), r) == Result::Ok)
-      worst = std::min(worst, r.clearance);
+    double clearance = 0.0;
+    if (min_clearance_value(box.inflated.data(), static_cast<std::size_t>(robot.data.capsule_count()),
+                            ob.inflated.data(), static_cast<std::size_t>(other.scratch.capsule_count()),
+                            clearance) == Result::Ok)
+      worst = std::min(worst, clearance);
   }
   return worst;
 }

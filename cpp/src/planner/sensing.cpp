@@ -62,13 +62,13 @@ bool Planner::Impl::sense_pairs() noexcept {
     pd.direction = result.direction;
     pd.conflict = result.clearance < settings.activation_margin_m;
     if (settings.lookahead_s > 0.0) {
-      ClearanceResult ahead;
-      if (min_clearance(lookahead[static_cast<std::size_t>(a)].extrapolated.data(),
-                        static_cast<std::size_t>(da.capsule_count()),
-                        lookahead[static_cast<std::size_t>(b)].extrapolated.data(),
-                        static_cast<std::size_t>(db.capsule_count()), ahead) == Result::Ok) {
-        pd.lookahead_clearance_m = ahead.clearance;
-        pd.conflict = pd.conflict || ahead.clearance < settings.activation_margin_m;
+      double ahead = 0.0;
+      if (min_clearance_value(lookahead[static_cast<std::size_t>(a)].extrapolated.data(),
+                              static_cast<std::size_t>(da.capsule_count()),
+                              lookahead[static_cast<std::size_t>(b)].extrapolated.data(),
+                              static_cast<std::size_t>(db.capsule_count()), ahead) == Result::Ok) {
+        pd.lookahead_clearance_m = ahead;
+        pd.conflict = pd.conflict || ahead < settings.activation_margin_m;
       }
     }
     any_conflict |= pd.conflict;

@@ -118,14 +118,14 @@ void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
     const int b = pairs[p].second;
     const RobotData& da = robots[static_cast<std::size_t>(a)].scratch;
     const RobotData& db = robots[static_cast<std::size_t>(b)].scratch;
-    ClearanceResult predicted;
-    if (min_clearance(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
-                      static_cast<std::size_t>(db.capsule_count()), predicted) != Result::Ok)
+    double predicted = 0.0;
+    if (min_clearance_value(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
+                            static_cast<std::size_t>(db.capsule_count()), predicted) != Result::Ok)
       continue;
-    pd.predicted_clearance_m = predicted.clearance;
+    pd.predicted_clearance_m = predicted;
     // The lower robot's modification is enough while it opens the gap; the higher one modifies too only
     // if the gap would not grow.
-    if (!(predicted.clearance < std::min(settings.activation_margin_m, pd.clearance_m))) continue;
+    if (!(predicted < std::min(settings.activation_margin_m, pd.clearance_m))) continue;
     const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
     const int high = a_higher ? a : b;
     const Eigen::Vector3d tau_high = high == a ? pd.direction : Eigen::Vector3d(-pd.direction);
