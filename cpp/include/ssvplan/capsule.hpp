@@ -121,26 +121,25 @@ struct PairMinimum {
   double t{0.0};
 };
 
-/// Axis distance of one pair with the arithmetic of segment_distance(), keeping the parameters.
-inline double pair_distance(const Capsule& a, const Capsule& b, double& s, double& t) noexcept {
+/// Axis distance of one pair with the arithmetic of segment_distance(), with its parameters.
+inline double pair_distance(const Capsule& a, const Capsule& b, SegmentParameters& p) noexcept {
   const Eigen::Vector3d d1 = a.p1 - a.p0;
   const Eigen::Vector3d d2 = b.p1 - b.p0;
   const Eigen::Vector3d r = a.p0 - b.p0;
-  closest_parameters(r, d1, d2, s, t);
-  return (r + s * d1 - t * d2).norm();
+  p = closest_parameters(r, d1, d2);
+  return (r + p.s * d1 - p.t * d2).norm();
 }
 
 /// Takes pair (i, j) if it is below the best so far, or ties it earlier in row-major order: the result
 /// is then the pair the exhaustive row-major loop with a strict < finds, whatever the evaluation order.
 inline void consider_pair(const Capsule* a, const Capsule* b, std::size_t i, std::size_t j, std::size_t count_b,
                           PairMinimum& best) noexcept {
-  double s = 0.0;
-  double t = 0.0;
-  const double distance = pair_distance(a[i], b[j], s, t);
+  SegmentParameters p;
+  const double distance = pair_distance(a[i], b[j], p);
   const double clearance = distance - a[i].radius - b[j].radius;
   if (clearance < best.clearance ||
       (clearance == best.clearance && i * count_b + j < best.index_a * count_b + best.index_b)) {
-    best = {clearance, distance, i, j, s, t};
+    best = {clearance, distance, i, j, p.s, p.t};
   }
 }
 
@@ -277,12 +276,11 @@ inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule
     // Every pair is wanted: the exhaustive row-major loop.
     for (std::size_t i = 0; i < count_a; ++i)
       for (std::size_t j = 0; j < count_b; ++j) {
-        double s = 0.0;
-        double t = 0.0;
-        const double distance = internal::pair_distance(a[i], b[j], s, t);
+        internal::SegmentParameters p;
+        const double distance = internal::pair_distance(a[i], b[j], p);
         const double clearance = distance - a[i].radius - b[j].radius;
         pair_clearances[i * count_b + j] = clearance;
-        if (clearance < best.clearance) best = {clearance, distance, i, j, s, t};
+        if (clearance < best.clearance) best = {clearance, distance, i, j, p.s, p.t};
       }
   } else {
     best = internal::search_min_clearance(a, count_a, b, count_b);

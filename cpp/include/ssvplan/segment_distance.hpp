@@ -78,8 +78,18 @@ constexpr double kTextbookSinSquared = 1e-4;
 /// The common path has no data-dependent branch: the reciprocals are formed up front (off the
 /// dependency chain), and the "t left [0, 1], project back onto segment a" step is computed always and
 /// selected, because on random input that branch is taken half of the time and mispredicts.
-inline void closest_parameters(const Eigen::Vector3d& r, const Eigen::Vector3d& d1, const Eigen::Vector3d& d2,
-                               double& s, double& t) noexcept {
+struct SegmentParameters {
+  double s{0.0};
+  double t{0.0};
+};
+
+/// Returned by value (two registers): written through references, s and t went to the stack as two
+/// 8-byte stores and came back as one 16-byte load wherever the call was not inlined, a store-forwarding
+/// stall on the dependency chain of the query.
+inline SegmentParameters closest_parameters(const Eigen::Vector3d& r, const Eigen::Vector3d& d1,
+                                            const Eigen::Vector3d& d2) noexcept {
+  double s = 0.0;
+  double t = 0.0;
   const double aa = d1.squaredNorm();
   const double ee = d2.squaredNorm();
   const double c = d1.dot(r);
@@ -90,7 +100,7 @@ inline void closest_parameters(const Eigen::Vector3d& r, const Eigen::Vector3d& 
     const bool b_is_point = !(ee > degenerate);
     s = a_is_point ? 0.0 : clamp_unit(-c / aa);
     t = b_is_point ? 0.0 : clamp_unit(f / ee);
-    return;
+    return {s, t};
   }
   const double inv_aa = 1.0 / aa;
   const double inv_ee = 1.0 / ee;
@@ -110,6 +120,15 @@ inline void closest_parameters(const Eigen::Vector3d& r, const Eigen::Vector3d& 
   t = clamp_unit(t_line);
   const double s_back = clamp_unit((b * t - c) * inv_aa);
   s = t_line == t ? s_line : s_back;
+  return {s, t};
+}
+
+/// The same, through references (the earlier signature).
+inline void closest_parameters(const Eigen::Vector3d& r, const Eigen::Vector3d& d1, const Eigen::Vector3d& d2,
+                               double& s, double& t) noexcept {
+  const SegmentParameters p = closest_parameters(r, d1, d2);
+  s = p.s;
+  t = p.t;
 }
 
 }  // namespace internal
@@ -122,8 +141,10 @@ inline SegmentDistance segment_distance(const Eigen::Vector3d& a0, const Eigen::
   const Eigen::Vector3d d1 = a1 - a0;
   const Eigen::Vector3d d2 = b1 - b0;
   const Eigen::Vector3d r = a0 - b0;
-  internal::closest_parameters(r, d1, d2, out.s, out.t);
-  out.offset = r + out.s * d1 - out.t * d2;
+  const internal::SegmentParameters p = internal::closest_parameters(r, d1, d2);
+  out.s = p.s;
+  out.t = p.t;
+  out.offset = r + p.s * d1 - p.t * d2;
   out.distance = out.offset.norm();
   out.point_a = a0 + out.s * d1;
   out.point_b = b0 + out.t * d2;
@@ -138,10 +159,8 @@ inline double segment_distance_value(const Eigen::Vector3d& a0, const Eigen::Vec
   const Eigen::Vector3d d1 = a1 - a0;
   const Eigen::Vector3d d2 = b1 - b0;
   const Eigen::Vector3d r = a0 - b0;
-  double s = 0.0;
-  double t = 0.0;
-  internal::closest_parameters(r, d1, d2, s, t);
-  return (r + s * d1 - t * d2).norm();
+  const internal::SegmentParameters p = internal::closest_parameters(r, d1, d2);
+  return (r + p.s * d1 - p.t * d2).norm();
 }
 
 }  // namespace ssvplan
