@@ -142,3 +142,30 @@ def test_bench_cells_cli_tiny(tmp_path, capsys):
     assert "throughput_per_hour" in rows[0]
     assert (out / "report.md").read_text().count("| ssv |") == 1
     assert main(["bench", "cells", "--count", "0", "--out", str(out), "--quiet"]) == 2
+
+
+def test_leaving_the_exchange_fixture_finishes_side2_cell_24():
+    """side2 cell 24 of seed 1 (the suite's sampling): robot A places on the exchange fixture, and its joint
+    path up to the approach point first runs along the fixture. The ssv rule used to push it off that path
+    (d_act, and the lookahead along the joint velocity) and draw it back every few cycles, so it never left
+    and the cell did not finish in 40 s. The rule now reacts to an obstacle only below the clearance of the
+    robot's own motion, and without lookahead: the cell finishes, as fast as without avoidance."""
+    import math
+
+    from ssvplan import cells
+    from ssvplan.programs import build_cell, cell_result, run_cell
+
+    _, scenario, _ = cells.sample_cell("side2", np.random.default_rng([1, 24]))
+    steps = int(math.ceil(scenario.duration_s / scenario.cycle_time_s))
+    results = {}
+    for mode in ("ssv", "none"):
+        cell = build_cell(scenario, mode)
+        log = run_cell(cell, steps, pair_clearances=False)
+        results[mode] = (cell, log, cell_result(cell, log, scenario.duration_s))
+    cell, log, result = results["ssv"]
+    assert cell.finished
+    assert all(result["program_completed"])
+    assert np.nanmin(log["min_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
+    assert np.min(log["obstacle_clearance"]) >= 0.0
+    assert result["throughput_per_hour"] >= 0.9 * results["none"][2]["throughput_per_hour"]
+

@@ -131,7 +131,7 @@ struct Planner::Impl {
   struct ObstacleContact {
     std::array<double, kMaxObstacles> clearance{};  // min over the robot's moving capsules
     std::array<double, kMaxObstacles> lookahead{};
-    std::array<double, kMaxObstacles> activation{};  // min(d_act, clearance at the goal)
+    std::array<double, kMaxObstacles> activation{};  // min(d_act, clearance of the motion to the goal)
     std::array<Eigen::Vector3d, kMaxObstacles> direction{};
     std::array<int, kMaxObstacles> capsule{};
     std::array<double, kMaxCapsules> capsule_min{};  // per capsule, min over obstacles (guard)

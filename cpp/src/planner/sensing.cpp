@@ -11,6 +11,8 @@ namespace {
 /// Below this (m) a robot's clearance to an obstacle is exact (the diagnostics and summaries report it);
 /// above it sensing may report a lower bound instead, which no rule reads as more than "far".
 constexpr double kFarM = 0.3;
+/// Far above the round-off of a clearance (metres of arm, a few 1e-16 m), far below anything physical.
+constexpr double kGoalClearanceRoundOff_m = 1e-6;
 }  // namespace
 
 void Planner::Impl::extrapolate(int i) noexcept {
@@ -182,16 +184,39 @@ double Planner::Impl::obstacle_activation(int i, int o) const noexcept {
 }
 
 void Planner::Impl::measure_goal_obstacles(int i) noexcept {
-  // A goal may lie close to an obstacle (a pick on a table): the ssv rule must not push the robot away
-  // from what its goal is next to, so it reacts to an obstacle only below min(d_act, goal clearance).
+  // A robot's own motion may run close to an obstacle (a pick on a table, the way off a fixture): the ssv
+  // rule must not push the robot off the motion it was given, only keep it from being pushed (by other
+  // robots) closer than that motion comes. So it reacts to an obstacle only below min(d_act, the
+  // clearance of the unmodified motion from where the goal was set to the goal), simulated on a copy of
+  // the filter for at most goal_blocking_max_cycles cycles (the goal itself included). (With d_act alone a
+  // robot leaving a place on a joint path that first runs along the fixture was pushed off the path and
+  // drawn back onto it every few cycles, and never left.) Below it by more than round-off: a capsule whose
+  // clearance cannot change (a base link turning about the vertical axis above the floor) has it in every
+  // state, and a comparison at equality would flip with the last bit of each FK.
+  if (obstacle_count() == 0) return;
   Motion& robot = robots[static_cast<std::size_t>(i)];
   ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
-  forward_kinematics(robot.model, robot.scratch, robot.goal);
-  ObstacleContact at_goal;
-  obstacle_clearances(i, robot.scratch, robot.scratch.capsules(), at_goal);
+  std::array<double, kMaxObstacles> low{};
+  low.fill(settings.activation_margin_m);
+  const auto take = [&](const JointVector& q) {
+    forward_kinematics(robot.model, robot.scratch, q);
+    ObstacleContact at;
+    obstacle_clearances(i, robot.scratch, robot.scratch.capsules(), at);
+    for (int o = 0; o < obstacle_count(); ++o)
+      low[static_cast<std::size_t>(o)] =
+          std::min(low[static_cast<std::size_t>(o)], at.clearance[static_cast<std::size_t>(o)]);
+  };
+  take(robot.goal);
+  DynamicNonlinearFilter& sim = robot.predicted;
+  sim = robot.filter;
+  for (int k = 0; k <= settings.goal_blocking_max_cycles; ++k) {
+    take(sim.position());
+    if (sim.status() == FilterStatus::Arrived && sim.position() == robot.goal) break;
+    sim.step(robot.goal, robot.zero);
+  }
   for (int o = 0; o < obstacle_count(); ++o)
     contact.activation[static_cast<std::size_t>(o)] =
-        std::max(0.0, std::min(settings.activation_margin_m, at_goal.clearance[static_cast<std::size_t>(o)]));
+        std::max(0.0, low[static_cast<std::size_t>(o)] - kGoalClearanceRoundOff_m);
 }
 
 bool Planner::Impl::sense_obstacles() noexcept {
@@ -212,29 +237,10 @@ bool Planner::Impl::sense_obstacles() noexcept {
       }
       contact.lookahead[static_cast<std::size_t>(o)] = c;
     }
-    if (settings.lookahead_s > 0.0 && obstacle_count() > 0) {
-      // The extrapolated capsules are at most `shift` from the current ones (every point of a segment
-      // moves at most as far as its end points), so the lookahead clearance is at least the current one
-      // minus `shift`: where that already clears the activation, the exact query is not needed.
-      const Lookahead& la = lookahead[static_cast<std::size_t>(i)];
-      double shift = 0.0;
-      for (int k = 0; k < robot.data.capsule_count(); ++k) {
-        const Capsule& now = robot.data.capsules()[k];
-        const Capsule& ahead = la.extrapolated[static_cast<std::size_t>(k)];
-        shift = std::max({shift, (ahead.p0 - now.p0).norm(), (ahead.p1 - now.p1).norm()});
-      }
-      bool needed = false;
-      for (int o = 0; o < obstacle_count(); ++o) {
-        contact.lookahead[static_cast<std::size_t>(o)] = contact.clearance[static_cast<std::size_t>(o)] - shift;
-        needed |= contact.lookahead[static_cast<std::size_t>(o)] < obstacle_activation(i, o);
-      }
-      if (needed) {
-        ObstacleContact ahead;
-        obstacle_clearances(i, robot.data, la.extrapolated.data(), ahead);
-        for (int o = 0; o < obstacle_count(); ++o)
-          contact.lookahead[static_cast<std::size_t>(o)] = ahead.clearance[static_cast<std::size_t>(o)];
-      }
-    }
+    // No lookahead to obstacles: they do not move, and the activation already allows for the robot's own
+    // motion to its goal (measure_goal_obstacles); the extrapolation along the current joint velocity left
+    // that motion where it curves (a robot leaving a place on a fixture), so it conflicted where the motion
+    // did not come close, and the robot, pushed off its motion and drawn back, never left the fixture.
     for (int o = 0; o < obstacle_count(); ++o) {
       const double worst =
           std::min(contact.clearance[static_cast<std::size_t>(o)], contact.lookahead[static_cast<std::size_t>(o)]);
