@@ -65,6 +65,7 @@ add_library(ssvplan_kinematics
   cpp/src/planner/cell_setup.cpp
   cpp/src/planner/program.cpp
   cpp/src/planner/interlock.cpp
+  cpp/src/planner/target_clearance.cpp
   cpp/src/planner/cell_cycle.cpp
   cpp/src/planner/coordination.cpp
   cpp/src/urdf_chain.cpp

@@ -204,7 +204,7 @@ void bind_cell(pyb::module_& m) {
             check_robot_index(c, robot);
             return std::string(to_string(c.state(robot)));
           },
-          pyb::arg("robot"), "moving, dwelling, waiting_for_zone, done or no_program.")
+          pyb::arg("robot"), "moving, dwelling, waiting_for_zone, waiting_for_target, done or no_program.")
       .def(
           "has_program",
           [](const Cell& c, int robot) {
@@ -400,7 +400,8 @@ void bind_cell(pyb::module_& m) {
           "min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, "
           "pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without "
           "pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 "
-          "moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program), target, task_priority (K, robots) and "
+          "moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program, 5 waiting_for_target), target, task_priority "
+          "(K, robots) and "
           "zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).");
 }
 

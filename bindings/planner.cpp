@@ -286,6 +286,9 @@ const std::vector<SettingField>& setting_fields() {
       SSVPLAN_NUMBER(lookahead_s, "brake-aware activation: extrapolation time (s), 0 = the paper"),
       SSVPLAN_NUMBER(max_via_length_m, "cap of the via displacement l (m), inf = the paper"),
       SSVPLAN_NUMBER(slide_length_m, "slide of the via point across tau towards the goal (m)"),
+      SSVPLAN_NUMBER(program_target_clearance_m,
+                     "Cell programs: start towards a target only with this clearance to the other robots' goals (m), "
+                     "0 = off"),
       SSVPLAN_NUMBER(deadlock_swap_s, "stall time before a robot ranks first (s), 0 = off"),
       SSVPLAN_BOOL(guard, "guaranteed separation: command only states every robot can brake from"),
       SSVPLAN_NUMBER(guard_margin_m, "clearance the guard keeps (m)"),

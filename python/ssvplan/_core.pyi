@@ -425,7 +425,7 @@ class PlannerSettings:
     Settings of the Planner (SI units). PlannerSettings(preset='paper', **settings): a named preset ('paper' or 'recommended'), then every keyword overrides it. Every setting is also a read-write attribute.
     """
     __hash__: typing.ClassVar[None]  # type: ignore[assignment]
-    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s']
+    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'program_target_clearance_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s']
     @staticmethod
     def preset(name: str) -> PlannerSettings:
         """
@@ -619,6 +619,14 @@ class PlannerSettings:
         """
     @priority_rule.setter
     def priority_rule(self, arg1: typing.Literal['task_then_goal', 'task_then_blocking', 'fixed']) -> None:
+        ...
+    @property
+    def program_target_clearance_m(self) -> float:
+        """
+        Cell programs: start towards a target only with this clearance to the other robots' goals (m), 0 = off
+        """
+    @program_target_clearance_m.setter
+    def program_target_clearance_m(self, arg1: float) -> None:
         ...
     @property
     def slide_length_m(self) -> float:
@@ -913,11 +921,11 @@ class Cell:
         ...
     def run(self, max_cycles: typing.SupportsInt | typing.SupportsIndex, stop_when_finished: bool = True, pair_clearances: bool = True) -> dict:
         """
-        Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program), target, task_priority (K, robots) and zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).
+        Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program, 5 waiting_for_target), target, task_priority (K, robots) and zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).
         """
     def state(self, robot: typing.SupportsInt | typing.SupportsIndex) -> str:
         """
-        moving, dwelling, waiting_for_zone, done or no_program.
+        moving, dwelling, waiting_for_zone, waiting_for_target, done or no_program.
         """
     def step(self) -> PlannerStatus:
         """

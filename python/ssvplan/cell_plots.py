@@ -13,8 +13,8 @@ from .plots import COLORS, _figure
 if TYPE_CHECKING:
     from .scenario import Run
 
-_STATE_COLORS = {"moving": "tab:green", "dwelling": "tab:blue", "waiting_for_zone": "tab:red", "done": "0.85",
-                 "held": "tab:orange"}
+_STATE_COLORS = {"moving": "tab:green", "dwelling": "tab:blue", "waiting_for_zone": "tab:red",
+                 "waiting_for_target": "tab:purple", "done": "0.85", "held": "tab:orange"}
 
 
 def _spans(values: np.ndarray) -> List[tuple]:
@@ -29,8 +29,8 @@ def _spans(values: np.ndarray) -> List[tuple]:
 
 def gantt_axes(ax: Any, t: np.ndarray, robots: Sequence[str], cell_state: np.ndarray, planner_waiting: np.ndarray,
                zone_names: Sequence[str], zone_holder: np.ndarray, title: str) -> None:
-    """One row per robot (moving / dwelling / waiting for a zone / held by the planner / done) and one per
-    zone (coloured by its holder)."""
+    """One row per robot (moving / dwelling / waiting for a zone / waiting for a clear target / held by the
+    planner / done) and one per zone (coloured by its holder)."""
     from .programs import CELL_STATES
 
     rows = []

@@ -33,10 +33,17 @@ import numpy as np
 from . import _core
 from .executors import iter_results
 
-CELL_MODES = ("ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones", "ssv_no_lookahead")
+CELL_MODES = ("ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones", "ssv_no_lookahead",
+              "ssv_no_target_clearance")
 # Variants: a mode with planner overrides. ssv_no_lookahead is preset recommended without the brake-aware
-# lookahead (the paper's activation): it shows what the lookahead costs near fixtures (see README).
-MODE_VARIANTS = {"ssv_no_lookahead": ("ssv", {"lookahead_s": 0.0})}
+# lookahead (the paper's activation): it shows what the lookahead costs near fixtures (see README);
+# ssv_no_target_clearance is preset recommended without the program target clearance (robots then head
+# for overlapping targets at once and ssv sorts it out, or not: see README).
+MODE_VARIANTS = {"ssv_no_lookahead": ("ssv", {"lookahead_s": 0.0}),
+                 "ssv_no_target_clearance": ("ssv", {"program_target_clearance_m": 0.0})}
+# What the baselines (none, zone_blocking, stop_and_wait) switch off of preset recommended: they are what a
+# cell does without ssvplan. interference_zones ignores the target clearance (its zones sequence the robots).
+BASELINE_OFF = {"guard": False, "program_target_clearance_m": 0.0}
 CYCLES = 2
 DWELL_S = 0.25
 CYCLE_TIME_S = 0.004
@@ -149,8 +156,8 @@ def sample_layout(kind: str, rng: np.random.Generator) -> Dict[str, Any]:
         "description": k.description,
         "cycle_time_s": CYCLE_TIME_S,
         "duration_s": DURATION_S,
-        "planner": {"preset": "recommended", "mode": "ssv", "none": {"guard": False},
-                    "zone_blocking": {"guard": False}, "stop_and_wait": {"guard": False},
+        "planner": {"preset": "recommended", "mode": "ssv", "none": dict(BASELINE_OFF),
+                    "zone_blocking": dict(BASELINE_OFF), "stop_and_wait": dict(BASELINE_OFF),
                     "interference_zones": {"synchronized": True}},
         "obstacles": obstacles,
         "robots": robots,

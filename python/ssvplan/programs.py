@@ -39,7 +39,7 @@ ZONE_KEYS = ("name", "center_m", "size_m", "rpy_deg")
 _ENTRY_KEYS = ("joints_deg", "joints_rad", "position_m", "tool", "yaw_deg", "seed_deg", "dwell_s", "attach", "detach",
                "task_priority", "speed")
 _TARGET_FIELDS = ("joints_deg", "joints_rad", "position_m", "tool", "yaw_deg", "seed_deg")
-CELL_STATES = ("moving", "dwelling", "waiting_for_zone", "done", "no_program")
+CELL_STATES = ("moving", "dwelling", "waiting_for_zone", "done", "no_program", "waiting_for_target")
 
 
 def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":

@@ -4,7 +4,9 @@
 // program runner (dwell timing, the workpiece raising the task priority, cycles, no allocation).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -283,6 +285,95 @@ TEST(Program, DwellAttachPriorityCyclesNoAllocation) {
   EXPECT_TRUE(saw_raised);
   EXPECT_NEAR(left_at - arrived_at, 0.4, 2.5 * dt);
   EXPECT_EQ(cell.state(1), CellRobotState::NoProgram);
+}
+
+// Two KR6 facing each other, placed so that one joint vector brings both tools to the same point between
+// them: the programs' first targets overlap, as a place on a shared fixture and the other robot's approach
+// right above it do in the cell suite.
+Planner overlapping_planner(double target_clearance_m, const JointVector& middle, const JointVector& home) {
+  RobotModel a = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+  a.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.08), 0.035);
+  RobotData data(a);
+  ssvplan::forward_kinematics(a, data, middle);
+  RobotModel b = RobotModel::from_description_file(kRobotFile, base(2.0 * data.tool_pose().translation().x(), 180.0));
+  b.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.08), 0.035);
+  PlannerSettings s = PlannerSettings::preset("recommended");
+  s.program_target_clearance_m = target_clearance_m;
+  const JointVector v = JointVector::Constant(6, 3.0), acc = JointVector::Constant(6, 15.0);
+  return Planner({PlannerRobot{"A", a, home, home, v, acc, 0}, PlannerRobot{"B", b, home, home, v, acc, 0}}, s);
+}
+
+// The smallest clearance between the moving capsules of the two robots at joints qa and qb.
+double moving_clearance(const Planner& planner, std::vector<RobotData>& data, const JointVector& qa,
+                        const JointVector& qb) {
+  ssvplan::forward_kinematics(planner.model(0), data[0], qa);
+  ssvplan::forward_kinematics(planner.model(1), data[1], qb);
+  double low = std::numeric_limits<double>::infinity();
+  for (int x = 0; x < data[0].capsule_count(); ++x)
+    for (int y = 0; y < data[1].capsule_count(); ++y)
+      if (planner.model(0).capsule_frame(x) >= 0 && planner.model(1).capsule_frame(y) >= 0)
+        low = std::min(low, ssvplan::capsule_clearance(data[0].capsules()[x], data[1].capsules()[y]).clearance);
+  return low;
+}
+
+TEST(TargetClearance, OverlappingTargetsTakeTurns) {
+  const JointVector middle = deg({0, -60, 110, 0, 40, 0});
+  const JointVector home = deg({90, -90, 100, 0, 60, 0});
+  RobotProgram program;
+  ProgramTarget there, back;
+  there.joints = middle;
+  there.dwell_s = 0.1;
+  back.joints = home;
+  program.targets = {there, back};
+  program.cycles = 2;
+  const int max_cycles = 4000;  // 16 s; one program cycle alone takes about 1.5 s
+  {
+    Cell cell(overlapping_planner(0.05, middle, home), {program, program});
+    std::vector<RobotData> data;
+    for (int i = 0; i < 2; ++i) data.emplace_back(cell.planner().model(i));
+    ASSERT_LT(moving_clearance(cell.planner(), data, middle, middle), 0.0);  // the targets overlap
+    int waited = 0;
+    long allocations = 0;
+    double low = std::numeric_limits<double>::infinity();
+    int k = 0;
+    for (; k < max_cycles && !cell.finished(); ++k) {
+      const long before = g_allocations.load();
+      cell.step();
+      allocations += g_allocations.load() - before;
+      waited += cell.state(1) == CellRobotState::WaitingForTarget || cell.state(0) == CellRobotState::WaitingForTarget;
+      // Never both on their way to (or at) targets closer than the clearance.
+      if (cell.state(0) != CellRobotState::WaitingForTarget && cell.state(1) != CellRobotState::WaitingForTarget &&
+          cell.state(0) != CellRobotState::Done && cell.state(1) != CellRobotState::Done) {
+        EXPECT_GE(moving_clearance(cell.planner(), data, cell.planner().goal(0), cell.planner().goal(1)), 0.05)
+            << "cycle " << k;
+      }
+      low = std::min(low, cell.planner().diagnostics().min_clearance_m);
+    }
+    EXPECT_TRUE(cell.finished()) << "after " << k << " cycles";
+    EXPECT_EQ(cell.cycles_completed(0), 2);
+    EXPECT_EQ(cell.cycles_completed(1), 2);
+    EXPECT_GT(waited, 0);
+    EXPECT_GT(cell.waiting_s(1), 0.0);
+    EXPECT_EQ(cell.zone_waiting_s(1), 0.0);
+    EXPECT_GE(low, cell.planner().settings().guard_margin_m - 1e-9);
+    EXPECT_EQ(allocations, 0);
+  }
+  {
+    // Without it both head for the middle at once (ssv and the guard then sort it out): the invariant
+    // above is the rule's doing.
+    Cell cell(overlapping_planner(0.0, middle, home), {program, program});
+    std::vector<RobotData> data;
+    for (int i = 0; i < 2; ++i) data.emplace_back(cell.planner().model(i));
+    double low_goals = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < max_cycles && !cell.finished(); ++k) {
+      cell.step();
+      EXPECT_NE(cell.state(0), CellRobotState::WaitingForTarget);
+      low_goals =
+          std::min(low_goals, moving_clearance(cell.planner(), data, cell.planner().goal(0), cell.planner().goal(1)));
+      EXPECT_GE(cell.planner().diagnostics().min_clearance_m, cell.planner().settings().guard_margin_m - 1e-9);
+    }
+    EXPECT_LT(low_goals, 0.0);
+  }
 }
 
 TEST(Program, SetupErrorsNameRobotEntryAndField) {

@@ -169,3 +169,12 @@ def test_leaving_the_exchange_fixture_finishes_side2_cell_24():
     assert np.min(log["obstacle_clearance"]) >= 0.0
     assert result["throughput_per_hour"] >= 0.9 * results["none"][2]["throughput_per_hour"]
 
+
+def test_program_target_clearance_is_a_setting_of_preset_recommended():
+    assert ssvplan.PlannerSettings("recommended").program_target_clearance_m == 0.05
+    assert ssvplan.PlannerSettings("paper").program_target_clearance_m == 0.0
+    model = ssvplan.load_robot("kr6r700sixx")
+    q = np.radians([90, -90, 100, 0, 60, 0])
+    robots = [ssvplan.PlannerRobot(model, q, q, a_max=15.0, name="A")]
+    with pytest.raises(ValueError, match="program_target_clearance_m"):
+        ssvplan.Planner(robots, ssvplan.PlannerSettings("paper", program_target_clearance_m=-1.0))

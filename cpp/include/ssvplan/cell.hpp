@@ -11,7 +11,11 @@
 // rest of its motion are released, and then every robot ready for its next motion requests the zones that
 // motion can touch (checked over the whole motion at setup, since every motion goes rest to rest from one
 // target to the next) and starts it only once they are granted: set_speed_override (the target's speed)
-// and set_goal take effect in the next cycle.
+// and set_goal take effect in the next cycle. Without the interlock and with
+// PlannerSettings::program_target_clearance_m > 0, a robot ready for its next motion first waits at its
+// current target until that target keeps the clearance to every other robot's goal (ready robots are
+// taken by task priority, then index, so that of two robots whose next targets overlap the first starts
+// and the second waits for it).
 //
 // The interlock is sound only for motions that go straight in joint space (PlannerMode::None, no guard,
 // no via points): with avoidance a robot may leave the motion the check covered. Cell refuses the
@@ -19,8 +23,10 @@
 //
 // Real time: update() and step() are noexcept and allocate nothing; their cost is the planner's cycle
 // plus, with the interlock, per robot one FK, one zone check per zone and at most
-// CellSettings::release_check_max_evaluations FKs. Construction validates and throws
-// std::invalid_argument naming the robot, the program entry and the field. Units: metres, radians, seconds.
+// CellSettings::release_check_max_evaluations FKs; with the program target clearance, per robot ready for
+// its next motion one FK per robot and one capsule clearance per pair of moving capsules. Construction
+// validates and throws std::invalid_argument naming the robot, the program entry and the field. Units:
+// metres, radians, seconds.
 #pragma once
 
 #include <cstdint>
@@ -69,6 +75,9 @@ enum class CellRobotState : int {
   WaitingForZone = 2,  ///< rests at its target until its zone request is granted
   Done = 3,            ///< completed every cycle of its program
   NoProgram = 4,       ///< no program: the planner's goal
+  /// Rests at its target until its next target keeps PlannerSettings::program_target_clearance_m to the
+  /// other robots' goals.
+  WaitingForTarget = 5,
 };
 
 constexpr const char* to_string(CellRobotState state) noexcept {
@@ -78,6 +87,7 @@ constexpr const char* to_string(CellRobotState state) noexcept {
     case CellRobotState::WaitingForZone: return "waiting_for_zone";
     case CellRobotState::Done: return "done";
     case CellRobotState::NoProgram: return "no_program";
+    case CellRobotState::WaitingForTarget: return "waiting_for_target";
   }
   return "unknown";
 }
@@ -125,7 +135,8 @@ class Cell {
   bool finished() const noexcept;
   /// Time the robot spent waiting for a zone (s).
   double zone_waiting_s(int robot) const noexcept;
-  /// Time it waited in all: for a zone, plus held by the planner (waiting, braking) while on its way.
+  /// Time it waited in all: for a zone or a clear target, plus held by the planner (waiting, braking) while
+  /// on its way.
   double waiting_s(int robot) const noexcept;
   /// Simulated time at which each program cycle ended (s), in order.
   const std::vector<double>& cycle_end_times_s(int robot) const noexcept;

@@ -217,10 +217,20 @@ struct PlannerSettings {
   double coordination_latency_s{0.05};
   double coordination_hold_s{2.0};  ///< how long a result holds at most (s), > 0
 
+  /// Beyond the paper, for robot programs (Cell, cell.hpp; the Planner alone ignores it): a program robot
+  /// starts its motion to the next target only when every moving capsule of it at that target keeps at
+  /// least this clearance (m) to every moving capsule of each other robot at that robot's goal (the
+  /// target it heads for or rests at); until then it waits at its current target. Robots whose targets
+  /// overlap (a place on a shared fixture and the other robot's approach right above it) take turns
+  /// instead of each blocking the other's goal. With the interlock (CellSettings::interlock) the zones
+  /// alone sequence the robots and this is ignored. 0 = off (the paper), >= 0.
+  double program_target_clearance_m{0.0};
+
   /// The shipped settings by name: "paper" (the source paper's method, the defaults) and "recommended"
   /// (everything beyond the paper that the task suite shows best: d_act 50 mm with a 0.2 s lookahead, a
   /// 50 mm via cap, 20 mm sliding, goal-blocking priority, deadlock swap after 0.5 s, the guard with a
-  /// 5 mm margin and the coordination layer). Throws std::invalid_argument for another name.
+  /// 5 mm margin, the coordination layer and, for programs, a 50 mm target clearance). Throws
+  /// std::invalid_argument for another name.
   static PlannerSettings preset(const std::string& name);
   /// The names preset() knows.
   static std::vector<std::string> preset_names();

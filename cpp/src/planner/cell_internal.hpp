@@ -3,6 +3,7 @@
 //   cell_setup.cpp  construction, validation, the motion checks of every program motion, accessors
 //   program.cpp     the program runner: arrival, dwell, attach/detach, task priority, next target, timing
 //   interlock.cpp   the interference-zone interlock: release, request, grant, start of a motion
+//   target_clearance.cpp  the program target clearance: which ready robot may head for its next target
 //   cell_cycle.cpp  the cycle that composes them
 // Nothing here allocates after construction; every rule is noexcept.
 #pragma once
@@ -50,6 +51,7 @@ struct Cell::Impl {
   ZoneTable table{};
   std::vector<Run> runs{};
   std::vector<Interlock> interlocks{};
+  std::vector<RobotData> goal_data{};  // target_clearance.cpp: FK of each robot's target or goal
   std::int64_t cycle{0};
   CycleInput ideal{};  // step(): no measurements
   CycleOutput output{};
@@ -66,6 +68,11 @@ struct Cell::Impl {
   void release_zones(int robot) noexcept;
   /// Requests, grants and starts the next motions of every ready robot.
   void dispatch() noexcept;
+
+  // ---- target_clearance.cpp
+  /// Whether the robot's current target keeps PlannerSettings::program_target_clearance_m to every other
+  /// robot's goal (true when the setting is 0).
+  bool target_clear(int robot) noexcept;
 };
 
 }  // namespace ssvplan

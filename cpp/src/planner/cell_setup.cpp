@@ -157,6 +157,8 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
       }
     }
   }
+  impl.goal_data.reserve(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) impl.goal_data.emplace_back(p.model(i));
   // Every program robot holds where it is until its first motion starts.
   for (int i = 0; i < n; ++i)
     if (impl.runs[static_cast<std::size_t>(i)].has_program) p.set_goal(i, p.position(i));

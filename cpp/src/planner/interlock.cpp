@@ -1,6 +1,10 @@
 // The interference-zone interlock: a robot holds a zone from the grant of a motion that can touch it
 // until none of its capsules is inside it and the rest of its motion cannot touch it; a robot ready for
-// its next motion requests every zone the motion can touch and starts only once all are granted.
+// its next motion requests every zone the motion can touch and starts only once all are granted. Without
+// the interlock, a ready robot starts once its next target is clear of the other robots' goals
+// (target_clearance.cpp); with it, the zones alone sequence the robots.
+#include <array>
+
 #include "cell_internal.hpp"
 
 namespace ssvplan {
@@ -35,8 +39,27 @@ void Cell::Impl::release_zones(int robot) noexcept {
 void Cell::Impl::dispatch() noexcept {
   const int n = static_cast<int>(runs.size());
   if (!settings.interlock) {
-    for (int i = 0; i < n; ++i)
-      if (runs[static_cast<std::size_t>(i)].ready) start_motion(i);
+    // Ready robots by task priority (higher first), then index: of two whose next targets overlap, the
+    // first starts and the second then waits for its goal (target_clearance.cpp).
+    std::array<int, kMaxRobots> order{};
+    int count = 0;
+    for (int i = 0; i < n && count < kMaxRobots; ++i) {
+      if (!runs[static_cast<std::size_t>(i)].ready) continue;
+      const int priority = planner.task_priority(i);
+      int at = count++;
+      while (at > 0 && planner.task_priority(order[static_cast<std::size_t>(at - 1)]) < priority) {
+        order[static_cast<std::size_t>(at)] = order[static_cast<std::size_t>(at - 1)];
+        --at;
+      }
+      order[static_cast<std::size_t>(at)] = i;
+    }
+    for (int k = 0; k < count; ++k) {
+      const int i = order[static_cast<std::size_t>(k)];
+      if (target_clear(i))
+        start_motion(i);
+      else
+        runs[static_cast<std::size_t>(i)].state = CellRobotState::WaitingForTarget;
+    }
     return;
   }
   for (int i = 0; i < n; ++i) {

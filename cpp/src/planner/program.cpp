@@ -30,6 +30,10 @@ void Cell::Impl::advance_program(int robot, double dt) noexcept {
     run.zone_waiting_s += dt;
     return;
   }
+  if (run.state == CellRobotState::WaitingForTarget) {
+    run.waiting_s += dt;
+    return;
+  }
   const RobotDiagnostics& rd = planner.diagnostics().robots[static_cast<std::size_t>(robot)];
   if (run.state == CellRobotState::Moving) {
     if (!rd.at_goal) {

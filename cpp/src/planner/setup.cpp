@@ -67,6 +67,7 @@ PlannerSettings PlannerSettings::preset(const std::string& name) {
     s.guard = true;
     s.guard_margin_m = 0.005;
     s.coordination = true;
+    s.program_target_clearance_m = 0.05;
     return s;
   }
   throw std::invalid_argument("preset: expected 'paper' or 'recommended', got '" + name + "'");
@@ -108,6 +109,9 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
                                 fmt(settings.activation_margin_m));
   if (!(std::isfinite(settings.lookahead_s) && settings.lookahead_s >= 0.0))
     throw std::invalid_argument("planner: lookahead_s must be finite and >= 0, got " + fmt(settings.lookahead_s));
+  if (!(std::isfinite(settings.program_target_clearance_m) && settings.program_target_clearance_m >= 0.0))
+    throw std::invalid_argument("planner: program_target_clearance_m must be finite and >= 0, got " +
+                                fmt(settings.program_target_clearance_m));
   if (!(std::isfinite(settings.deadlock_swap_s) && settings.deadlock_swap_s >= 0.0))
     throw std::invalid_argument("planner: deadlock_swap_s must be finite and >= 0, got " +
                                 fmt(settings.deadlock_swap_s));
