@@ -190,33 +190,37 @@ void Planner::Impl::measure_goal_obstacles(int i) noexcept {
   // clearance of the unmodified motion from where the goal was set to the goal), simulated on a copy of
   // the filter for at most goal_blocking_max_cycles cycles (the goal itself included). (With d_act alone a
   // robot leaving a place on a joint path that first runs along the fixture was pushed off the path and
-  // drawn back onto it every few cycles, and never left.) Below it by more than round-off: a capsule whose
-  // clearance cannot change (a base link turning about the vertical axis above the floor) has it in every
-  // state, and a comparison at equality would flip with the last bit of each FK.
+  // drawn back onto it every few cycles, and never left.) A motion that would come closer than
+  // guard_margin_m (into the obstacle) is not one to keep: then, as before, below min(d_act, the goal's
+  // clearance), so that the rule steers round the obstacle. Below it by more than round-off: a capsule
+  // whose clearance cannot change (a base link turning about the vertical axis above the floor) has it in
+  // every state, and a comparison at equality would flip with the last bit of each FK.
   if (obstacle_count() == 0) return;
   Motion& robot = robots[static_cast<std::size_t>(i)];
   ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
-  std::array<double, kMaxObstacles> low{};
-  low.fill(settings.activation_margin_m);
-  const auto take = [&](const JointVector& q) {
+  std::array<double, kMaxObstacles> at_goal{};
+  std::array<double, kMaxObstacles> along{};
+  at_goal.fill(settings.activation_margin_m);
+  along.fill(settings.activation_margin_m);
+  const auto take = [&](const JointVector& q, std::array<double, kMaxObstacles>& low) {
     forward_kinematics(robot.model, robot.scratch, q);
     ObstacleContact at;
     obstacle_clearances(i, robot.scratch, robot.scratch.capsules(), at);
-    for (int o = 0; o < obstacle_count(); ++o)
-      low[static_cast<std::size_t>(o)] =
-          std::min(low[static_cast<std::size_t>(o)], at.clearance[static_cast<std::size_t>(o)]);
+    for (std::size_t o = 0; o < static_cast<std::size_t>(obstacle_count()); ++o)
+      low[o] = std::min(low[o], at.clearance[o]);
   };
-  take(robot.goal);
+  take(robot.goal, at_goal);
   DynamicNonlinearFilter& sim = robot.predicted;
   sim = robot.filter;
   for (int k = 0; k <= settings.goal_blocking_max_cycles; ++k) {
-    take(sim.position());
+    take(sim.position(), along);
     if (sim.status() == FilterStatus::Arrived && sim.position() == robot.goal) break;
     sim.step(robot.goal, robot.zero);
   }
-  for (int o = 0; o < obstacle_count(); ++o)
-    contact.activation[static_cast<std::size_t>(o)] =
-        std::max(0.0, low[static_cast<std::size_t>(o)] - kGoalClearanceRoundOff_m);
+  for (std::size_t o = 0; o < static_cast<std::size_t>(obstacle_count()); ++o) {
+    const double low = std::min(along[o], at_goal[o]) >= settings.guard_margin_m ? along[o] : at_goal[o];
+    contact.activation[o] = std::max(0.0, std::min(low, at_goal[o]) - kGoalClearanceRoundOff_m);
+  }
 }
 
 bool Planner::Impl::sense_obstacles() noexcept {
