@@ -7,6 +7,10 @@
 
 namespace ssvplan {
 
+namespace {
+/// Far above the round-off of a clearance (metres of arm, a few 1e-16 m), far below anything physical.
+constexpr double kGoalClearanceRoundOff_m = 1e-6;
+}  // namespace
 
 void Planner::Impl::extrapolate(int i) noexcept {
   // The capsules lookahead_s ahead along the robot's own joint motion at its current velocity, where a
@@ -118,7 +122,7 @@ void Planner::Impl::advance_obstacle_cache(int i) noexcept {
 }
 
 void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out,
-                                        ObstacleCache* cache, bool all_exact) noexcept {
+                                        ObstacleCache* cache) noexcept {
   // Per obstacle, the capsules in the order of a lower bound of their clearance (the obstacle's signed
   // distance at the midpoint, and with a cache the last exact clearance carried forward), so that the
   // exact query runs only while a capsule can still beat the best and the answer can matter: below
@@ -127,8 +131,7 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
   // `now`): the guard queries them itself where a bound is not enough.
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   const int count = data.capsule_count();
-  const double exact_below = all_exact ? std::numeric_limits<double>::infinity()
-                                       : obstacle_clearance_exact_below(settings.activation_margin_m);
+  const double exact_below = obstacle_clearance_exact_below(settings.activation_margin_m);
   for (int k = 0; k < count; ++k)
     out.capsule_min[static_cast<std::size_t>(k)] = std::numeric_limits<double>::infinity();
   std::array<double, kMaxCapsules> bound{};
@@ -151,7 +154,6 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
     }
     double best = std::numeric_limits<double>::infinity();
     int best_k = -1;
-    bool exact = false;
     Eigen::Vector3d direction = Eigen::Vector3d::UnitZ();
     int m = 0;
     for (; m < moving; ++m) {
@@ -171,13 +173,11 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
         best = r.clearance;
         best_k = k;
         direction = r.direction;
-        exact = true;
       }
     }
     if (m < moving && bound[static_cast<std::size_t>(m)] < best) {  // a lower bound at or above exact_below
       best = bound[static_cast<std::size_t>(m)];
       best_k = order[static_cast<std::size_t>(m)];
-      exact = false;
     }
     for (; m < moving; ++m) {
       const int k = order[static_cast<std::size_t>(m)];
@@ -191,7 +191,6 @@ void Planner::Impl::obstacle_clearances(int i, const RobotData& data, const Caps
     out.clearance[static_cast<std::size_t>(o)] = best;
     out.capsule[static_cast<std::size_t>(o)] = best_k;
     out.direction[static_cast<std::size_t>(o)] = direction;
-    out.exact[static_cast<std::size_t>(o)] = exact;
   }
 }
 
@@ -200,16 +199,43 @@ double Planner::Impl::obstacle_activation(int i, int o) const noexcept {
 }
 
 void Planner::Impl::measure_goal_obstacles(int i) noexcept {
-  // A goal may lie close to an obstacle (a pick on a table): the ssv rule must not push the robot away
-  // from what its goal is next to, so it reacts to an obstacle only below min(d_act, goal clearance).
+  // A robot's own motion may run close to an obstacle (a pick on a table, the way off a fixture): the ssv
+  // rule must not push the robot off the motion it was given, only keep it from being pushed (by other
+  // robots) closer than that motion comes. So it reacts to an obstacle only below min(d_act, the
+  // clearance of the unmodified motion from where the goal was set to the goal), simulated on a copy of
+  // the filter for at most goal_blocking_max_cycles cycles (the goal itself included). (With d_act alone a
+  // robot leaving a place on a joint path that first runs along the fixture was pushed off the path and
+  // drawn back onto it every few cycles, and never left.) A motion that would come closer than
+  // guard_margin_m (into the obstacle) is not one to keep: then, as before, below min(d_act, the goal's
+  // clearance), so that the rule steers round the obstacle. Below it by more than round-off: a capsule
+  // whose clearance cannot change (a base link turning about the vertical axis above the floor) has it in
+  // every state, and a comparison at equality would flip with the last bit of each FK.
+  if (obstacle_count() == 0) return;
   Motion& robot = robots[static_cast<std::size_t>(i)];
   ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
-  forward_kinematics(robot.model, robot.scratch, robot.goal);
-  ObstacleContact at_goal;
-  obstacle_clearances(i, robot.scratch, robot.scratch.capsules(), at_goal);
-  for (int o = 0; o < obstacle_count(); ++o)
-    contact.activation[static_cast<std::size_t>(o)] =
-        std::max(0.0, std::min(settings.activation_margin_m, at_goal.clearance[static_cast<std::size_t>(o)]));
+  std::array<double, kMaxObstacles> at_goal{};
+  std::array<double, kMaxObstacles> along{};
+  at_goal.fill(settings.activation_margin_m);
+  along.fill(settings.activation_margin_m);
+  const auto take = [&](const JointVector& q, std::array<double, kMaxObstacles>& low) {
+    forward_kinematics(robot.model, robot.scratch, q);
+    ObstacleContact at;
+    obstacle_clearances(i, robot.scratch, robot.scratch.capsules(), at);
+    for (std::size_t o = 0; o < static_cast<std::size_t>(obstacle_count()); ++o)
+      low[o] = std::min(low[o], at.clearance[o]);
+  };
+  take(robot.goal, at_goal);
+  DynamicNonlinearFilter& sim = robot.predicted;
+  sim = robot.filter;
+  for (int k = 0; k <= settings.goal_blocking_max_cycles; ++k) {
+    take(sim.position(), along);
+    if (sim.status() == FilterStatus::Arrived && sim.position() == robot.goal) break;
+    sim.step(robot.goal, robot.zero);
+  }
+  for (std::size_t o = 0; o < static_cast<std::size_t>(obstacle_count()); ++o) {
+    const double low = std::min(along[o], at_goal[o]) >= settings.guard_margin_m ? along[o] : at_goal[o];
+    contact.activation[o] = std::max(0.0, std::min(low, at_goal[o]) - kGoalClearanceRoundOff_m);
+  }
 }
 
 bool Planner::Impl::sense_obstacles() noexcept {
@@ -220,35 +246,13 @@ bool Planner::Impl::sense_obstacles() noexcept {
     ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
     RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
     advance_obstacle_cache(i);
-    ObstacleCache* cache = &obstacle_cache[static_cast<std::size_t>(i)];
-    obstacle_clearances(i, robot.data, robot.data.capsules(), contact, cache);
+    obstacle_clearances(i, robot.data, robot.data.capsules(), contact, &obstacle_cache[static_cast<std::size_t>(i)]);
     for (int o = 0; o < obstacle_count(); ++o)
       contact.lookahead[static_cast<std::size_t>(o)] = contact.clearance[static_cast<std::size_t>(o)];
-    if (settings.lookahead_s > 0.0 && obstacle_count() > 0) {
-      // The extrapolated capsules are at most `shift` from the current ones (every point of a segment
-      // moves at most as far as its end points), so the lookahead clearance is at least the current one
-      // minus `shift`: where that already clears the activation, the exact query is not needed.
-      const Lookahead& la = lookahead[static_cast<std::size_t>(i)];
-      const double shift = la.shift;
-      bool needed = false;
-      for (int o = 0; o < obstacle_count(); ++o) {
-        contact.lookahead[static_cast<std::size_t>(o)] = contact.clearance[static_cast<std::size_t>(o)] - shift;
-        needed |= contact.lookahead[static_cast<std::size_t>(o)] < obstacle_activation(i, o);
-      }
-      if (needed) {
-        ObstacleContact ahead;
-        obstacle_clearances(i, robot.data, la.extrapolated.data(), ahead);
-        bool refine = false;
-        for (int o = 0; o < obstacle_count(); ++o) {
-          const std::size_t e = static_cast<std::size_t>(o);
-          contact.lookahead[e] = ahead.clearance[e];
-          // In conflict through the lookahead only: the rule moves away along the current closest
-          // capsule's direction, so that must come from an exact query however far it is.
-          refine |= ahead.clearance[e] < obstacle_activation(i, o) && !contact.exact[e];
-        }
-        if (refine) obstacle_clearances(i, robot.data, robot.data.capsules(), contact, cache, true);
-      }
-    }
+    // No lookahead to obstacles: they do not move, and the activation already allows for the robot's own
+    // motion to its goal (measure_goal_obstacles); the extrapolation along the current joint velocity left
+    // that motion where it curves (a robot leaving a place on a fixture), so it conflicted where the motion
+    // did not come close, and the robot, pushed off its motion and drawn back, never left the fixture.
     for (int o = 0; o < obstacle_count(); ++o) {
       const double c = contact.clearance[static_cast<std::size_t>(o)];
       if (c < rd.obstacle_clearance_m) {
