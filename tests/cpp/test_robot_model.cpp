@@ -253,7 +253,8 @@ TEST(ForwardKinematics, CoordinateAxisFastPathMatchesTheGeneralProduct) {
       const ChainSegment& s = chain.segment(i);
       reference = reference * s.origin;
       if (s.type != JointType::Fixed) reference = reference * joint_motion(s, q[static_cast<std::size_t>(s.q_index)]);
-      worst = std::max(worst, (frames[static_cast<std::size_t>(i)].matrix() - reference.matrix()).cwiseAbs().maxCoeff());
+      worst =
+          std::max(worst, (frames[static_cast<std::size_t>(i)].matrix() - reference.matrix()).cwiseAbs().maxCoeff());
     }
   }
   EXPECT_GT(fast_segments, 300);  // the fast path was exercised

@@ -48,7 +48,7 @@ struct ChainSegment {
   // Set by KinematicChain::add_segment for the forward pass's fast path (most URDF chains): the origin
   // has no rotation, and a revolute axis is +-x, +-y or +-z through the joint frame's origin.
   bool origin_translation_only{false};
-  int unit_axis{-1};         ///< 0, 1, 2 for an axis +-x, +-y, +-z through the origin; -1 otherwise
+  int unit_axis{-1};           ///< 0, 1, 2 for an axis +-x, +-y, +-z through the origin; -1 otherwise
   double unit_axis_sign{1.0};  ///< +1 or -1: the sign of that axis
 };
 

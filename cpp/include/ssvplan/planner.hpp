@@ -249,7 +249,7 @@ struct PairDiagnostics {
   /// Extrapolated (lookahead_s): exact below d_act; at or above it, a lower bound (the clearance now minus
   /// how far the capsules move to the extrapolation) that no rule reads.
   double lookahead_clearance_m{std::numeric_limits<double>::infinity()};
-  Eigen::Vector3d point_a{Eigen::Vector3d::Zero()};                       ///< closest point on robot_a's capsule axis
+  Eigen::Vector3d point_a{Eigen::Vector3d::Zero()};  ///< closest point on robot_a's capsule axis
   Eigen::Vector3d point_b{Eigen::Vector3d::Zero()};
   Eigen::Vector3d direction{Eigen::Vector3d::UnitX()};  ///< unit, from point_b to point_a
 };
@@ -295,10 +295,10 @@ struct CycleDiagnostics {
   std::int64_t cycle{0};
   double time_s{0.0};  ///< simulated time at the end of the cycle
   PlannerStatus status{PlannerStatus::Ok};
-  double min_clearance_m{std::numeric_limits<double>::infinity()};           ///< robot-robot
+  double min_clearance_m{std::numeric_limits<double>::infinity()};  ///< robot-robot
   /// Robot-obstacle, exact below obstacle_clearance_exact_below(d_act), a lower bound at least that above.
   double min_obstacle_clearance_m{std::numeric_limits<double>::infinity()};
-  double step_time_s{0.0};                                                   ///< wall-clock time the cycle took
+  double step_time_s{0.0};   ///< wall-clock time the cycle took
   int guard_evaluations{0};  ///< interval evaluations (FK + clearance) the guard made this cycle
   int obstacle_queries{0};   ///< exact capsule-obstacle clearance queries this cycle (sensing and guard)
   int pair_count{0};
