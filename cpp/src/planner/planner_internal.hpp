@@ -132,8 +132,7 @@ struct Planner::Impl {
 
   /// Robot-obstacle clearances of the current state.
   struct ObstacleContact {
-    std::array<double, kMaxObstacles> clearance{};  // min over the robot's moving capsules
-    std::array<double, kMaxObstacles> lookahead{};
+    std::array<double, kMaxObstacles> clearance{};   // min over the robot's moving capsules
     std::array<double, kMaxObstacles> activation{};  // min(d_act, clearance of the motion to the goal)
     std::array<Eigen::Vector3d, kMaxObstacles> direction{};
     std::array<int, kMaxObstacles> capsule{};

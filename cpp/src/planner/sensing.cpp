@@ -247,8 +247,6 @@ bool Planner::Impl::sense_obstacles() noexcept {
     RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
     advance_obstacle_cache(i);
     obstacle_clearances(i, robot.data, robot.data.capsules(), contact, &obstacle_cache[static_cast<std::size_t>(i)]);
-    for (int o = 0; o < obstacle_count(); ++o)
-      contact.lookahead[static_cast<std::size_t>(o)] = contact.clearance[static_cast<std::size_t>(o)];
     // No lookahead to obstacles: they do not move, and the activation already allows for the robot's own
     // motion to its goal (measure_goal_obstacles); the extrapolation along the current joint velocity left
     // that motion where it curves (a robot leaving a place on a fixture), so it conflicted where the motion
@@ -260,8 +258,7 @@ bool Planner::Impl::sense_obstacles() noexcept {
         rd.obstacle = o;
         rd.obstacle_capsule = contact.capsule[static_cast<std::size_t>(o)];
       }
-      const double worst = std::min(c, contact.lookahead[static_cast<std::size_t>(o)]);
-      any_conflict |= worst < obstacle_activation(i, o);
+      any_conflict |= c < obstacle_activation(i, o);
     }
     diagnostics.min_obstacle_clearance_m = std::min(diagnostics.min_obstacle_clearance_m, rd.obstacle_clearance_m);
   }

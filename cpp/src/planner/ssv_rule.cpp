@@ -81,11 +81,10 @@ void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
     RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
     for (int o = 0; o < obstacle_count(); ++o) {
       const double c = contact.clearance[static_cast<std::size_t>(o)];
-      const double ahead = contact.lookahead[static_cast<std::size_t>(o)];
       const double activation = obstacle_activation(i, o);
-      if (!(std::min(c, ahead) < activation)) continue;
+      if (!(c < activation)) continue;
       const Eigen::Vector3d& away = contact.direction[static_cast<std::size_t>(o)];
-      robot.displacement += via_length_of(settings, activation, c, ahead) * away;
+      robot.displacement += via_length_of(settings, activation, c, c) * away;  // no lookahead to obstacles
       if (settings.slide_length_m > 0.0) {  // slide over or round it towards the goal, as past a robot
         const Eigen::Vector3d to_goal = robot.goal_position - robot.data.tool_pose().translation();
         const Eigen::Vector3d across = to_goal - to_goal.dot(away) * away;
