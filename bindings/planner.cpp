@@ -349,6 +349,12 @@ const std::vector<SettingField>& setting_fields() {
       SSVPLAN_NUMBER(coordination_latency_s,
                      "a coordination result takes effect this long after its snapshot (s); 0 = when ready"),
       SSVPLAN_NUMBER(coordination_hold_s, "how long a coordination result holds at most (s)"),
+      SSVPLAN_BOOL(coordination_on_goal,
+                   "coordination layer also when goals change: rollouts of priority orders to the goals"),
+      SSVPLAN_NUMBER(coordination_order_horizon_s, "simulated time of each priority-order rollout (s)"),
+      SSVPLAN_NUMBER(coordination_order_latency_s,
+                     "a priority order found on new goals takes effect this long after its snapshot (s); 0 = when "
+                     "ready"),
   };
   return fields;
 }
@@ -886,6 +892,7 @@ void bind_planner(pyb::module_& m) {
             const CoordinationStats& c = p.coordination_stats();
             pyb::dict d;
             d["requests"] = c.requests;
+            d["goal_requests"] = c.goal_requests;
             d["applied"] = c.applied;
             d["unchanged"] = c.unchanged;
             d["discarded"] = c.discarded;
@@ -898,11 +905,15 @@ void bind_planner(pyb::module_& m) {
             d["active"] = c.active;
             d["leader"] = c.leader;
             d["retreat_robot"] = c.retreat_robot;
+            pyb::list order;
+            for (int k = 0; k < c.order_count; ++k) order.append(c.order[static_cast<std::size_t>(k)]);
+            d["order"] = order;
             return d;
           },
           "How often and how long the coordination layer worked (since construction or reset): requests, "
           "results applied / unchanged / discarded, requests over budget, worker compute time (s), time a "
-          "result was in force (s), and the result in force now (leader, retreat_robot; -1 = none).")
+          "result was in force (s), and the result in force now (leader, retreat_robot; -1 = none; order: the "
+          "priority order, highest first, empty = none). goal_requests: requests made because goals changed.")
       .def(
           "pair_clearances",
           [](const Planner& p, int pair) {

@@ -403,6 +403,7 @@ def _coordination_metrics(stats: Dict[str, Any]) -> Dict[str, Any]:
     requests = int(stats["requests"])
     return {
         "coord_requests": requests,
+        "coord_goal_requests": int(stats["goal_requests"]),
         "coord_applied": int(stats["applied"]),
         "coord_discarded": int(stats["discarded"]),
         "coord_over_budget": int(stats["over_budget"]),
@@ -527,6 +528,7 @@ CSV_FIELDS = [
     "max_acceleration_ratio",
     "avoiding_cycles",
     "coord_requests",
+    "coord_goal_requests",
     "coord_applied",
     "coord_discarded",
     "coord_over_budget",

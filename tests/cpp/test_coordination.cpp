@@ -47,6 +47,7 @@ PlannerSettings settings(double latency_s = 0.05) {
   s.coordination_budget_s = 30.0;
   s.coordination_horizon_s = 1.0;
   s.coordination_latency_s = latency_s;
+  if (latency_s == 0.0) s.coordination_order_latency_s = 0.0;  // real time for both kinds of request
   return s;
 }
 
@@ -140,7 +141,7 @@ TEST(Coordination, InvalidResultsAreRefusedAndChangeNothing) {
   good.retreat_robot = 1;
   good.retreat_position = p->position(1);
   good.hold_s = 1.0;
-  std::vector<CoordinationResult> bad(8, good);
+  std::vector<CoordinationResult> bad(12, good);
   bad[0].retreat_position[2] = std::nan("");
   bad[1].retreat_position[0] = p->model(1).upper()[0] + 0.1;
   bad[2].retreat_position = JointVector::Zero(5);
@@ -149,6 +150,12 @@ TEST(Coordination, InvalidResultsAreRefusedAndChangeNothing) {
   bad[5].retreat_robot = 0;  // the leader itself
   bad[6].hold_s = 0.0;
   bad[7].leader = bad[7].retreat_robot = -1;  // no change at all
+  bad[8].order_count = 2;                     // a robot twice in an order
+  bad[8].order[0] = bad[8].order[1] = 1;
+  bad[9].order_count = 1;
+  bad[9].order[0] = n;          // no such robot
+  bad[10].order_count = n + 1;  // longer than the robots
+  bad[11].order_count = -1;
   for (std::size_t k = 0; k < bad.size(); ++k)
     EXPECT_EQ(p->offer_coordination(bad[k]), PlannerStatus::ErrorInvalidInput) << "case " << k;
   p->step();
@@ -242,13 +249,65 @@ TEST(Coordination, PresetPaperHasNoLayerAndBadSettingsAreRefused) {
   unsigned seed = 1;
   while (seed < 20 && !crowded(seed, settings())) ++seed;
   ASSERT_LT(seed, 20u);
-  for (int field = 0; field < 5; ++field) {
+  for (int field = 0; field < 7; ++field) {
     PlannerSettings s = settings();
-    double* values[] = {&s.coordination_stall_s, &s.coordination_horizon_s, &s.coordination_budget_s,
-                        &s.coordination_hold_s, &s.coordination_latency_s};
+    double* values[] = {&s.coordination_stall_s,        &s.coordination_horizon_s, &s.coordination_budget_s,
+                        &s.coordination_hold_s,         &s.coordination_latency_s, &s.coordination_order_horizon_s,
+                        &s.coordination_order_latency_s};
     *values[field] = -1.0;
     EXPECT_FALSE(crowded(seed, s).has_value()) << "field " << field;  // crowded() returns nullopt on a refusal
   }
+}
+
+TEST(Coordination, NewGoalsGetAPriorityOrderThatBringsTheLastRobotInEarlier) {
+  // On crowded cells, with the layer asked when goals change and without: every run keeps the guard's
+  // margin; where the worker found an order it was applied, ranked the robots in it, and over all runs
+  // the last robot arrives earlier than without it (the order is kept only when its rollout beats going
+  // on unchanged, and the rollouts are this very planner).
+  int ordered = 0;
+  int runs = 0;
+  double makespan_on = 0.0;
+  double makespan_off = 0.0;
+  for (unsigned seed = 1; seed <= 40 && ordered < 3; ++seed) {
+    PlannerSettings on = settings();
+    on.coordination_order_horizon_s = 3.0;
+    ASSERT_TRUE(on.coordination_on_goal);
+    PlannerSettings off = on;
+    off.coordination_on_goal = false;
+    std::optional<Planner> a = crowded(seed, on);
+    std::optional<Planner> b = crowded(seed, off);
+    if (!a || !b) continue;
+    const double margin = a->settings().guard_margin_m;
+    bool order_seen = false;
+    double worst = min_clearance(*a);
+    int k = 0;
+    for (; k < 3000 && a->step() != PlannerStatus::Finished; ++k) {
+      worst = std::min(worst, min_clearance(*a));
+      const CoordinationStats& st = a->coordination_stats();
+      if (st.active && st.order_count > 0) {
+        order_seen = true;
+        // The first of the order ranks above every robot not boosted by the deadlock swap.
+        const int first = st.order[0];
+        bool any_boosted = false;
+        for (int i = 0; i < a->robot_count(); ++i) any_boosted |= a->diagnostics().robots[i].boosted;
+        if (!any_boosted) {
+          EXPECT_EQ(a->diagnostics().robots[first].rank, 0) << "seed " << seed;
+        }
+      }
+    }
+    int m = 0;
+    while (m < 3000 && b->step() != PlannerStatus::Finished) ++m;
+    EXPECT_GE(worst, margin - 1e-9) << "seed " << seed;
+    EXPECT_GE(a->coordination_stats().goal_requests, 1) << "seed " << seed;
+    EXPECT_EQ(b->coordination_stats().goal_requests, 0) << "seed " << seed;
+    if (k == 3000 || m == 3000) continue;
+    ++runs;
+    makespan_on += k;
+    makespan_off += m;
+    ordered += order_seen ? 1 : 0;
+  }
+  ASSERT_GE(ordered, 1) << "no cell got an order: the test would not see one";
+  EXPECT_LT(makespan_on, makespan_off) << runs << " runs";
 }
 
 }  // namespace

@@ -403,15 +403,26 @@ TEST(Planner, RankingWithGoalBlocking) {
   using ssvplan::PriorityInput;
   using ssvplan::PriorityRule;
   const PriorityRule rule = PriorityRule::TaskThenGoalBlockingThenGoalDistance;
-  const PriorityInput near_blocking{0, 0.1, 0, false, 0.2};
-  const PriorityInput far_clear{0, 0.8, 0, false, 0.0};
+  const PriorityInput near_blocking{0, 0.1, 0, false, 0.2, ssvplan::kMaxRobots};
+  const PriorityInput far_clear{0, 0.8, 0, false, 0.0, ssvplan::kMaxRobots};
   EXPECT_TRUE(ssvplan::ranks_higher(rule, far_clear, 1, near_blocking, 0));
   EXPECT_TRUE(ssvplan::ranks_higher(PriorityRule::TaskThenGoalDistance, near_blocking, 0, far_clear, 1));
-  const PriorityInput holding{1, 0.9, 0, false, 0.5};
+  const PriorityInput holding{1, 0.9, 0, false, 0.5, ssvplan::kMaxRobots};
   EXPECT_TRUE(ssvplan::ranks_higher(rule, holding, 1, far_clear, 0));
   PriorityInput boosted = near_blocking;
   boosted.boosted = true;
   EXPECT_TRUE(ssvplan::ranks_higher(rule, boosted, 1, holding, 0));
+  // A coordination order ranks below a deadlock boost and above every criterion of the rules.
+  PriorityInput ordered = near_blocking;
+  ordered.order_rank = 0;
+  PriorityInput second = holding;
+  second.order_rank = 1;
+  for (const PriorityRule r : {rule, PriorityRule::TaskThenGoalDistance, PriorityRule::Fixed}) {
+    EXPECT_TRUE(ssvplan::ranks_higher(r, ordered, 1, holding, 0));
+    EXPECT_TRUE(ssvplan::ranks_higher(r, ordered, 1, second, 0));
+    EXPECT_TRUE(ssvplan::ranks_higher(r, second, 1, far_clear, 0));
+    EXPECT_TRUE(ssvplan::ranks_higher(r, boosted, 1, ordered, 0));
+  }
 }
 
 }  // namespace

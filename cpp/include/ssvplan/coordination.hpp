@@ -9,14 +9,17 @@
 // or stale result is ignored and counted.
 #pragma once
 
+#include <array>
 #include <cstdint>
 
+#include "ssvplan/planning_rules.hpp"
 #include "ssvplan/types.hpp"
 
 namespace ssvplan {
 
-/// What the coordination layer hands to the cycle. It holds until the leader rests at its goal, or for
-/// hold_s seconds at most.
+/// What the coordination layer hands to the cycle. A leader or retreat holds until the leader rests at its
+/// goal; a priority order until every robot in it rests at its goal; either for hold_s seconds at most,
+/// and ends when a robot stalls again.
 struct CoordinationResult {
   /// The snapshot it was computed for (CoordinationStats::last_request); 0 = computed for the current
   /// state (an external coordinator calling Planner::offer_coordination), checked against nothing older.
@@ -25,16 +28,21 @@ struct CoordinationResult {
   int retreat_robot{-1};           ///< robot whose reference is retreat_position instead of its goal; -1 = none
   JointVector retreat_position{};  ///< rad (m): within the robot's joint limits
   double hold_s{0.0};              ///< > 0: how long the result holds at most (s)
+  /// A priority order: order[0..order_count) rank in this order, first = highest, above the robots not
+  /// in it and above the priority rule (PriorityInput::order_rank); distinct robot indices.
+  std::array<int, kMaxRobots> order{};
+  int order_count{0};
 };
 
 /// How the coordination layer worked so far (since construction or reset()).
 struct CoordinationStats {
-  std::int64_t requests{0};     ///< snapshots handed to the worker (a robot stalled for coordination_stall_s)
-  std::int64_t applied{0};      ///< results that took effect (a change was found and was still valid)
-  std::int64_t unchanged{0};    ///< results that found nothing better than going on with the local method
-  std::int64_t discarded{0};    ///< results ignored: stale (goal changed, robot disabled or moved) or invalid
-  std::int64_t over_budget{0};  ///< requests whose worker stopped at coordination_budget_s
-  double compute_s_total{0.0};  ///< wall-clock time the worker computed (s)
+  std::int64_t requests{0};       ///< snapshots handed to the worker (a robot stalled, or goals changed)
+  std::int64_t goal_requests{0};  ///< of them, because goals changed (coordination_on_goal)
+  std::int64_t applied{0};        ///< results that took effect (a change was found and was still valid)
+  std::int64_t unchanged{0};      ///< results that found nothing better than going on with the local method
+  std::int64_t discarded{0};      ///< results ignored: stale (goal changed, robot disabled or moved) or invalid
+  std::int64_t over_budget{0};    ///< requests whose worker stopped at coordination_budget_s
+  double compute_s_total{0.0};    ///< wall-clock time the worker computed (s)
   double compute_s_max{0.0};
   double last_compute_s{0.0};
   double active_s{0.0};           ///< simulated time a result was in force (s)
@@ -43,6 +51,8 @@ struct CoordinationStats {
   bool active{false};             ///< a result is in force this cycle
   int leader{-1};                 ///< of the result in force
   int retreat_robot{-1};
+  std::array<int, kMaxRobots> order{};  ///< of the result in force, first = highest
+  int order_count{0};
 };
 
 }  // namespace ssvplan

@@ -216,6 +216,17 @@ struct PlannerSettings {
   /// 0: as soon as the worker is done (real time).
   double coordination_latency_s{0.05};
   double coordination_hold_s{2.0};  ///< how long a result holds at most (s), > 0
+  /// Beyond the paper: the coordination layer also looks ahead when goals change (construction, reset,
+  /// set_goal). It rolls the planner out from the new goals' first cycle for up to
+  /// coordination_order_horizon_s, finds the robots that would meet, and tries priority orders of them
+  /// (every order of up to 4 robots, rank by rank for more); the order that brings every robot to its
+  /// goal first is handed to the cycle and holds until they are there. Needs coordination.
+  bool coordination_on_goal{false};
+  double coordination_order_horizon_s{6.0};  ///< simulated time (s) of each order rollout, > 0
+  /// As coordination_latency_s, for the orders found when goals change (they take longer to compute: up
+  /// to 24 rollouts to the goals): > 0 takes effect this long after the snapshot and every order is
+  /// evaluated; 0 = as soon as the worker is done, cut at coordination_budget_s.
+  double coordination_order_latency_s{0.3};
 
   /// Beyond the paper, for robot programs (Cell, cell.hpp; the Planner alone ignores it): a program robot
   /// starts its motion to the next target only when every moving capsule of it at that target keeps at

@@ -42,13 +42,18 @@ struct PriorityInput {
   /// clearance between it resting at its goal and another robot moving to its own goal) (m). Used by
   /// TaskThenGoalBlockingThenGoalDistance.
   double goal_blocking_m{0.0};
+  /// Position in a priority order of the coordination layer (0 = first); kMaxRobots = not in one. Ranks
+  /// after `boosted` and before every rule's own criteria.
+  int order_rank{kMaxRobots};
 };
 
 /// True when robot a ranks strictly higher than robot b under the rule (ties broken by index). A boosted
-/// robot (one that made no progress towards its goal for deadlock_swap_s) ranks above any other first.
+/// robot (one that made no progress towards its goal for deadlock_swap_s) ranks above any other first,
+/// then the coordination layer's order (PriorityInput::order_rank), then the rule.
 inline bool ranks_higher(PriorityRule rule, const PriorityInput& a, int index_a, const PriorityInput& b,
                          int index_b) noexcept {
   if (a.boosted != b.boosted) return a.boosted;
+  if (a.order_rank != b.order_rank) return a.order_rank < b.order_rank;
   if (rule == PriorityRule::Fixed) {
     if (a.fixed_rank != b.fixed_rank) return a.fixed_rank < b.fixed_rank;
     return index_a < index_b;

@@ -1,8 +1,10 @@
 // The coordination layer: a worker thread beside the cycle that looks further ahead than the local
-// method. When a robot stalls, the cycle copies a fixed-size snapshot of the state into the worker's
-// slot; the worker rolls a second planner (the same robots, settings and obstacles, coordination off)
-// forward from it under candidate changes (a robot that ranks first; that, with the robot nearest to it
-// retreating to its start pose or halfway there) and hands back the best if it beats going on unchanged.
+// method. When a robot stalls, or goals change, the cycle copies a fixed-size snapshot of the state into
+// the worker's slot; the worker rolls a second planner (the same robots, settings and obstacles,
+// coordination off) forward from it under candidate changes and hands back the best if it beats going on
+// unchanged. On a stall: a robot that ranks first; that, with the robot nearest to it retreating to its
+// start pose or halfway there. On new goals: priority orders of the robots the local method would make
+// meet, scored by when the last robot arrives.
 // The cycle polls for the result without waiting, checks it is still valid, and applies it as a priority
 // override and an intermediate joint reference: the ssv rule and the guard run every cycle unchanged.
 // The worker allocates nothing after setup either (its planner is built once).
@@ -24,7 +26,7 @@ namespace {
 
 enum WorkerState : int { kIdle = 0, kRequested = 1, kWorking = 2, kDone = 3 };
 
-/// A result computed for a snapshot is stale once a robot moved further than this from it (rad).
+/// A leader or retreat computed for a snapshot is stale once a robot moved further than this from it (rad).
 constexpr double kMaxDriftRad = 0.3;
 /// Robots closer than this (m) to a stalled robot are part of its group (leaders and retreaters).
 constexpr double kGroupClearanceM = 0.15;
@@ -32,6 +34,11 @@ constexpr double kGroupClearanceM = 0.15;
 constexpr double kMinGain = 0.1;
 /// The largest number of candidates per request: unchanged, and per leader itself and two retreats.
 constexpr int kMaxCandidates = 1 + 3 * kMaxRobots;
+/// Groups up to this size get every priority order (4! = 24 rollouts); larger ones are ranked greedily.
+constexpr int kMaxExhaustiveGroup = 4;
+/// An order must bring the last robot to its goal this much earlier than going on unchanged (share of
+/// the unchanged makespan, at least one cycle).
+constexpr double kMinOrderGain = 0.02;
 
 std::int64_t cycles_of(double seconds, double cycle_time_s) noexcept {
   return static_cast<std::int64_t>(std::ceil(seconds / cycle_time_s - 1e-9));
@@ -64,10 +71,25 @@ struct Planner::Impl::Worker {
   bool stop{false};  // under mutex
   std::thread thread;
 
+  /// What one rollout found.
+  struct Outcome {
+    double score{0.0};             // the stall score (see rollout)
+    bool complete{false};          // every movable robot rests at its goal at the end
+    std::int64_t last_arrival{0};  // cycles from the snapshot until the last arrival (complete only)
+    double progress{0.0};          // sum over robots: 1 at the goal, else the share of the distance covered
+    std::uint32_t met{0};          // robots the local method made yield, wait or brake (bit i = robot i)
+    bool cut{false};               // stopped at the deadline
+    bool error{false};
+  };
+
   void run() noexcept;
   void compute() noexcept;
-  double rollout(const Snapshot& s, const CoordinationResult* change,
-                 std::chrono::steady_clock::time_point deadline) noexcept;
+  void compute_order() noexcept;
+  /// Rolls the planner out from the snapshot: the change (if any) takes effect after the latency, for
+  /// at most `horizon` cycles after it, or until `give_up_after` cycles from the snapshot.
+  Outcome rollout(const Snapshot& s, const CoordinationResult* change, std::int64_t horizon,
+                  std::chrono::steady_clock::time_point deadline,
+                  std::int64_t give_up_after = std::numeric_limits<std::int64_t>::max()) noexcept;
 };
 
 void Planner::Impl::WorkerDeleter::operator()(Worker* worker) const noexcept { delete worker; }
@@ -98,14 +120,16 @@ void Planner::Impl::Worker::run() noexcept {
   }
 }
 
-double Planner::Impl::Worker::rollout(const Snapshot& s, const CoordinationResult* change,
-                                      std::chrono::steady_clock::time_point deadline) noexcept {
+Planner::Impl::Worker::Outcome Planner::Impl::Worker::rollout(const Snapshot& s, const CoordinationResult* change,
+                                                              std::int64_t horizon,
+                                                              std::chrono::steady_clock::time_point deadline,
+                                                              std::int64_t give_up_after) noexcept {
   Impl& impl = *sim.impl_;
   impl.load_snapshot(s);
+  Outcome out;
   const int n = s.robot_count;
   const double ts = impl.settings.cycle_time_s;
-  const std::int64_t latency = cycles_of(impl.settings.coordination_latency_s, ts);
-  const std::int64_t horizon = std::max<std::int64_t>(1, cycles_of(impl.settings.coordination_horizon_s, ts));
+  const std::int64_t latency = cycles_of(impl.request_latency_s(s.goal_request), ts);
   std::array<double, kMaxRobots> start_distance{};
   std::array<double, kMaxRobots> distance{};
   std::array<std::int64_t, kMaxRobots> arrived{};
@@ -119,35 +143,55 @@ double Planner::Impl::Worker::rollout(const Snapshot& s, const CoordinationResul
     if (s.robots[static_cast<std::size_t>(i)].progress.at_goal) arrived[static_cast<std::size_t>(i)] = 0;
   }
   // The local method goes on while the result is computed (latency), then the change takes effect.
-  for (std::int64_t k = 0; k < latency + horizon; ++k) {
+  const std::int64_t end = std::min(latency + horizon, give_up_after);
+  std::int64_t k = 0;
+  for (; k < end; ++k) {
     if (k == latency && change != nullptr) impl.apply_result(*change);
     const PlannerStatus status = sim.step();
-    if (is_error(status)) return -std::numeric_limits<double>::infinity();
+    if (is_error(status)) {
+      out.error = true;
+      out.score = -std::numeric_limits<double>::infinity();
+      return out;
+    }
     for (int i = 0; i < n; ++i) {
       const RobotDiagnostics& rd = impl.diagnostics.robots[static_cast<std::size_t>(i)];
       distance[static_cast<std::size_t>(i)] = rd.goal_distance_m;
       if (rd.at_goal && arrived[static_cast<std::size_t>(i)] < 0) arrived[static_cast<std::size_t>(i)] = k + 1;
       if (!rd.at_goal) arrived[static_cast<std::size_t>(i)] = -1;  // left its goal again (a retreat)
+      if (rd.yielded || rd.modified || rd.waiting || rd.braking) out.met |= 1u << static_cast<unsigned>(i);
     }
     if (status == PlannerStatus::Finished) break;
-    if ((k & 31) == 31 && std::chrono::steady_clock::now() > deadline) return std::numeric_limits<double>::quiet_NaN();
-  }
-  // Score: a robot at its goal counts 1, plus up to 0.5 the earlier it arrived; one on its way counts
-  // the fraction of its distance it covered (negative when it moved away).
-  double score = 0.0;
-  const double total = static_cast<double>(latency + horizon);
-  for (int i = 0; i < n; ++i) {
-    const std::size_t u = static_cast<std::size_t>(i);
-    if (arrived[u] >= 0) {
-      score += 1.0 + 0.5 * (1.0 - static_cast<double>(arrived[u]) / total);
-    } else {
-      score += (start_distance[u] - distance[u]) / std::max(start_distance[u], 0.05);
+    if ((k & 31) == 31 && std::chrono::steady_clock::now() > deadline) {
+      out.cut = true;
+      return out;
     }
   }
-  return score;
+  // Stall score: a robot at its goal counts 1, plus up to 0.5 the earlier it arrived; one on its way
+  // counts the fraction of its distance it covered (negative when it moved away).
+  const double total = static_cast<double>(latency + horizon);
+  out.complete = true;
+  for (int i = 0; i < n; ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    const bool movable = s.robots[u].movable;
+    if (arrived[u] >= 0) {
+      out.score += 1.0 + 0.5 * (1.0 - static_cast<double>(arrived[u]) / total);
+      out.progress += 1.0;
+      out.last_arrival = std::max(out.last_arrival, arrived[u]);
+    } else {
+      const double covered = (start_distance[u] - distance[u]) / std::max(start_distance[u], 0.05);
+      out.score += covered;
+      out.progress += std::min(covered, 0.999);
+      out.complete &= !movable;
+    }
+  }
+  return out;
 }
 
 void Planner::Impl::Worker::compute() noexcept {
+  if (request.goal_request) {
+    compute_order();
+    return;
+  }
   const Snapshot& s = request;
   const Impl& sim_impl = *sim.impl_;
   const PlannerSettings& cfg = sim_impl.settings;
@@ -215,27 +259,136 @@ void Planner::Impl::Worker::compute() noexcept {
     candidates[static_cast<std::size_t>(count++)] = c;
   }
   if (count == 0) return;
-  const double baseline = rollout(s, nullptr, deadline);
-  if (std::isnan(baseline)) {
+  const std::int64_t horizon = std::max<std::int64_t>(1, cycles_of(cfg.coordination_horizon_s, cfg.cycle_time_s));
+  const Outcome baseline = rollout(s, nullptr, horizon, deadline);
+  if (baseline.cut) {
     over_budget = true;
     return;
   }
-  double best_score = baseline + kMinGain;
+  double best_score = baseline.score + kMinGain;
   for (int k = 0; k < count; ++k) {
-    const double score = rollout(s, &candidates[static_cast<std::size_t>(k)], deadline);
-    if (std::isnan(score)) {
+    const Outcome o = rollout(s, &candidates[static_cast<std::size_t>(k)], horizon, deadline);
+    if (o.cut) {
       over_budget = true;
       break;
     }
-    if (score > best_score) {
-      best_score = score;
+    if (o.score > best_score) {
+      best_score = o.score;
       result = candidates[static_cast<std::size_t>(k)];
       unchanged = false;
     }
   }
 }
 
+void Planner::Impl::Worker::compute_order() noexcept {
+  const Snapshot& s = request;
+  const PlannerSettings& cfg = sim.impl_->settings;
+  const auto budget = cfg.coordination_order_latency_s > 0.0 ? std::chrono::duration<double>(3600.0)
+                                                             : std::chrono::duration<double>(cfg.coordination_budget_s);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(budget);
+  const std::int64_t horizon = std::max<std::int64_t>(1, cycles_of(cfg.coordination_order_horizon_s, cfg.cycle_time_s));
+  over_budget = false;
+  unchanged = true;
+  result = CoordinationResult{};
+  result.request = s.id;
+  result.hold_s = cfg.coordination_order_horizon_s + sim.impl_->request_latency_s(true);
+
+  // Going on unchanged, and who meets whom on the way: only they are ordered.
+  const Outcome baseline = rollout(s, nullptr, horizon, deadline);
+  if (baseline.cut || baseline.error) {
+    over_budget = baseline.cut;
+    return;
+  }
+  std::array<int, kMaxRobots> group{};
+  int g = 0;
+  for (int i = 0; i < s.robot_count; ++i)
+    if ((baseline.met >> static_cast<unsigned>(i) & 1u) != 0 && s.robots[static_cast<std::size_t>(i)].movable)
+      group[static_cast<std::size_t>(g++)] = i;
+  if (g < 2) return;
+
+  // Better: every robot arrives where the other does not; then the last arrival earlier; then more
+  // progress. Against going on unchanged, an order must gain kMinOrderGain.
+  Outcome best = baseline;
+  bool best_is_baseline = true;
+  const auto beats = [&](const Outcome& o, const Outcome& than, bool margin) {
+    if (o.error) return false;
+    if (o.complete != than.complete) return o.complete;
+    if (o.complete) {
+      const std::int64_t gain =
+          margin ? std::max<std::int64_t>(
+                       1, static_cast<std::int64_t>(kMinOrderGain * static_cast<double>(than.last_arrival)))
+                 : 1;
+      return o.last_arrival <= than.last_arrival - gain;
+    }
+    return o.progress > than.progress + (margin ? kMinGain : 0.0);
+  };
+  // A candidate that cannot arrive before the best so far is stopped there.
+  const auto bound = [&]() { return best.complete ? best.last_arrival : std::numeric_limits<std::int64_t>::max(); };
+  const auto consider = [&](const CoordinationResult& c, Outcome& o) {
+    o = rollout(s, &c, horizon, deadline, bound());
+    if (o.cut) return false;
+    if (beats(o, best, best_is_baseline)) {
+      best = o;
+      best_is_baseline = false;
+      result = c;
+      unchanged = false;
+    }
+    return true;
+  };
+  CoordinationResult c = result;
+  Outcome o;
+  if (g <= kMaxExhaustiveGroup) {
+    // Every order of the group (the indices are ascending, so next_permutation visits them all).
+    c.order_count = g;
+    std::copy(group.begin(), group.begin() + g, c.order.begin());
+    do {
+      if (!consider(c, o)) {
+        over_budget = true;
+        return;
+      }
+    } while (std::next_permutation(c.order.begin(), c.order.begin() + g));
+    return;
+  }
+  // Rank by rank: the robot that does best first, then the best second after it, and so on.
+  int remaining = g;
+  for (int rank = 0; rank + 1 < g; ++rank) {
+    int chosen = -1;
+    Outcome chosen_outcome;
+    for (int k = 0; k < remaining; ++k) {
+      c.order_count = rank + 1;
+      c.order[static_cast<std::size_t>(rank)] = group[static_cast<std::size_t>(k)];
+      o = rollout(s, &c, horizon, deadline);
+      if (o.cut) {
+        over_budget = true;
+        return;
+      }
+      if (beats(o, best, best_is_baseline)) {
+        best = o;
+        best_is_baseline = false;
+        result = c;
+        unchanged = false;
+      }
+      if (chosen < 0 || beats(o, chosen_outcome, false)) {
+        chosen = k;
+        chosen_outcome = o;
+      }
+    }
+    c.order[static_cast<std::size_t>(rank)] = group[static_cast<std::size_t>(chosen)];
+    group[static_cast<std::size_t>(chosen)] = group[static_cast<std::size_t>(remaining - 1)];
+    --remaining;
+  }
+}
+
 // ---- the cycle's side: noexcept, no allocation, never waits (update) ------------------------------
+
+double Planner::Impl::request_latency_s(bool goal_request) const noexcept {
+  if (!goal_request) return settings.coordination_latency_s;
+  // In real time an order takes effect once the worker is done, within the budget: its rollouts assume
+  // the budget.
+  return settings.coordination_order_latency_s > 0.0 ? settings.coordination_order_latency_s
+                                                     : settings.coordination_budget_s;
+}
 
 void Planner::Impl::reset_coordination() noexcept {
   for (CoordinationRobot& r : coordination_robots) ++r.goal_version;  // an in-flight result is stale
@@ -246,6 +399,8 @@ void Planner::Impl::reset_coordination() noexcept {
   c.has_incoming = false;
   c.has_offer = false;
   c.next_request_cycle = 0;
+  c.order_count = 0;
+  c.goal_request = settings.coordination && settings.coordination_on_goal;  // the goals are new
   c.stats = CoordinationStats{};
   c.stats.pending = pending;
   c.stats.last_request = last;
@@ -312,7 +467,14 @@ void Planner::Impl::load_snapshot(const Snapshot& s) noexcept {
 bool Planner::Impl::result_valid(const CoordinationResult& r) const noexcept {
   const int n = robot_count();
   if (r.leader < -1 || r.leader >= n || r.retreat_robot < -1 || r.retreat_robot >= n) return false;
-  if (r.leader < 0 && r.retreat_robot < 0) return false;
+  if (r.order_count < 0 || r.order_count > n) return false;
+  if (r.leader < 0 && r.retreat_robot < 0 && r.order_count == 0) return false;
+  for (int k = 0; k < r.order_count; ++k) {
+    const int i = r.order[static_cast<std::size_t>(k)];
+    if (i < 0 || i >= n) return false;
+    for (int m = 0; m < k; ++m)
+      if (r.order[static_cast<std::size_t>(m)] == i) return false;
+  }
   if (r.leader >= 0 && r.leader == r.retreat_robot) return false;
   if (!(std::isfinite(r.hold_s) && r.hold_s > 0.0)) return false;
   if (r.retreat_robot >= 0) {
@@ -332,7 +494,12 @@ bool Planner::Impl::result_current(const CoordinationResult& r, const Snapshot& 
     const SnapshotRobot& sr = s.robots[u];
     const bool movable = robots[u].enabled && !tracking[u].fault;
     if (sr.goal_version != coordination_robots[u].goal_version || sr.movable != movable) return false;
-    if (!((robots[u].filter.position() - sr.position).cwiseAbs().maxCoeff() <= kMaxDriftRad)) return false;
+    if (sr.task_priority != robots[u].task_priority) return false;  // the rollouts ranked with the old one
+    // A leader or a retreat was chosen for the robots where they were; an order only ranks them, and the
+    // robots are where its rollouts took them (in simulation) or near it (measured).
+    const bool order_only = r.leader < 0 && r.retreat_robot < 0;
+    if (!order_only && !((robots[u].filter.position() - sr.position).cwiseAbs().maxCoeff() <= kMaxDriftRad))
+      return false;
   }
   return true;
 }
@@ -343,6 +510,11 @@ void Planner::Impl::apply_result(const CoordinationResult& r) noexcept {
   c.leader = r.leader;
   c.retreat_robot = r.retreat_robot;
   if (r.retreat_robot >= 0) c.retreat_position = r.retreat_position;
+  c.order_rank.fill(kMaxRobots);
+  c.order_count = r.order_count;
+  for (int k = 0; k < r.order_count; ++k)
+    c.order_rank[static_cast<std::size_t>(r.order[static_cast<std::size_t>(k)])] = k;
+  c.stats.order = r.order;
   c.until_cycle = cycle + cycles_of(r.hold_s, settings.cycle_time_s);
   if (r.leader >= 0) progress[static_cast<std::size_t>(r.leader)].stalled_s = 0.0;
   boosted = -1;  // the deadlock swap starts afresh after the result
@@ -352,6 +524,7 @@ void Planner::Impl::apply_result(const CoordinationResult& r) noexcept {
 void Planner::Impl::end_coordination() noexcept {
   Coordination& c = coordination;
   c.active = false;
+  c.order_count = 0;
   if (c.retreat_robot >= 0) progress[static_cast<std::size_t>(c.retreat_robot)] = Progress{};
   c.next_request_cycle = cycle + 1;
 }
@@ -360,6 +533,8 @@ void Planner::Impl::enforce_coordination() noexcept {
   Coordination& c = coordination;
   for (int i = 0; i < robot_count(); ++i) {
     const std::size_t u = static_cast<std::size_t>(i);
+    if (c.order_count > 0) priority_inputs[u].order_rank = c.order_rank[u];
+    if (c.leader < 0 && c.retreat_robot < 0) continue;  // an order alone leaves the deadlock swap be
     priority_inputs[u].boosted = i == c.leader;
     diagnostics.robots[u].boosted = i == c.leader;
   }
@@ -377,7 +552,7 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
   // 1. The worker's result: taken when it is done; in simulation with a fixed latency, waited for when
   // due (simulated time is not wall time). update() never waits.
   if (w != nullptr && st.pending) {
-    if (simulation && settings.coordination_latency_s > 0.0 && cycle >= c.apply_cycle &&
+    if (simulation && c.request_latency_s > 0.0 && cycle >= c.apply_cycle &&
         w->state.load(std::memory_order_acquire) != kDone) {
       const auto waiting = std::chrono::steady_clock::now();
       while (w->state.load(std::memory_order_acquire) != kDone)
@@ -415,21 +590,34 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
     else
       ++st.discarded;
   }
-  // 3. The result in force, until the leader rests at its goal, stalls again, cannot move, or hold_s.
+  // 3. The result in force, until the leader rests at its goal, stalls again, cannot move, or hold_s; an
+  // order until every robot in it rests at its goal or one of them stalls or cannot move; either until
+  // goals change again.
   if (c.active) {
     const auto stopped = [&](int i) { return i >= 0 && robots[static_cast<std::size_t>(i)].forced_brake; };
+    const auto stalled = [&](int i) {
+      return progress[static_cast<std::size_t>(i)].stalled_s >= settings.coordination_stall_s;
+    };
     const bool leader_done =
-        c.leader >= 0 && (progress[static_cast<std::size_t>(c.leader)].at_goal ||
-                          progress[static_cast<std::size_t>(c.leader)].stalled_s >= settings.coordination_stall_s);
-    if (cycle >= c.until_cycle || leader_done || stopped(c.leader) || stopped(c.retreat_robot))
+        c.leader >= 0 && (progress[static_cast<std::size_t>(c.leader)].at_goal || stalled(c.leader));
+    bool order_done = c.order_count > 0;
+    bool order_stopped = false;
+    for (int i = 0; i < robot_count() && c.order_count > 0; ++i) {
+      if (c.order_rank[static_cast<std::size_t>(i)] >= kMaxRobots) continue;
+      order_done &= progress[static_cast<std::size_t>(i)].at_goal;
+      order_stopped |= stopped(i) || stalled(i);
+    }
+    if (cycle >= c.until_cycle || leader_done || order_done || order_stopped || stopped(c.leader) ||
+        stopped(c.retreat_robot) || (c.goal_request && settings.coordination_on_goal))
       end_coordination();
     else
       enforce_coordination();
   }
-  // 4. A new request when a robot has stalled (ssv only; nothing in force or in flight).
+  // 4. A new request when goals changed or a robot has stalled (ssv only; nothing in force or in flight).
+  const bool goal_request = c.goal_request && settings.coordination_on_goal;
   if (w != nullptr && settings.mode == PlannerMode::Ssv && !st.pending && !c.has_incoming && !c.active &&
-      cycle >= c.next_request_cycle) {
-    bool stalled = false;
+      (goal_request || cycle >= c.next_request_cycle)) {
+    bool stalled = goal_request;
     for (int i = 0; i < robot_count() && !stalled; ++i) {
       const std::size_t u = static_cast<std::size_t>(i);
       stalled =
@@ -437,6 +625,9 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
     }
     if (stalled && w->state.load(std::memory_order_acquire) == kIdle && w->mutex.try_lock()) {
       take_snapshot(w->request);
+      w->request.goal_request = goal_request;
+      c.goal_request = false;
+      st.goal_requests += goal_request ? 1 : 0;
       w->request.id = st.last_request + 1;
       w->state.store(kRequested, std::memory_order_release);
       w->mutex.unlock();
@@ -444,12 +635,14 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
       st.last_request = w->request.id;
       st.pending = true;
       ++st.requests;
-      c.apply_cycle = cycle + cycles_of(settings.coordination_latency_s, settings.cycle_time_s);
+      c.request_latency_s = goal_request ? settings.coordination_order_latency_s : settings.coordination_latency_s;
+      c.apply_cycle = cycle + cycles_of(c.request_latency_s, settings.cycle_time_s);
     }
   }
   st.active = c.active;
   st.leader = c.active ? c.leader : -1;
   st.retreat_robot = c.active ? c.retreat_robot : -1;
+  st.order_count = c.active ? c.order_count : 0;
 }
 
 PlannerStatus Planner::offer_coordination(const CoordinationResult& result) noexcept {

@@ -43,8 +43,12 @@ PlannerStatus Planner::Impl::run_cycle(const CycleInput* input, CycleOutput& out
     update_progress(i, rd.goal_distance_m);
     rd.stalled_s = progress[static_cast<std::size_t>(i)].stalled_s;
     rd.goal_blocking_m = blocking[static_cast<std::size_t>(i)].blocking_m;
-    priority_inputs[static_cast<std::size_t>(i)] = {robot.task_priority, rd.goal_distance_m, robot.fixed_rank, false,
-                                                    blocking[static_cast<std::size_t>(i)].blocking_m};
+    priority_inputs[static_cast<std::size_t>(i)] = {robot.task_priority,
+                                                    rd.goal_distance_m,
+                                                    robot.fixed_rank,
+                                                    false,
+                                                    blocking[static_cast<std::size_t>(i)].blocking_m,
+                                                    kMaxRobots};
   }
   resolve_deadlock();
   coordinate(input == nullptr);

@@ -23,6 +23,7 @@ PlannerStatus Planner::set_goal(int robot, const JointVector& goal) noexcept {
   r.goal = goal;
   r.last_valid_reference = goal;
   ++impl.coordination_robots[static_cast<std::size_t>(robot)].goal_version;  // a result in flight is stale
+  impl.coordination.goal_request = impl.settings.coordination && impl.settings.coordination_on_goal;
   forward_kinematics(r.model, r.scratch, goal);
   r.goal_position = r.scratch.tool_pose().translation();
   impl.measure_goal_obstacles(robot);

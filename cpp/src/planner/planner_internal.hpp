@@ -150,6 +150,10 @@ struct Planner::Impl {
     int leader{-1};
     int retreat_robot{-1};
     JointVector retreat_position{};
+    std::array<int, kMaxRobots> order_rank{};  // of the result in force; kMaxRobots = not in its order
+    int order_count{0};
+    bool goal_request{false};       // goals changed: ask the worker for a priority order (coordination_on_goal)
+    double request_latency_s{0.0};  // of the request in flight (s): its kind's latency setting
     std::int64_t until_cycle{0};
     std::int64_t next_request_cycle{0};
     std::int64_t apply_cycle{0};  // a received result takes effect from this cycle
@@ -188,6 +192,7 @@ struct Planner::Impl {
     std::int64_t cycle{0};
     int robot_count{0};
     int boosted{-1};
+    bool goal_request{false};  // asked because goals changed: the worker looks for a priority order
     std::array<SnapshotRobot, kMaxRobots> robots{};
     std::array<double, kMaxRobotPairs> pair_clearance{};
   };
@@ -300,6 +305,8 @@ struct Planner::Impl {
   void take_snapshot(Snapshot& snapshot) const noexcept;
   void load_snapshot(const Snapshot& snapshot) noexcept;  // the worker's simulation planner
   void reset_coordination() noexcept;
+  /// How long after its snapshot a result of this kind takes effect in the rollouts (s).
+  double request_latency_s(bool goal_request) const noexcept;
 };
 
 }  // namespace ssvplan

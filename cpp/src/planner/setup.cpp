@@ -67,6 +67,7 @@ PlannerSettings PlannerSettings::preset(const std::string& name) {
     s.guard = true;
     s.guard_margin_m = 0.005;
     s.coordination = true;
+    s.coordination_on_goal = true;
     s.program_target_clearance_m = 0.05;
     return s;
   }
@@ -170,12 +171,14 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
   for (const auto& [value, name] : {std::pair{settings.coordination_stall_s, "coordination_stall_s"},
                                     std::pair{settings.coordination_horizon_s, "coordination_horizon_s"},
                                     std::pair{settings.coordination_budget_s, "coordination_budget_s"},
-                                    std::pair{settings.coordination_hold_s, "coordination_hold_s"}})
+                                    std::pair{settings.coordination_hold_s, "coordination_hold_s"},
+                                    std::pair{settings.coordination_order_horizon_s, "coordination_order_horizon_s"}})
     if (!(std::isfinite(value) && value > 0.0))
       throw std::invalid_argument(std::string("planner: ") + name + " must be finite and > 0, got " + fmt(value));
-  if (!(std::isfinite(settings.coordination_latency_s) && settings.coordination_latency_s >= 0.0))
-    throw std::invalid_argument("planner: coordination_latency_s must be finite and >= 0, got " +
-                                fmt(settings.coordination_latency_s));
+  for (const auto& [value, name] : {std::pair{settings.coordination_latency_s, "coordination_latency_s"},
+                                    std::pair{settings.coordination_order_latency_s, "coordination_order_latency_s"}})
+    if (!(std::isfinite(value) && value >= 0.0))
+      throw std::invalid_argument(std::string("planner: ") + name + " must be finite and >= 0, got " + fmt(value));
   if (obstacles.size() > static_cast<std::size_t>(kMaxObstacles))
     throw std::invalid_argument("planner: at most " + std::to_string(kMaxObstacles) + " obstacles, got " +
                                 std::to_string(obstacles.size()));
