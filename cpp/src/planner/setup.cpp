@@ -62,7 +62,7 @@ PlannerSettings PlannerSettings::preset(const std::string& name) {
     s.lookahead_s = 0.2;
     s.max_via_length_m = 0.05;
     s.slide_length_m = 0.02;
-    s.deadlock_swap_s = 0.5;
+    s.deadlock_swap_s = 0.25;
     s.priority_rule = PriorityRule::TaskThenGoalBlockingThenGoalDistance;
     s.guard = true;
     s.guard_margin_m = 0.005;
