@@ -25,6 +25,19 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(orocos_kdl REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(tomlplusplus 3 REQUIRED)
+# OMPL (optional): the coordination layer's composite-space strategy (coordination_strategy "ompl" and
+# "best"). Only cpp/src/planner/coordination_ompl.cpp sees it; no public header includes it.
+find_package(ompl QUIET)
+set(SSVPLAN_OMPL_DEFAULT OFF)
+if(ompl_FOUND OR OMPL_FOUND)
+  set(SSVPLAN_OMPL_DEFAULT ON)
+endif()
+option(SSVPLAN_WITH_OMPL "Build the coordination layer's OMPL strategy (needs OMPL, Debian libompl-dev)"
+       ${SSVPLAN_OMPL_DEFAULT})
+if(SSVPLAN_WITH_OMPL AND NOT (ompl_FOUND OR OMPL_FOUND))
+  message(FATAL_ERROR "SSVPLAN_WITH_OMPL=ON but OMPL was not found (install libompl-dev, or set SSVPLAN_WITH_OMPL=OFF)")
+endif()
+message(STATUS "ssvplan: OMPL strategy of the coordination layer: ${SSVPLAN_WITH_OMPL}")
 
 # Warnings and sanitizers apply to our own targets only, never to consumers.
 add_library(ssvplan_warnings INTERFACE)
@@ -68,6 +81,7 @@ add_library(ssvplan_kinematics
   cpp/src/planner/target_clearance.cpp
   cpp/src/planner/cell_cycle.cpp
   cpp/src/planner/coordination.cpp
+  cpp/src/planner/coordination_ompl.cpp
   cpp/src/urdf_chain.cpp
 )
 add_library(ssvplan::kinematics ALIAS ssvplan_kinematics)
@@ -79,6 +93,18 @@ target_link_libraries(ssvplan_kinematics
           $<BUILD_INTERFACE:ssvplan_warnings>)
 target_include_directories(ssvplan_kinematics PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_compile_definitions(ssvplan_kinematics PRIVATE SSVPLAN_VERSION_STRING="${PROJECT_VERSION}")
+if(SSVPLAN_WITH_OMPL)
+  # libompl.so alone (by path, so that the exported static target links it too): it carries its own
+  # boost and ODE dependencies. Debian's OMPL_LIBRARIES also names the unversioned boost .so files, which
+  # only the -dev packages of boost's libraries install. The headers are compile-only and private.
+  find_library(SSVPLAN_OMPL_LIBRARY NAMES ompl PATHS ${OMPL_LIBRARY_DIRS} NO_DEFAULT_PATH)
+  if(NOT SSVPLAN_OMPL_LIBRARY)
+    find_library(SSVPLAN_OMPL_LIBRARY NAMES ompl REQUIRED)
+  endif()
+  target_include_directories(ssvplan_kinematics SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+  target_link_libraries(ssvplan_kinematics PRIVATE ${SSVPLAN_OMPL_LIBRARY})
+  target_compile_definitions(ssvplan_kinematics PRIVATE SSVPLAN_WITH_OMPL=1)
+endif()
 
 if(SSVPLAN_BUILD_TESTS)
   enable_testing()

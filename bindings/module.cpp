@@ -115,6 +115,8 @@ Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name) {
 PYBIND11_MODULE(_core, m) {
   m.doc() = "ssvplan: real-time collision avoidance for manipulators sharing a workspace (C++ core)";
   m.attr("__version__") = SSVPLAN_VERSION_STRING;
+  m.def("has_ompl", &ssvplan::coordination_has_ompl,
+        "Whether this build has the coordination layer's OMPL strategy (coordination_strategy 'ompl' and 'best').");
   ssvplan::py::bind_geometry(m);
   ssvplan::py::bind_kinematics(m);
   ssvplan::py::bind_filter(m);

@@ -49,6 +49,9 @@ struct PriorityRuleHint {
   static constexpr auto name =
       pyb::detail::const_name("typing.Literal['task_then_goal', 'task_then_blocking', 'fixed']");
 };
+struct StrategyHint {
+  static constexpr auto name = pyb::detail::const_name("typing.Literal['rollouts', 'ompl', 'best']");
+};
 struct ArrayLikeHint {
   static constexpr auto name = pyb::detail::const_name("numpy.typing.ArrayLike");
 };
@@ -110,6 +113,22 @@ const char* rule_name(PriorityRule rule) {
     case PriorityRule::TaskThenGoalDistance: break;
   }
   return "task_then_goal";
+}
+
+CoordinationStrategy strategy_from(const std::string& name) {
+  if (name == "rollouts") return CoordinationStrategy::Rollouts;
+  if (name == "ompl") return CoordinationStrategy::Ompl;
+  if (name == "best") return CoordinationStrategy::Best;
+  throw pyb::value_error("coordination_strategy: expected 'rollouts', 'ompl' or 'best', got '" + name + "'");
+}
+
+const char* strategy_name(CoordinationStrategy strategy) {
+  switch (strategy) {
+    case CoordinationStrategy::Ompl: return "ompl";
+    case CoordinationStrategy::Best: return "best";
+    case CoordinationStrategy::Rollouts: break;
+  }
+  return "rollouts";
 }
 
 JointVector joint_vector(const pyb::handle& value, const char* name, int expected) {
@@ -220,7 +239,7 @@ void drop_diagnostics(const pyb::handle& self) {
 }
 
 /// The Python type of a setting (for the property's signature, and so the stubs).
-enum class SettingKind { Float, Bool, Int, Mode, PriorityRule, Vector3, FloatOrArray, IntList };
+enum class SettingKind { Float, Bool, Int, Mode, PriorityRule, Strategy, Vector3, FloatOrArray, IntList };
 
 /// One Python-visible setting: its name, doc, how to read it and how to set it from a Python value
 /// (with a ValueError naming the setting for a value of the wrong type or range).
@@ -349,6 +368,16 @@ const std::vector<SettingField>& setting_fields() {
       SSVPLAN_NUMBER(coordination_latency_s,
                      "a coordination result takes effect this long after its snapshot (s); 0 = when ready"),
       SSVPLAN_NUMBER(coordination_hold_s, "how long a coordination result holds at most (s)"),
+      SettingField{"coordination_strategy",
+                   "how the coordination layer looks for a way out: 'rollouts', 'ompl' (composite-space RRT-Connect, "
+                   "needs a build with OMPL: ssvplan.has_ompl) or 'best' (both, by the rollout score)",
+                   SettingKind::Strategy,
+                   [](const PlannerSettings& s) -> pyb::object {
+                     return pyb::str(strategy_name(s.coordination_strategy));
+                   },
+                   [](PlannerSettings& s, const pyb::handle& v) {
+                     s.coordination_strategy = strategy_from(as_str(v, "coordination_strategy"));
+                   }},
   };
   return fields;
 }
@@ -541,6 +570,7 @@ void bind_planner(pyb::module_& m) {
       case SettingKind::Int: def_setting<IntHint>(settings_class, f); break;
       case SettingKind::Mode: def_setting<ModeHint>(settings_class, f); break;
       case SettingKind::PriorityRule: def_setting<PriorityRuleHint>(settings_class, f); break;
+      case SettingKind::Strategy: def_setting<StrategyHint>(settings_class, f); break;
       case SettingKind::Vector3: def_setting<ArrayHint, ArrayLikeHint>(settings_class, f); break;
       case SettingKind::FloatOrArray: def_setting<FloatOrArrayHint, FloatOrArrayLikeHint>(settings_class, f); break;
       case SettingKind::IntList: def_setting<IntListHint, IntSequenceHint>(settings_class, f); break;
@@ -898,6 +928,9 @@ void bind_planner(pyb::module_& m) {
             d["active"] = c.active;
             d["leader"] = c.leader;
             d["retreat_robot"] = c.retreat_robot;
+            d["plans"] = c.plans;
+            d["plan_failures"] = c.plan_failures;
+            d["waypoints"] = c.waypoints;
             return d;
           },
           "How often and how long the coordination layer worked (since construction or reset): requests, "

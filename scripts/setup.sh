@@ -13,6 +13,7 @@ DEBIAN_PACKAGES=(
   build-essential git pkg-config python3 python3-dev python3-venv
   libeigen3-dev liborocos-kdl-dev liburdfdom-dev libtomlplusplus-dev
   libgtest-dev libbenchmark-dev libfcl-dev
+  libompl-dev  # optional: the coordination layer's OMPL strategy (SSVPLAN_WITH_OMPL)
   chromium  # the replay's browser test: headless Chromium with software WebGL (SwiftShader)
   clang-format  # the test command checks the C++ files' format (.clang-format)
 )

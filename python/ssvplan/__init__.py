@@ -21,6 +21,7 @@ from ._core import (
     RobotStatus,
     SegmentDistance,
     __version__,
+    has_ompl,
     min_clearance,
     segment_distance,
 )
@@ -58,6 +59,7 @@ __all__ = [
     "__version__",
     "available_robots",
     "build_planner",
+    "has_ompl",
     "load_robot",
     "load_scenario",
     "min_clearance",

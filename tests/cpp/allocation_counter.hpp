@@ -4,7 +4,9 @@
 //
 // Include this header in exactly one translation unit per test binary (each tests/cpp/test_*.cpp is its
 // own binary). ssvplan_test::g_allocations counts every operator new call of the process and, except
-// under AddressSanitizer (which owns malloc), every malloc, calloc and realloc call.
+// under AddressSanitizer (which owns malloc), every malloc, calloc and realloc call;
+// ssvplan_test::t_allocations counts the same calls of the calling thread only (for a cycle that must not
+// allocate beside a worker thread that may).
 #pragma once
 
 #include <atomic>
@@ -19,19 +21,25 @@
 namespace ssvplan_test {
 
 inline std::atomic<long> g_allocations{0};
+inline thread_local long t_allocations = 0;
+
+inline void count_allocation() noexcept {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ++t_allocations;
+}
 
 #if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
 #define SSVPLAN_TEST_COUNTS_MALLOC 1
 #endif
 
 inline void* counted(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  count_allocation();
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
 
 inline void* counted_aligned(std::size_t size, std::align_val_t al) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  count_allocation();
   const std::size_t a = static_cast<std::size_t>(al);
   if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
   throw std::bad_alloc();
@@ -72,15 +80,15 @@ void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t count, std::size_t size);
 void* __libc_realloc(void* p, std::size_t size);
 void* malloc(std::size_t size) noexcept {
-  ssvplan_test::g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ssvplan_test::count_allocation();
   return __libc_malloc(size);
 }
 void* calloc(std::size_t count, std::size_t size) noexcept {
-  ssvplan_test::g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ssvplan_test::count_allocation();
   return __libc_calloc(count, size);
 }
 void* realloc(void* p, std::size_t size) noexcept {
-  ssvplan_test::g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ssvplan_test::count_allocation();
   return __libc_realloc(p, size);
 }
 }

@@ -216,6 +216,9 @@ struct PlannerSettings {
   /// 0: as soon as the worker is done (real time).
   double coordination_latency_s{0.05};
   double coordination_hold_s{2.0};  ///< how long a result holds at most (s), > 0
+  /// How the worker looks for a way out (coordination.hpp). Ompl and Best need a build with OMPL
+  /// (coordination_has_ompl()); the constructor throws otherwise.
+  CoordinationStrategy coordination_strategy{CoordinationStrategy::Rollouts};
 
   /// Beyond the paper, for robot programs (Cell, cell.hpp; the Planner alone ignores it): a program robot
   /// starts its motion to the next target only when every moving capsule of it at that target keeps at

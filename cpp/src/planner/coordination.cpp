@@ -5,7 +5,11 @@
 // retreating to its start pose or halfway there) and hands back the best if it beats going on unchanged.
 // The cycle polls for the result without waiting, checks it is still valid, and applies it as a priority
 // override and an intermediate joint reference: the ssv rule and the guard run every cycle unchanged.
-// The worker allocates nothing after setup either (its planner is built once).
+// With coordination_strategy "ompl" the worker instead plans the stalled group's way to its goals in
+// their composite joint space (coordination_ompl.cpp) and hands back composite waypoints, which the
+// cycle makes the group's references one after the other; "best" lets that plan compete with the
+// rollout candidates by the same score. The rollouts allocate nothing after setup (their planner is
+// built once); OMPL allocates, on the worker thread only.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -16,6 +20,7 @@
 #include <thread>
 #include <utility>
 
+#include "composite_plan.hpp"
 #include "planner_internal.hpp"
 
 namespace ssvplan {
@@ -31,7 +36,20 @@ constexpr double kGroupClearanceM = 0.15;
 /// A change must beat going on unchanged by this much of the score (robots' worth of progress).
 constexpr double kMinGain = 0.1;
 /// The largest number of candidates per request: unchanged, and per leader itself and two retreats.
-constexpr int kMaxCandidates = 1 + 3 * kMaxRobots;
+/// ... and the OMPL plan (strategy Best).
+constexpr int kMaxCandidates = 1 + 3 * kMaxRobots + 1;
+/// A group moves on to its next waypoint once every joint of every robot in it is this close (rad).
+constexpr double kWaypointToleranceRad = 0.1;
+/// A plan ends once the group came no closer to its current waypoint (by 0.01 rad) for this many
+/// coordination_stall_s.
+constexpr double kWaypointStallFactor = 2.0;
+constexpr double kWaypointProgressRad = 0.01;
+/// The OMPL plan keeps this much more than the guard's margin between robots (m), where the start and
+/// goal allow.
+constexpr double kPlanExtraClearanceM = 0.02;
+/// RRT-Connect's iteration budget per request, and the composite step of its motion checks (rad).
+constexpr unsigned kPlanIterations = 2000;
+constexpr double kPlanMotionStepRad = 0.03;
 
 std::int64_t cycles_of(double seconds, double cycle_time_s) noexcept {
   return static_cast<std::int64_t>(std::ceil(seconds / cycle_time_s - 1e-9));
@@ -57,6 +75,8 @@ struct Planner::Impl::Worker {
   CoordinationResult result{};
   bool unchanged{false};    // the result is "go on": nothing beat the local method
   bool over_budget{false};  // stopped at coordination_budget_s
+  int plans{0};             // this request: OMPL plans found, and not found
+  int plan_failures{0};
   double compute_s{0.0};
   std::atomic<int> state{kIdle};
   std::mutex mutex;
@@ -68,6 +88,8 @@ struct Planner::Impl::Worker {
   void compute() noexcept;
   double rollout(const Snapshot& s, const CoordinationResult* change,
                  std::chrono::steady_clock::time_point deadline) noexcept;
+  /// The OMPL strategy: composite waypoints for the stalled group into `out` (a copy of the base result).
+  bool plan(const Snapshot& s, CoordinationResult& out, std::chrono::steady_clock::time_point deadline) noexcept;
 };
 
 void Planner::Impl::WorkerDeleter::operator()(Worker* worker) const noexcept { delete worker; }
@@ -160,9 +182,28 @@ void Planner::Impl::Worker::compute() noexcept {
   const int n = s.robot_count;
   over_budget = false;
   unchanged = true;
+  plans = 0;
+  plan_failures = 0;
   result = CoordinationResult{};
   result.request = s.id;
   result.hold_s = cfg.coordination_hold_s;
+  const CoordinationStrategy strategy = cfg.coordination_strategy;
+  std::array<CoordinationResult, kMaxCandidates> candidates{};
+  int count = 0;
+  if (strategy != CoordinationStrategy::Rollouts) {
+    CoordinationResult c = result;
+    const bool found = plan(s, c, deadline);
+    plans += found ? 1 : 0;
+    plan_failures += found ? 0 : 1;
+    if (strategy == CoordinationStrategy::Ompl) {
+      if (found) {
+        result = c;
+        unchanged = false;
+      }
+      return;
+    }
+    if (found) candidates[static_cast<std::size_t>(count++)] = c;
+  }
 
   // Pair clearance lookup from the snapshot.
   const auto clearance = [&](int a, int b) {
@@ -188,8 +229,6 @@ void Planner::Impl::Worker::compute() noexcept {
       leaders[static_cast<std::size_t>(m)] = leaders[static_cast<std::size_t>(m - 1)];
     leaders[static_cast<std::size_t>(m)] = i;
   }
-  std::array<CoordinationResult, kMaxCandidates> candidates{};
-  int count = 0;
   for (int l = 0; l < leader_count; ++l) {
     const int leader = leaders[static_cast<std::size_t>(l)];
     CoordinationResult c = result;
@@ -235,6 +274,67 @@ void Planner::Impl::Worker::compute() noexcept {
   }
 }
 
+bool Planner::Impl::Worker::plan(const Snapshot& s, CoordinationResult& out,
+                                 std::chrono::steady_clock::time_point deadline) noexcept {
+  const Impl& impl = *sim.impl_;
+  const PlannerSettings& cfg = impl.settings;
+  const int n = s.robot_count;
+  const auto clearance = [&](int a, int b) {
+    if (a > b) std::swap(a, b);
+    return s.pair_clearance[static_cast<std::size_t>(a * n - a * (a + 1) / 2 + (b - a - 1))];
+  };
+  // The group: the stalled robots and every movable robot (at its goal or not) near one of them.
+  internal::CompositeProblem p;
+  p.robot_count = n;
+  int members = 0;
+  for (int i = 0; i < n; ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    const SnapshotRobot& r = s.robots[u];
+    bool in = r.movable && r.stalled;
+    for (int j = 0; j < n && !in && r.movable; ++j)
+      in = j != i && s.robots[static_cast<std::size_t>(j)].stalled && clearance(i, j) < kGroupClearanceM;
+    p.in_group[u] = in;
+    members += in ? 1 : 0;
+    p.models[u] = &impl.robots[u].model;
+    p.start[u] = r.position;
+    p.goal[u] = r.goal;
+  }
+  if (members == 0) return false;
+  // NamedObstacle holds its shape beside a name: the shapes, contiguous.
+  std::array<Obstacle, kMaxObstacles> shapes{};
+  for (const NamedObstacle& o : impl.obstacles) shapes[static_cast<std::size_t>(p.obstacle_count++)] = o.shape;
+  p.obstacles = shapes.data();
+  p.floor_m = cfg.guard ? cfg.guard_margin_m : 0.0;
+  p.clearance_m = p.floor_m + kPlanExtraClearanceM;
+  p.motion_step_rad = kPlanMotionStepRad;
+  p.iterations = kPlanIterations;
+  if (cfg.coordination_latency_s <= 0.0)  // real time: the budget bounds the search too
+    p.time_limit_s = std::max(1e-3, std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count());
+  p.seed = static_cast<std::uint32_t>(s.id * 2654435761ULL + static_cast<std::uint64_t>(s.cycle));
+  if (!internal::plan_composite(p, out) || out.waypoint_count <= 0) {
+    out.waypoint_count = 0;
+    return false;
+  }
+  // Hold it long enough to follow: every segment at the slowest joint's v_max, twice over.
+  double duration_s = 0.0;
+  for (int k = 0; k < out.waypoint_count; ++k) {
+    double segment_s = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const std::size_t u = static_cast<std::size_t>(i);
+      if (!out.path_robot[u]) continue;
+      const JointVector& from = k == 0 ? s.robots[u].position : out.waypoints[static_cast<std::size_t>(k - 1)][u];
+      const JointVector& to = out.waypoints[static_cast<std::size_t>(k)][u];
+      const double speed = s.robots[u].speed_override > 0.0 ? s.robots[u].speed_override : 1.0;
+      segment_s = std::max(segment_s, ((to - from).cwiseAbs().array() / (speed * impl.robots[u].v_max.array())).maxCoeff());
+    }
+    duration_s += segment_s;
+  }
+  out.leader = -1;
+  out.retreat_robot = -1;
+  out.hold_s = cfg.coordination_hold_s + 2.0 * duration_s;
+  return true;
+}
+
 // ---- the cycle's side: noexcept, no allocation, never waits (update) ------------------------------
 
 void Planner::Impl::reset_coordination() noexcept {
@@ -243,6 +343,7 @@ void Planner::Impl::reset_coordination() noexcept {
   const bool pending = c.stats.pending;
   const std::uint64_t last = c.stats.last_request;
   c.active = false;
+  c.waypoint_count = 0;
   c.has_incoming = false;
   c.has_offer = false;
   c.next_request_cycle = 0;
@@ -305,6 +406,7 @@ void Planner::Impl::load_snapshot(const Snapshot& s) noexcept {
   boosted = s.boosted;
   cycle = s.cycle;
   coordination.active = false;
+  coordination.waypoint_count = 0;
   coordination.has_incoming = false;
   coordination.has_offer = false;
 }
@@ -312,15 +414,26 @@ void Planner::Impl::load_snapshot(const Snapshot& s) noexcept {
 bool Planner::Impl::result_valid(const CoordinationResult& r) const noexcept {
   const int n = robot_count();
   if (r.leader < -1 || r.leader >= n || r.retreat_robot < -1 || r.retreat_robot >= n) return false;
-  if (r.leader < 0 && r.retreat_robot < 0) return false;
+  if (r.leader < 0 && r.retreat_robot < 0 && r.waypoint_count == 0) return false;
   if (r.leader >= 0 && r.leader == r.retreat_robot) return false;
   if (!(std::isfinite(r.hold_s) && r.hold_s > 0.0)) return false;
-  if (r.retreat_robot >= 0) {
-    const RobotModel& model = robots[static_cast<std::size_t>(r.retreat_robot)].model;
-    const JointVector& q = r.retreat_position;
-    if (q.size() != model.dof() || !q.allFinite() || (q.array() < model.lower().array()).any() ||
-        (q.array() > model.upper().array()).any())
-      return false;
+  const auto within_limits = [&](int robot, const JointVector& q) {
+    const RobotModel& model = robots[static_cast<std::size_t>(robot)].model;
+    return q.size() == model.dof() && q.allFinite() && !(q.array() < model.lower().array()).any() &&
+           !(q.array() > model.upper().array()).any();
+  };
+  if (r.retreat_robot >= 0 && !within_limits(r.retreat_robot, r.retreat_position)) return false;
+  if (r.waypoint_count < 0 || r.waypoint_count > kMaxCoordinationWaypoints) return false;
+  if (r.waypoint_count > 0) {
+    int members = 0;
+    for (int i = 0; i < kMaxRobots; ++i) {
+      if (!r.path_robot[static_cast<std::size_t>(i)]) continue;
+      if (i >= n || i == r.retreat_robot) return false;
+      ++members;
+      for (int k = 0; k < r.waypoint_count; ++k)
+        if (!within_limits(i, r.waypoints[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)])) return false;
+    }
+    if (members == 0) return false;
   }
   return true;
 }
@@ -343,6 +456,18 @@ void Planner::Impl::apply_result(const CoordinationResult& r) noexcept {
   c.leader = r.leader;
   c.retreat_robot = r.retreat_robot;
   if (r.retreat_robot >= 0) c.retreat_position = r.retreat_position;
+  c.waypoint_count = r.waypoint_count;
+  c.waypoint = 0;
+  c.waypoint_error = std::numeric_limits<double>::infinity();
+  c.waypoint_progress_cycle = cycle;
+  if (r.waypoint_count > 0) {
+    c.path_robot = r.path_robot;
+    for (int k = 0; k < r.waypoint_count; ++k)
+      for (int i = 0; i < robot_count(); ++i)
+        if (r.path_robot[static_cast<std::size_t>(i)])
+          c.waypoints[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)] =
+              r.waypoints[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)];
+  }
   c.until_cycle = cycle + cycles_of(r.hold_s, settings.cycle_time_s);
   if (r.leader >= 0) progress[static_cast<std::size_t>(r.leader)].stalled_s = 0.0;
   boosted = -1;  // the deadlock swap starts afresh after the result
@@ -353,7 +478,37 @@ void Planner::Impl::end_coordination() noexcept {
   Coordination& c = coordination;
   c.active = false;
   if (c.retreat_robot >= 0) progress[static_cast<std::size_t>(c.retreat_robot)] = Progress{};
+  for (int i = 0; i < robot_count() && c.waypoint_count > 0; ++i)
+    if (c.path_robot[static_cast<std::size_t>(i)]) progress[static_cast<std::size_t>(i)] = Progress{};
+  c.waypoint_count = 0;
   c.next_request_cycle = cycle + 1;
+}
+
+bool Planner::Impl::follow_waypoints() noexcept {
+  Coordination& c = coordination;
+  const auto error_to = [&](int k) {
+    double error = 0.0;
+    for (int i = 0; i < robot_count(); ++i) {
+      const std::size_t u = static_cast<std::size_t>(i);
+      if (c.path_robot[u])
+        error = std::max(error,
+                         (robots[u].filter.position() - c.waypoints[static_cast<std::size_t>(k)][u]).cwiseAbs().maxCoeff());
+    }
+    return error;
+  };
+  double error = error_to(c.waypoint);
+  while (error <= kWaypointToleranceRad) {
+    if (c.waypoint + 1 >= c.waypoint_count) return false;  // at the last waypoint (the goals): done
+    ++c.waypoint;
+    c.waypoint_error = std::numeric_limits<double>::infinity();
+    error = error_to(c.waypoint);
+  }
+  if (error < c.waypoint_error - kWaypointProgressRad) {
+    c.waypoint_error = error;
+    c.waypoint_progress_cycle = cycle;
+  }
+  return cycle - c.waypoint_progress_cycle <=
+         cycles_of(kWaypointStallFactor * settings.coordination_stall_s, settings.cycle_time_s);
 }
 
 void Planner::Impl::enforce_coordination() noexcept {
@@ -364,6 +519,10 @@ void Planner::Impl::enforce_coordination() noexcept {
     diagnostics.robots[u].boosted = i == c.leader;
   }
   if (c.retreat_robot >= 0) robots[static_cast<std::size_t>(c.retreat_robot)].reference = c.retreat_position;
+  for (int i = 0; i < robot_count() && c.waypoint_count > 0; ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    if (c.path_robot[u]) robots[u].reference = c.waypoints[static_cast<std::size_t>(c.waypoint)][u];
+  }
   c.stats.active_s += settings.cycle_time_s;
 }
 
@@ -390,6 +549,8 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
       st.compute_s_total += w->compute_s;
       st.compute_s_max = std::max(st.compute_s_max, w->compute_s);
       st.over_budget += w->over_budget ? 1 : 0;
+      st.plans += w->plans;
+      st.plan_failures += w->plan_failures;
       if (w->unchanged) {
         ++st.unchanged;
         c.next_request_cycle = cycle + cycles_of(settings.coordination_stall_s, settings.cycle_time_s);
@@ -421,7 +582,11 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
     const bool leader_done =
         c.leader >= 0 && (progress[static_cast<std::size_t>(c.leader)].at_goal ||
                           progress[static_cast<std::size_t>(c.leader)].stalled_s >= settings.coordination_stall_s);
-    if (cycle >= c.until_cycle || leader_done || stopped(c.leader) || stopped(c.retreat_robot))
+    bool path_stopped = false;
+    for (int i = 0; i < robot_count() && c.waypoint_count > 0; ++i)
+      path_stopped |= c.path_robot[static_cast<std::size_t>(i)] && stopped(i);
+    if (cycle >= c.until_cycle || leader_done || stopped(c.leader) || stopped(c.retreat_robot) || path_stopped ||
+        (c.waypoint_count > 0 && !follow_waypoints()))
       end_coordination();
     else
       enforce_coordination();
@@ -450,6 +615,7 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
   st.active = c.active;
   st.leader = c.active ? c.leader : -1;
   st.retreat_robot = c.active ? c.retreat_robot : -1;
+  st.waypoints = c.active ? c.waypoint_count : 0;
 }
 
 PlannerStatus Planner::offer_coordination(const CoordinationResult& result) noexcept {

@@ -10,6 +10,7 @@
 //   tracking.cpp      measured states: synchronisation, latency, tolerance, faults
 //   live.cpp          live changes (goal, priority, tool, override, enable)
 //   coordination.cpp  the coordination layer: its worker thread, rollouts and the cycle's handoff
+//   coordination_ompl.cpp  its OMPL strategy (composite_plan.hpp; OMPL appears nowhere else)
 //   cycle.cpp         the cycle that composes them, and the accessors
 // Nothing here allocates after construction; every rule is noexcept.
 #pragma once
@@ -150,6 +151,14 @@ struct Planner::Impl {
     int leader{-1};
     int retreat_robot{-1};
     JointVector retreat_position{};
+    // Composite waypoints (the OMPL strategy): the group's current waypoint, and how close the group
+    // came to it (the largest joint error, rad) and when it last came closer, to end a plan that stalls.
+    int waypoint_count{0};
+    int waypoint{0};
+    std::array<bool, kMaxRobots> path_robot{};
+    std::array<std::array<JointVector, kMaxRobots>, kMaxCoordinationWaypoints> waypoints{};
+    double waypoint_error{std::numeric_limits<double>::infinity()};
+    std::int64_t waypoint_progress_cycle{0};
     std::int64_t until_cycle{0};
     std::int64_t next_request_cycle{0};
     std::int64_t apply_cycle{0};  // a received result takes effect from this cycle
@@ -297,6 +306,7 @@ struct Planner::Impl {
   void apply_result(const CoordinationResult& result) noexcept;
   void end_coordination() noexcept;
   void enforce_coordination() noexcept;  // the result in force: priorities and the retreat reference
+  bool follow_waypoints() noexcept;      // moves on along the waypoints; false: done, or stalled
   void take_snapshot(Snapshot& snapshot) const noexcept;
   void load_snapshot(const Snapshot& snapshot) noexcept;  // the worker's simulation planner
   void reset_coordination() noexcept;

@@ -176,6 +176,14 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
   if (!(std::isfinite(settings.coordination_latency_s) && settings.coordination_latency_s >= 0.0))
     throw std::invalid_argument("planner: coordination_latency_s must be finite and >= 0, got " +
                                 fmt(settings.coordination_latency_s));
+  if (settings.coordination_strategy != CoordinationStrategy::Rollouts && !coordination_has_ompl())
+    throw std::invalid_argument(std::string("planner: coordination_strategy '") +
+                                (settings.coordination_strategy == CoordinationStrategy::Ompl ? "ompl" : "best") +
+                                "' needs ssvplan built with OMPL (SSVPLAN_WITH_OMPL=ON, Debian libompl-dev); this "
+                                "build has none: use 'rollouts'");
+  if (static_cast<int>(settings.coordination_strategy) < 0 || static_cast<int>(settings.coordination_strategy) > 2)
+    throw std::invalid_argument("planner: coordination_strategy: unknown value " +
+                                std::to_string(static_cast<int>(settings.coordination_strategy)));
   if (obstacles.size() > static_cast<std::size_t>(kMaxObstacles))
     throw std::invalid_argument("planner: at most " + std::to_string(kMaxObstacles) + " obstacles, got " +
                                 std::to_string(obstacles.size()));
