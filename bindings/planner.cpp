@@ -368,16 +368,15 @@ const std::vector<SettingField>& setting_fields() {
       SSVPLAN_NUMBER(coordination_latency_s,
                      "a coordination result takes effect this long after its snapshot (s); 0 = when ready"),
       SSVPLAN_NUMBER(coordination_hold_s, "how long a coordination result holds at most (s)"),
-      SettingField{"coordination_strategy",
-                   "how the coordination layer looks for a way out: 'rollouts', 'ompl' (composite-space RRT-Connect, "
-                   "needs a build with OMPL: ssvplan.has_ompl) or 'best' (both, by the rollout score)",
-                   SettingKind::Strategy,
-                   [](const PlannerSettings& s) -> pyb::object {
-                     return pyb::str(strategy_name(s.coordination_strategy));
-                   },
-                   [](PlannerSettings& s, const pyb::handle& v) {
-                     s.coordination_strategy = strategy_from(as_str(v, "coordination_strategy"));
-                   }},
+      SettingField{
+          "coordination_strategy",
+          "how the coordination layer looks for a way out: 'rollouts', 'ompl' (composite-space RRT-Connect, "
+          "needs a build with OMPL: ssvplan.has_ompl) or 'best' (both, by the rollout score)",
+          SettingKind::Strategy,
+          [](const PlannerSettings& s) -> pyb::object { return pyb::str(strategy_name(s.coordination_strategy)); },
+          [](PlannerSettings& s, const pyb::handle& v) {
+            s.coordination_strategy = strategy_from(as_str(v, "coordination_strategy"));
+          }},
   };
   return fields;
 }

@@ -125,8 +125,8 @@ TEST(CoordinationOmpl, APlanForTwoRobotsThatSwapSidesKeepsItsClearanceAlongEvery
   double straight = std::numeric_limits<double>::infinity();
   for (int k = 0; k <= 100; ++k) {
     const double t = k / 100.0;
-    straight = std::min(straight, clearance_at(models, {(1 - t) * p.start[0] + t * p.goal[0],
-                                                        (1 - t) * p.start[1] + t * p.goal[1]}));
+    straight = std::min(
+        straight, clearance_at(models, {(1 - t) * p.start[0] + t * p.goal[0], (1 - t) * p.start[1] + t * p.goal[1]}));
   }
   ASSERT_LT(straight, 0.0) << "the straight motion must collide, or the test shows nothing";
   p.floor_m = 0.005;

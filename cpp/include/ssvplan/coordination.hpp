@@ -56,14 +56,14 @@ struct CoordinationResult {
 
 /// How the coordination layer worked so far (since construction or reset()).
 struct CoordinationStats {
-  std::int64_t requests{0};     ///< snapshots handed to the worker (a robot stalled for coordination_stall_s)
-  std::int64_t applied{0};      ///< results that took effect (a change was found and was still valid)
-  std::int64_t unchanged{0};    ///< results that found nothing better than going on with the local method
-  std::int64_t discarded{0};    ///< results ignored: stale (goal changed, robot disabled or moved) or invalid
-  std::int64_t over_budget{0};  ///< requests whose worker stopped at coordination_budget_s
-  std::int64_t plans{0};        ///< OMPL plans found (strategies "ompl" and "best")
+  std::int64_t requests{0};       ///< snapshots handed to the worker (a robot stalled for coordination_stall_s)
+  std::int64_t applied{0};        ///< results that took effect (a change was found and was still valid)
+  std::int64_t unchanged{0};      ///< results that found nothing better than going on with the local method
+  std::int64_t discarded{0};      ///< results ignored: stale (goal changed, robot disabled or moved) or invalid
+  std::int64_t over_budget{0};    ///< requests whose worker stopped at coordination_budget_s
+  std::int64_t plans{0};          ///< OMPL plans found (strategies "ompl" and "best")
   std::int64_t plan_failures{0};  ///< OMPL plans asked for and not found
-  double compute_s_total{0.0};  ///< wall-clock time the worker computed (s)
+  double compute_s_total{0.0};    ///< wall-clock time the worker computed (s)
   double compute_s_max{0.0};
   double last_compute_s{0.0};
   double active_s{0.0};           ///< simulated time a result was in force (s)

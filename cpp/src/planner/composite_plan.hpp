@@ -16,7 +16,7 @@ namespace ssvplan::internal {
 struct CompositeProblem {
   int robot_count{0};
   std::array<const RobotModel*, kMaxRobots> models{};
-  std::array<bool, kMaxRobots> in_group{};   // planned for; the others stay at start
+  std::array<bool, kMaxRobots> in_group{};      // planned for; the others stay at start
   std::array<JointVector, kMaxRobots> start{};  // every robot (the frozen ones: where they stay)
   std::array<JointVector, kMaxRobots> goal{};   // the group's robots
   const Obstacle* obstacles{nullptr};
@@ -27,7 +27,7 @@ struct CompositeProblem {
   double floor_m{0.0};
   /// Largest composite joint step (rad, L2 over the group's joints) between checked states of a motion.
   double motion_step_rad{0.02};
-  unsigned iterations{0};  // RRT-Connect's termination: this many iterations
+  unsigned iterations{0};    // RRT-Connect's termination: this many iterations
   double time_limit_s{0.0};  // > 0: also stop after this wall-clock time (real time only)
   std::uint32_t seed{1};     // OMPL's sampler, planner and simplifier RNGs
 };

@@ -325,7 +325,8 @@ bool Planner::Impl::Worker::plan(const Snapshot& s, CoordinationResult& out,
       const JointVector& from = k == 0 ? s.robots[u].position : out.waypoints[static_cast<std::size_t>(k - 1)][u];
       const JointVector& to = out.waypoints[static_cast<std::size_t>(k)][u];
       const double speed = s.robots[u].speed_override > 0.0 ? s.robots[u].speed_override : 1.0;
-      segment_s = std::max(segment_s, ((to - from).cwiseAbs().array() / (speed * impl.robots[u].v_max.array())).maxCoeff());
+      segment_s =
+          std::max(segment_s, ((to - from).cwiseAbs().array() / (speed * impl.robots[u].v_max.array())).maxCoeff());
     }
     duration_s += segment_s;
   }
@@ -491,8 +492,8 @@ bool Planner::Impl::follow_waypoints() noexcept {
     for (int i = 0; i < robot_count(); ++i) {
       const std::size_t u = static_cast<std::size_t>(i);
       if (c.path_robot[u])
-        error = std::max(error,
-                         (robots[u].filter.position() - c.waypoints[static_cast<std::size_t>(k)][u]).cwiseAbs().maxCoeff());
+        error = std::max(
+            error, (robots[u].filter.position() - c.waypoints[static_cast<std::size_t>(k)][u]).cwiseAbs().maxCoeff());
     }
     return error;
   };
