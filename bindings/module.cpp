@@ -1,5 +1,7 @@
 #include "bindings.hpp"
 
+#include "ssvplan/coordination.hpp"
+
 #include <cmath>
 #include <sstream>
 

@@ -9,7 +9,7 @@ import numpy.typing
 import ssvplan._status
 import ssvplan.diagnostics
 import typing
-__all__: list[str] = ['Cell', 'ClearanceResult', 'FilterStatus', 'IkResult', 'IkStatus', 'NonlinearFilter', 'Obstacle', 'Planner', 'PlannerRobot', 'PlannerSettings', 'PlannerStatus', 'ProgramTarget', 'RobotModel', 'RobotProgram', 'RobotStatus', 'SegmentDistance', 'min_clearance', 'motion_capsule_bounds', 'motion_touches_zone', 'segment_distance']
+__all__: list[str] = ['Cell', 'ClearanceResult', 'FilterStatus', 'IkResult', 'IkStatus', 'NonlinearFilter', 'Obstacle', 'Planner', 'PlannerRobot', 'PlannerSettings', 'PlannerStatus', 'ProgramTarget', 'RobotModel', 'RobotProgram', 'RobotStatus', 'SegmentDistance', 'has_ompl', 'min_clearance', 'motion_capsule_bounds', 'motion_touches_zone', 'segment_distance']
 class SegmentDistance:
     """
     Closest points of two segments (metres): point_a = p0 + s (p1 - p0).
@@ -425,7 +425,7 @@ class PlannerSettings:
     Settings of the Planner (SI units). PlannerSettings(preset='paper', **settings): a named preset ('paper' or 'recommended'), then every keyword overrides it. Every setting is also a read-write attribute.
     """
     __hash__: typing.ClassVar[None]  # type: ignore[assignment]
-    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'program_target_clearance_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s']
+    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'program_target_clearance_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s', 'coordination_strategy']
     @staticmethod
     def preset(name: str) -> PlannerSettings:
         """
@@ -507,6 +507,14 @@ class PlannerSettings:
         """
     @coordination_stall_s.setter
     def coordination_stall_s(self, arg1: float) -> None:
+        ...
+    @property
+    def coordination_strategy(self) -> typing.Literal['rollouts', 'ompl', 'best']:
+        """
+        how the coordination layer looks for a way out: 'rollouts', 'ompl' (composite-space RRT-Connect, needs a build with OMPL: ssvplan.has_ompl) or 'best' (both, by the rollout score)
+        """
+    @coordination_strategy.setter
+    def coordination_strategy(self, arg1: typing.Literal['rollouts', 'ompl', 'best']) -> None:
         ...
     @property
     def cycle_time_s(self) -> float:
@@ -964,6 +972,10 @@ class Cell:
     @property
     def zone_count(self) -> int:
         ...
+def has_ompl() -> bool:
+    """
+    Whether this build has the coordination layer's OMPL strategy (coordination_strategy 'ompl' and 'best').
+    """
 def min_clearance(segments_a: typing.Any, radii_a: typing.Any, segments_b: typing.Any, radii_b: typing.Any, out: typing.Any = None) -> typing.Any:
     """
     Minimal clearance between capsule sets a (M, 2, 3)/(M,) and b (N, 2, 3)/(N,), metres. out: a ClearanceResult to fill and return instead of a new one (for loops).
