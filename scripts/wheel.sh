@@ -15,7 +15,8 @@ rm -rf "$OUT"
 mkdir -p "$OUT/dist"
 python -m pip wheel -q --disable-pip-version-check --no-build-isolation --no-deps -w "$OUT/dist" .
 # Without --plat, auditwheel picks the most compatible manylinux tag that the wheel's glibc and
-# libstdc++ symbols allow (built on Debian 12: manylinux_2_34).
+# libstdc++ symbols allow (built on Debian 12: manylinux_2_34; manylinux_2_35 with OMPL, whose bundled
+# libraries need a newer libm).
 auditwheel repair -w "$OUT/wheelhouse" "$OUT"/dist/ssvplan-*.whl
 WHEEL="$(ls "$OUT"/wheelhouse/ssvplan-*manylinux*.whl)"
 auditwheel show "$WHEEL"
