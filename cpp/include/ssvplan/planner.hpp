@@ -227,6 +227,9 @@ struct PlannerSettings {
   /// to 24 rollouts to the goals): > 0 takes effect this long after the snapshot and every order is
   /// evaluated; 0 = as soon as the worker is done, cut at coordination_budget_s.
   double coordination_order_latency_s{0.3};
+  /// How the worker looks for a way out (coordination.hpp). Ompl and Best need a build with OMPL
+  /// (coordination_has_ompl()); the constructor throws otherwise.
+  CoordinationStrategy coordination_strategy{CoordinationStrategy::Rollouts};
 
   /// Beyond the paper, for robot programs (Cell, cell.hpp; the Planner alone ignores it): a program robot
   /// starts its motion to the next target only when every moving capsule of it at that target keeps at
