@@ -539,3 +539,72 @@ TEST(Capsule, ValueBatchRejectsBadInputAndLeavesResultUntouched) {
   EXPECT_EQ(ssvplan::min_clearance_value(a, b, clearance), ssvplan::Result::Ok);
   EXPECT_NEAR(clearance, 1.9, 1e-15);
 }
+
+// The packed culling (buffered sets with more than 16 pairs) against the brute force over pairs with
+// the scalar query, bit for bit (value, first pair in row-major order, points, direction), and its
+// minimum against the quad-precision reference. Sets of 5 to 16 capsules mix zero-length axes, exactly
+// and nearly parallel axes, capsules that touch exactly (clearance 0), overlapping and separated sets,
+// and exact ties across the sets.
+TEST(Capsule, PackedCullingEqualsBruteForceAndQuadReference) {
+  std::mt19937_64 rng(20261217);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> size(5, 16);
+  std::uniform_int_distribution<int> kind(0, 9);
+  auto random_capsule = [&](double shift) {
+    const Vector3d p0(u(rng) + shift, u(rng), u(rng));
+    Vector3d p1(u(rng) + shift, u(rng), u(rng));
+    const int k = kind(rng);
+    if (k == 0) p1 = p0;                                                      // a sphere
+    if (k == 1) p1 = p0 + Vector3d(1, 0, 0);                                  // exactly parallel to others
+    if (k == 2) p1 = p0 + Vector3d(1, 0, 0) + 1e-9 * Vector3d(0, u(rng), 0);  // nearly parallel
+    return ssvplan::Capsule{p0, p1, k == 3 ? 0.0 : 0.05 + 0.05 * u(rng)};
+  };
+  double worst = 0.0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int na = size(rng);
+    const int nb = size(rng);
+    const double shift = trial % 3 == 0 ? 0.0 : 1.0 + 2.0 * (u(rng) + 1.0);
+    std::vector<ssvplan::Capsule> a, b;
+    for (int i = 0; i < na; ++i) a.push_back(random_capsule(0.0));
+    for (int j = 0; j < nb; ++j) b.push_back(random_capsule(shift));
+    if (trial % 4 == 1) {
+      // Touching exactly: parallel axes 0.5 apart with radii 0.25 each (all exact in binary).
+      const Vector3d x(shift, 5.0, 0.0);
+      a[static_cast<std::size_t>(na - 1)] = {x, x + Vector3d(1, 0, 0), 0.25};
+      b[0] = {x + Vector3d(0.5, 0.5, 0), x + Vector3d(2, 0.5, 0), 0.25};
+    }
+    if (trial % 5 == 2) b[static_cast<std::size_t>(nb - 1)] = a[0];  // a tie with another pair
+    double brute = std::numeric_limits<double>::infinity();
+    int bi = -1, bj = -1;
+    for (int i = 0; i < na; ++i)
+      for (int j = 0; j < nb; ++j) {
+        const double c = ssvplan::capsule_clearance(a[i], b[j]).clearance;
+        if (c < brute) brute = c, bi = i, bj = j;
+      }
+    ssvplan::ClearanceResult r;
+    double value = 0.0;
+    ASSERT_EQ(ssvplan::min_clearance(a, b, r), ssvplan::Result::Ok);
+    ASSERT_EQ(ssvplan::min_clearance_value(a, b, value), ssvplan::Result::Ok);
+    ASSERT_EQ(r.clearance, brute) << "trial " << trial;
+    ASSERT_EQ(value, brute) << "trial " << trial;
+    ASSERT_EQ(r.index_a, bi) << "trial " << trial;
+    ASSERT_EQ(r.index_b, bj) << "trial " << trial;
+    const ssvplan::ClearanceResult expected = ssvplan::capsule_clearance(a[bi], b[bj]);
+    EXPECT_EQ(r.distance, expected.distance);
+    EXPECT_EQ(r.s, expected.s);
+    EXPECT_EQ(r.t, expected.t);
+    EXPECT_EQ(r.point_a, expected.point_a);
+    EXPECT_EQ(r.point_b, expected.point_b);
+    EXPECT_EQ(r.direction, expected.direction);
+    if (trial % 4 == 1) EXPECT_LE(brute, 0.0) << "trial " << trial;  // the touching pair (or a closer one)
+    // The set minimum against the reference minimum over all pairs (distances from __float128).
+    double reference = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < na; ++i)
+      for (int j = 0; j < nb; ++j)
+        reference =
+            std::min(reference, reference_distance(a[i].p0, a[i].p1, b[j].p0, b[j].p1) - a[i].radius - b[j].radius);
+    worst = std::max(worst, std::abs(value - reference));
+  }
+  std::printf("packed culling: worst |set minimum - reference| %.3g m\n", worst);
+  EXPECT_LE(worst, 1e-12);
+}
