@@ -596,7 +596,9 @@ TEST(Capsule, PackedCullingEqualsBruteForceAndQuadReference) {
     EXPECT_EQ(r.point_a, expected.point_a);
     EXPECT_EQ(r.point_b, expected.point_b);
     EXPECT_EQ(r.direction, expected.direction);
-    if (trial % 4 == 1) EXPECT_LE(brute, 0.0) << "trial " << trial;  // the touching pair (or a closer one)
+    if (trial % 4 == 1) {
+      EXPECT_LE(brute, 0.0) << "trial " << trial;  // the touching pair (or a closer one)
+    }
     // The set minimum against the reference minimum over all pairs (distances from __float128).
     double reference = std::numeric_limits<double>::infinity();
     for (int i = 0; i < na; ++i)
