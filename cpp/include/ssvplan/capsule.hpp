@@ -203,6 +203,7 @@ inline void search_packed(const Capsule* a, std::size_t count_a, const Capsule* 
     reach_b[j] = -std::numeric_limits<double>::infinity();
   }
   alignas(16) double center_distance_squared[kBufferedCapsules * kBufferedCapsules];
+  Lanes closest = Lanes::broadcast(std::numeric_limits<double>::infinity());
   for (std::size_t i = 0; i < count_a; ++i) {
     double* row = center_distance_squared + i * stride;
     const Lanes x = Lanes::broadcast(ax[i]);
@@ -212,13 +213,11 @@ inline void search_packed(const Capsule* a, std::size_t count_a, const Capsule* 
       const Lanes dx = x - Lanes::load(bx + j);
       const Lanes dy = y - Lanes::load(by + j);
       const Lanes dz = z - Lanes::load(bz + j);
-      (dx * dx + dy * dy + dz * dz).store(row + j);
+      const Lanes squared = dx * dx + dy * dy + dz * dz;
+      squared.store(row + j);
+      closest = min(closest, squared);
     }
   }
-  const std::size_t padded = count_a * stride;
-  Lanes closest = Lanes::load(center_distance_squared);
-  for (std::size_t k = kWidth; k < padded; k += kWidth)
-    closest = min(closest, Lanes::load(center_distance_squared + k));
   alignas(16) double lanes[kWidth];
   closest.store(lanes);
   double lowest = lanes[0];
