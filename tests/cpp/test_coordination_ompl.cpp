@@ -50,6 +50,9 @@ PlannerSettings settings(CoordinationStrategy strategy, double latency_s = 0.05)
   s.coordination_budget_s = 30.0;
   s.coordination_horizon_s = 1.0;
   s.coordination_latency_s = latency_s;
+  // The strategy answers stalls: without the priority orders on new goals (which leave few stalls in
+  // these cells), the robots stall and the worker plans.
+  s.coordination_on_goal = false;
   return s;
 }
 
