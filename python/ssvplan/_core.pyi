@@ -425,7 +425,7 @@ class PlannerSettings:
     Settings of the Planner (SI units). PlannerSettings(preset='paper', **settings): a named preset ('paper' or 'recommended'), then every keyword overrides it. Every setting is also a read-write attribute.
     """
     __hash__: typing.ClassVar[None]  # type: ignore[assignment]
-    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'program_target_clearance_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s', 'coordination_strategy']
+    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'program_target_clearance_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s', 'coordination_on_goal', 'coordination_order_horizon_s', 'coordination_order_latency_s', 'coordination_strategy']
     @staticmethod
     def preset(name: str) -> PlannerSettings:
         """
@@ -499,6 +499,30 @@ class PlannerSettings:
         """
     @coordination_latency_s.setter
     def coordination_latency_s(self, arg1: float) -> None:
+        ...
+    @property
+    def coordination_on_goal(self) -> bool:
+        """
+        coordination layer also when goals change: rollouts of priority orders to the goals
+        """
+    @coordination_on_goal.setter
+    def coordination_on_goal(self, arg1: bool) -> None:
+        ...
+    @property
+    def coordination_order_horizon_s(self) -> float:
+        """
+        simulated time of each priority-order rollout (s)
+        """
+    @coordination_order_horizon_s.setter
+    def coordination_order_horizon_s(self, arg1: float) -> None:
+        ...
+    @property
+    def coordination_order_latency_s(self) -> float:
+        """
+        a priority order found on new goals takes effect this long after its snapshot (s); 0 = when ready
+        """
+    @coordination_order_latency_s.setter
+    def coordination_order_latency_s(self, arg1: float) -> None:
         ...
     @property
     def coordination_stall_s(self) -> float:
@@ -766,7 +790,7 @@ class Planner:
         """
     def coordination_stats(self) -> dict:
         """
-        How often and how long the coordination layer worked (since construction or reset): requests, results applied / unchanged / discarded, requests over budget, worker compute time (s), time a result was in force (s), and the result in force now (leader, retreat_robot; -1 = none).
+        How often and how long the coordination layer worked (since construction or reset): requests, results applied / unchanged / discarded, requests over budget, worker compute time (s), time a result was in force (s), and the result in force now (leader, retreat_robot; -1 = none; order: the priority order, highest first, empty = none). goal_requests: requests made because goals changed.
         """
     def enabled(self, robot: typing.SupportsInt | typing.SupportsIndex) -> bool:
         ...
