@@ -136,10 +136,12 @@ std::vector<ssvplan::PlannerRobot> rows8() {
 }
 
 // The real-time cycle of 8 robots (28 pairs), guard on, the coordination layer on (real-time mode: its
-// results take effect when the worker is done; the cycle never waits).
+// results, stall answers and priority orders alike, take effect when the worker is done; the cycle
+// never waits).
 void BM_EightRobotCycle(benchmark::State& state) {
   ssvplan::PlannerSettings s = ssvplan::PlannerSettings::preset("recommended");
   s.coordination_latency_s = 0.0;
+  s.coordination_order_latency_s = 0.0;
   ssvplan::Planner planner(rows8(), s);
   run(state, planner, [&] { return planner.step(); });
   state.counters["coordination_requests"] = static_cast<double>(planner.coordination_stats().requests);
