@@ -5,10 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include "ssvplan/planner.hpp"
@@ -308,6 +310,55 @@ TEST(Coordination, NewGoalsGetAPriorityOrderThatBringsTheLastRobotInEarlier) {
   }
   ASSERT_GE(ordered, 1) << "no cell got an order: the test would not see one";
   EXPECT_LT(makespan_on, makespan_off) << runs << " runs";
+}
+
+TEST(Coordination, AFixedLatencyRunIsTheSameHoweverFastTheCallerSteps) {
+  // With fixed latencies a run must not depend on wall time: one copy stepped flat out (the cycle waits
+  // for the worker when a result is due) and one stepped slowly (the worker is done long before) give the
+  // same motion, requests and time in force. Halfway to the first result being due every robot is sent
+  // back to its start: the second request goes out once the first is settled, on the same cycle in both.
+  int compared = 0;
+  for (unsigned seed = 1; seed <= 12 && compared < 3; ++seed) {
+    const PlannerSettings s = settings();
+    std::optional<Planner> fast = crowded(seed, s);
+    std::optional<Planner> slow = crowded(seed, s);
+    if (!fast || !slow) continue;
+    const std::int64_t due = std::llround(s.coordination_order_latency_s / s.cycle_time_s);
+    std::vector<JointVector> starts;
+    for (int i = 0; i < fast->robot_count(); ++i) starts.push_back(fast->position(i));
+    for (int k = 0; k < 2000; ++k) {
+      if (k == due / 2) {
+        for (int i = 0; i < fast->robot_count(); ++i) {
+          ASSERT_EQ(fast->set_goal(i, starts[i]), PlannerStatus::Ok);
+          ASSERT_EQ(slow->set_goal(i, starts[i]), PlannerStatus::Ok);
+        }
+      }
+      const PlannerStatus a = fast->step();
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      const PlannerStatus b = slow->step();
+      ASSERT_EQ(a, b) << "seed " << seed << " cycle " << k;
+      bool same = true;
+      for (int i = 0; i < fast->robot_count(); ++i) same &= fast->position(i) == slow->position(i);
+      ASSERT_TRUE(same) << "seed " << seed << " cycle " << k;
+      const CoordinationStats& x = fast->coordination_stats();
+      const CoordinationStats& y = slow->coordination_stats();
+      ASSERT_TRUE(x.requests == y.requests && x.pending == y.pending && x.applied == y.applied &&
+                  x.unchanged == y.unchanged && x.active == y.active)
+          << "seed " << seed << " cycle " << k << ": requests " << x.requests << " / " << y.requests;
+      if (a == PlannerStatus::Finished) break;
+    }
+    const CoordinationStats& x = fast->coordination_stats();
+    const CoordinationStats& y = slow->coordination_stats();
+    ASSERT_EQ(x.goal_requests, 2) << "seed " << seed;
+    EXPECT_EQ(x.requests, y.requests) << "seed " << seed;
+    EXPECT_EQ(x.goal_requests, y.goal_requests) << "seed " << seed;
+    EXPECT_EQ(x.applied, y.applied) << "seed " << seed;
+    EXPECT_EQ(x.unchanged, y.unchanged) << "seed " << seed;
+    EXPECT_EQ(x.discarded, y.discarded) << "seed " << seed;
+    EXPECT_EQ(x.active_s, y.active_s) << "seed " << seed;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 3);
 }
 
 }  // namespace

@@ -712,11 +712,13 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
   CoordinationStats& st = c.stats;
   Worker* w = worker.get();
 
-  // 1. The worker's result: taken when it is done; in simulation with a fixed latency, waited for when
-  // due (simulated time is not wall time). update() never waits.
-  if (w != nullptr && st.pending) {
-    if (simulation && c.request_latency_s > 0.0 && cycle >= c.apply_cycle &&
-        w->state.load(std::memory_order_acquire) != kDone) {
+  // 1. The worker's result: taken when it is done; in simulation with a fixed latency, taken when due and
+  // waited for if need be (simulated time is not wall time), never earlier: a result seen early would
+  // free the worker for the next request, or time the next one, by the machine's load. update() never
+  // waits.
+  const bool fixed_latency = simulation && c.request_latency_s > 0.0;
+  if (w != nullptr && st.pending && (!fixed_latency || cycle >= c.apply_cycle)) {
+    if (fixed_latency && w->state.load(std::memory_order_acquire) != kDone) {
       const auto waiting = std::chrono::steady_clock::now();
       while (w->state.load(std::memory_order_acquire) != kDone)
         std::this_thread::sleep_for(std::chrono::microseconds(50));
@@ -792,7 +794,15 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
       stalled =
           !robots[u].forced_brake && !progress[u].at_goal && progress[u].stalled_s >= settings.coordination_stall_s;
     }
-    if (stalled && w->state.load(std::memory_order_acquire) == kIdle && w->mutex.try_lock()) {
+    // The worker holds its mutex for a moment each time it checks for a request. In real time the cycle
+    // never waits for it (the request goes out next cycle); in simulation it does, so that a request, and
+    // everything after it, falls on the same cycle in every run whatever the machine's load.
+    const auto lock = [&] {
+      if (!simulation) return w->mutex.try_lock();
+      while (!w->mutex.try_lock()) std::this_thread::yield();
+      return true;
+    };
+    if (stalled && w->state.load(std::memory_order_acquire) == kIdle && lock()) {
       take_snapshot(w->request);
       w->request.goal_request = goal_request;
       c.goal_request = false;
