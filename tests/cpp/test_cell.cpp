@@ -17,6 +17,7 @@
 #include "ssvplan/planner.hpp"
 
 #include "allocation_counter.hpp"
+#include "cell_test_support.hpp"
 
 using ssvplan_test::g_allocations;
 
@@ -136,21 +137,9 @@ TEST(Obstacle, ClearancesMatchTheReferenceOnRandomShapes) {
 }
 
 // ---- a cell: two KR6 facing each other over a table, a fence, the floor.
-const std::string kRobotFile = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
-
-Eigen::Isometry3d base(double x, double yaw_deg) {
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.translation() = Eigen::Vector3d(x, 0.0, 0.0);
-  pose.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return pose;
-}
-
-JointVector deg(std::initializer_list<double> values) {
-  JointVector q(static_cast<Eigen::Index>(values.size()));
-  int i = 0;
-  for (double v : values) q[i++] = v * M_PI / 180.0;
-  return q;
-}
+using ssvplan_test::base;
+using ssvplan_test::deg;
+using ssvplan_test::kRobotFile;
 
 std::vector<NamedObstacle> cell_obstacles() {
   return {{"floor", Obstacle::plane(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ())},

@@ -16,6 +16,7 @@
 #include "ssvplan/planner.hpp"
 
 #include "allocation_counter.hpp"
+#include "cell_test_support.hpp"
 
 using ssvplan_test::g_allocations;
 
@@ -33,14 +34,6 @@ using ssvplan::PlannerStatus;
 using ssvplan::RobotData;
 using ssvplan::RobotModel;
 
-const std::string kRobotFile = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
-
-JointVector deg(const std::vector<double>& values) {
-  JointVector q(static_cast<Eigen::Index>(values.size()));
-  for (std::size_t i = 0; i < values.size(); ++i) q[static_cast<Eigen::Index>(i)] = values[i] * M_PI / 180.0;
-  return q;
-}
-
 /// Settings of the tests: the shipped preset, with a budget that never cuts a rollout short (so a run is
 /// reproducible even under the sanitizers) and a shorter horizon (so the sanitizer build stays quick).
 PlannerSettings settings(double latency_s = 0.05) {
@@ -53,25 +46,11 @@ PlannerSettings settings(double latency_s = 0.05) {
   return s;
 }
 
-/// n KR6 on a circle (radius 0.45 m) facing the centre, each sweeping joint 1 across the middle towards
-/// its neighbour, joints 2 and 3 perturbed. A seed whose starts or goals are in contact gives nullopt.
+/// n KR6 on a circle (ssvplan_test::crowded_robots). A seed whose starts or goals are in contact gives
+/// nullopt.
 std::optional<Planner> crowded(unsigned seed, const PlannerSettings& s, int n = 3) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> sweep(35.0, 65.0), bend(-10.0, 10.0);
-  std::vector<PlannerRobot> robots;
-  for (int i = 0; i < n; ++i) {
-    const double angle = 2.0 * M_PI * i / n;
-    Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
-    base.translation() = Eigen::Vector3d(0.45 * std::cos(angle), 0.45 * std::sin(angle), 0.0);
-    base.linear() = Eigen::AngleAxisd(angle + M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    RobotModel model = RobotModel::from_description_file(kRobotFile, base);
-    const JointVector start = deg({-sweep(rng), -75.0 + bend(rng), 100.0 + bend(rng), 0, 65, 0});
-    const JointVector goal = deg({sweep(rng), -75.0 + bend(rng), 100.0 + bend(rng), 0, 65, 0});
-    robots.push_back(PlannerRobot{"R" + std::to_string(i), model, start, goal, JointVector::Constant(6, 3.0),
-                                  JointVector::Constant(6, 15.0), 0});
-  }
   try {
-    return std::optional<Planner>(std::in_place, std::move(robots), s);
+    return std::optional<Planner>(std::in_place, ssvplan_test::crowded_robots(seed, n), s);
   } catch (const std::invalid_argument&) {
     return std::nullopt;
   }

@@ -18,6 +18,7 @@
 #include "ssvplan/planner.hpp"
 
 #include "allocation_counter.hpp"
+#include "cell_test_support.hpp"
 
 namespace {
 
@@ -33,16 +34,10 @@ using ssvplan::PlannerStatus;
 using ssvplan::RobotData;
 using ssvplan::RobotModel;
 
-const std::string kRobotFile = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
+using ssvplan_test::crowded_robots;
 
 #define SKIP_WITHOUT_OMPL() \
   if (!ssvplan::coordination_has_ompl()) GTEST_SKIP() << "built without OMPL (SSVPLAN_WITH_OMPL=OFF)"
-
-JointVector deg(const std::vector<double>& values) {
-  JointVector q(static_cast<Eigen::Index>(values.size()));
-  for (std::size_t i = 0; i < values.size(); ++i) q[static_cast<Eigen::Index>(i)] = values[i] * M_PI / 180.0;
-  return q;
-}
 
 PlannerSettings settings(CoordinationStrategy strategy, double latency_s = 0.05) {
   PlannerSettings s = PlannerSettings::preset("recommended");
@@ -54,26 +49,6 @@ PlannerSettings settings(CoordinationStrategy strategy, double latency_s = 0.05)
   // these cells), the robots stall and the worker plans.
   s.coordination_on_goal = false;
   return s;
-}
-
-/// n KR6 on a circle (radius 0.45 m) facing the centre, each sweeping joint 1 across the middle (as in
-/// test_coordination.cpp). A seed whose starts or goals are in contact gives nullopt.
-std::vector<PlannerRobot> crowded_robots(unsigned seed, int n) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> sweep(35.0, 65.0), bend(-10.0, 10.0);
-  std::vector<PlannerRobot> robots;
-  for (int i = 0; i < n; ++i) {
-    const double angle = 2.0 * M_PI * i / n;
-    Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
-    base.translation() = Eigen::Vector3d(0.45 * std::cos(angle), 0.45 * std::sin(angle), 0.0);
-    base.linear() = Eigen::AngleAxisd(angle + M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    RobotModel model = RobotModel::from_description_file(kRobotFile, base);
-    const JointVector start = deg({-sweep(rng), -75.0 + bend(rng), 100.0 + bend(rng), 0, 65, 0});
-    const JointVector goal = deg({sweep(rng), -75.0 + bend(rng), 100.0 + bend(rng), 0, 65, 0});
-    robots.push_back(PlannerRobot{"R" + std::to_string(i), model, start, goal, JointVector::Constant(6, 3.0),
-                                  JointVector::Constant(6, 15.0), 0});
-  }
-  return robots;
 }
 
 std::optional<Planner> crowded(unsigned seed, const PlannerSettings& s, int n = 3) {

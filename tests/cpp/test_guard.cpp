@@ -18,6 +18,7 @@
 #include "ssvplan/swept_bound.hpp"
 
 #include "allocation_counter.hpp"
+#include "cell_test_support.hpp"
 
 using ssvplan_test::g_allocations;
 
@@ -32,14 +33,8 @@ using ssvplan::PlannerStatus;
 using ssvplan::RobotData;
 using ssvplan::RobotModel;
 
-const std::string kRobotFile = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
-
-Eigen::Isometry3d base(double x, double yaw_deg) {
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.translation() = Eigen::Vector3d(x, 0.0, 0.0);
-  pose.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return pose;
-}
+using ssvplan_test::base;
+using ssvplan_test::kRobotFile;
 
 TEST(Guard, BrakeClosedFormMatchesTheSteps) {
   std::mt19937 rng(7);

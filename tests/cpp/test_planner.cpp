@@ -13,6 +13,7 @@
 
 // Counting global operator new: the planner's step() must not allocate.
 #include "allocation_counter.hpp"
+#include "cell_test_support.hpp"
 
 using ssvplan_test::g_allocations;
 
@@ -26,21 +27,9 @@ using ssvplan::PlannerSettings;
 using ssvplan::PlannerStatus;
 using ssvplan::RobotModel;
 
-const std::string kRobotFile = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
-
-Eigen::Isometry3d base(double x, double y, double yaw_deg) {
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.translation() = Eigen::Vector3d(x, y, 0.0);
-  pose.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return pose;
-}
-
-JointVector deg(std::initializer_list<double> values) {
-  JointVector q(static_cast<Eigen::Index>(values.size()));
-  int i = 0;
-  for (double v : values) q[i++] = v * M_PI / 180.0;
-  return q;
-}
+using ssvplan_test::base;
+using ssvplan_test::deg;
+using ssvplan_test::kRobotFile;
 
 PlannerRobot robot(const std::string& name, const Eigen::Isometry3d& pose, const JointVector& start,
                    const JointVector& goal, int task_priority = 0) {

@@ -16,6 +16,7 @@
 #include "ssvplan/planner.hpp"
 
 #include "allocation_counter.hpp"
+#include "cell_test_support.hpp"
 
 using ssvplan_test::g_allocations;
 
@@ -37,21 +38,9 @@ using ssvplan::RobotModel;
 using ssvplan::RobotProgram;
 using ssvplan::ZoneTable;
 
-const std::string kRobotFile = std::string(SSVPLAN_DATA_DIR) + "/robots/kr6r700sixx.toml";
-
-Eigen::Isometry3d base(double x, double yaw_deg) {
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.translation() = Eigen::Vector3d(x, 0.0, 0.0);
-  pose.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return pose;
-}
-
-JointVector deg(std::initializer_list<double> values) {
-  JointVector q(static_cast<Eigen::Index>(values.size()));
-  int i = 0;
-  for (double v : values) q[i++] = v * M_PI / 180.0;
-  return q;
-}
+using ssvplan_test::base;
+using ssvplan_test::deg;
+using ssvplan_test::kRobotFile;
 
 // A random joint vector in a sane working range of a KR6 (in front of it, above the floor).
 JointVector random_pose(std::mt19937& rng) {
