@@ -320,7 +320,8 @@ class NonlinearFilter {
     Vector rd = Vector::Zero(dof_);
     if (has_previous_reference_) {
       int i = 0;
-      for (; i + kPacket <= dof_; i += kPacket) estimate_reference_velocity<internal::Lanes>(reference, rd, i);
+      if constexpr (kHasPackets)
+        for (; i + kPacket <= dof_; i += kPacket) estimate_reference_velocity<internal::Lanes>(reference, rd, i);
       for (; i < dof_; ++i) estimate_reference_velocity<internal::ScalarLanes>(reference, rd, i);
     }
     return update(reference, rd);
@@ -407,10 +408,11 @@ class NonlinearFilter {
     const int n = static_cast<int>(values.size());
     internal::Lanes sum = internal::Lanes::broadcast(0.0);
     int i = 0;
-    for (; i + kPacket <= n; i += kPacket) {
-      const internal::Lanes x = internal::Lanes::load(values.data() + i);
-      sum = sum + (x - x);
-    }
+    if constexpr (kHasPackets)
+      for (; i + kPacket <= n; i += kPacket) {
+        const internal::Lanes x = internal::Lanes::load(values.data() + i);
+        sum = sum + (x - x);
+      }
     double tail = 0.0;
     for (; i < n; ++i) tail += values[i] - values[i];
     return (sum == internal::Lanes::broadcast(tail)).bits() == internal::Lanes::kAllLanes && tail == 0.0;
@@ -491,6 +493,9 @@ class NonlinearFilter {
 
   /// Joints per packet of the vectorised update; the joints past the last full packet run as scalars.
   static constexpr int kPacket = static_cast<int>(internal::Lanes::kWidth);
+  // A fixed size below one packet has no packet loop at all (its bound is never met, and the compiler
+  // would warn about the packet stores it cannot rule out).
+  static constexpr bool kHasPackets = Dof == Eigen::Dynamic || Dof >= kPacket;
 
   /// rd_k = (r_k - r_{k-1}) / T for joints [i, i + width), or 0 for a jump (see step()).
   template <class L>
@@ -550,7 +555,8 @@ class NonlinearFilter {
     update_synchronisation(reference, reference_velocity);
     UpdateFlags flags;
     int i = 0;
-    for (; i + kPacket <= dof_; i += kPacket) update_lanes<internal::Lanes>(reference, reference_velocity, i, flags);
+    if constexpr (kHasPackets)
+      for (; i + kPacket <= dof_; i += kPacket) update_lanes<internal::Lanes>(reference, reference_velocity, i, flags);
     for (; i < dof_; ++i) update_lanes<internal::ScalarLanes>(reference, reference_velocity, i, flags);
     reference_changed_mask_ = flags.changed_bits;
     previous_reference_ = reference;
