@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bindings.hpp"
+#include "run_log.hpp"
 #include "ssvplan/cell.hpp"
 #include "ssvplan/interference_zones.hpp"
 
@@ -263,136 +264,40 @@ void bind_cell(pyb::module_& m) {
             Planner& p = cell.planner();
             const int robots = p.robot_count();
             const int zones = cell.zone_count();
-            int dof = 0;
-            for (int i = 0; i < robots; ++i) dof = std::max(dof, p.model(i).dof());
-            std::vector<double> t, q, qd, qdd, tcp, min_clear, step_time, obstacle_clear;
-            std::vector<int> obstacle_pair, robot_status, status, cell_state, target, holder, priority;
-            std::vector<std::uint8_t> at_goal, yielded, modified, waiting, braking;
-            std::vector<std::vector<double>> pairs(static_cast<std::size_t>(p.pair_count()));
-            std::vector<std::pair<int, int>> shape;
+            RunLog log(p, pair_clearances, /*pad_tool=*/true);
+            std::vector<int> cell_state, target, holder, priority;
+            // Its own kinematics: the planner's are those of the cycle's commanded positions.
             std::vector<RobotData> data;
             for (int i = 0; i < robots; ++i) data.emplace_back(p.model(i));
+            const auto data_of = [&](int i) -> const RobotData& { return data[static_cast<std::size_t>(i)]; };
             const auto record = [&](double time_s) {
-              t.push_back(time_s);
               for (int i = 0; i < robots; ++i) {
-                const int n = p.model(i).dof();
-                for (int j = 0; j < dof; ++j) {
-                  q.push_back(j < n ? p.position(i)[j] : 0.0);
-                  qd.push_back(j < n ? p.velocity(i)[j] : 0.0);
-                  qdd.push_back(j < n ? p.acceleration(i)[j] : 0.0);
-                }
-                RobotData& d = data[static_cast<std::size_t>(i)];
-                forward_kinematics(p.model(i), d, p.position(i));
-                const Eigen::Vector3d x = d.tool_pose().translation();
-                tcp.insert(tcp.end(), {x.x(), x.y(), x.z()});
+                forward_kinematics(p.model(i), data[static_cast<std::size_t>(i)], p.position(i));
                 cell_state.push_back(static_cast<int>(cell.state(i)));
                 target.push_back(cell.target_index(i));
                 priority.push_back(p.task_priority(i));
               }
               for (int z = 0; z < zones; ++z) holder.push_back(cell.zone_holder(z));
-              double best = std::numeric_limits<double>::infinity();
-              int k = 0;
-              for (int a = 0; a < robots; ++a)
-                for (int b = a + 1; b < robots; ++b, ++k) {
-                  const RobotData& da = data[static_cast<std::size_t>(a)];
-                  const RobotData& db = data[static_cast<std::size_t>(b)];
-                  // The tool capsule may come and go: pad to the largest count (NaN where absent).
-                  const int na = p.model(a).link_capsule_count() + 1, nb = p.model(b).link_capsule_count() + 1;
-                  if (shape.size() <= static_cast<std::size_t>(k)) shape.emplace_back(na, nb);
-                  for (int x = 0; x < na; ++x)
-                    for (int y = 0; y < nb; ++y) {
-                      double c = std::numeric_limits<double>::quiet_NaN();
-                      if (x < da.capsule_count() && y < db.capsule_count()) {
-                        c = capsule_clearance(da.capsules()[x], db.capsules()[y]).clearance;
-                        best = std::min(best, c);
-                      }
-                      if (pair_clearances) pairs[static_cast<std::size_t>(k)].push_back(c);
-                    }
-                }
-              min_clear.push_back(best);
-              for (int i = 0; i < robots; ++i) {
-                const RobotData& d = data[static_cast<std::size_t>(i)];
-                double low = std::numeric_limits<double>::infinity();
-                int capsule = -1, obstacle = -1;
-                for (int o = 0; o < p.obstacle_count(); ++o)
-                  for (int c = 0; c < d.capsule_count(); ++c) {
-                    if (p.model(i).capsule_frame(c) < 0) continue;
-                    const double value = capsule_obstacle_clearance(d.capsules()[c], p.obstacle(o)).clearance;
-                    if (value < low) low = value, capsule = c, obstacle = o;
-                  }
-                obstacle_clear.push_back(low);
-                obstacle_pair.insert(obstacle_pair.end(), {capsule, obstacle});
-              }
+              log.record_state(p, data_of, time_s);
             };
             {
               pyb::gil_scoped_release release;
               record(p.diagnostics().time_s);
-              for (int i = 0; i < robots; ++i) at_goal.push_back(0);
               for (int c = 0; c < max_cycles; ++c) {
                 const PlannerStatus st = cell.step();
-                const CycleDiagnostics& d = p.diagnostics();
-                status.push_back(static_cast<int>(st));
-                step_time.push_back(d.step_time_s);
-                for (int i = 0; i < robots; ++i) {
-                  const RobotDiagnostics& rd = d.robots[static_cast<std::size_t>(i)];
-                  yielded.push_back(rd.yielded);
-                  modified.push_back(rd.modified);
-                  waiting.push_back(rd.waiting);
-                  braking.push_back(rd.braking);
-                  at_goal.push_back(rd.at_goal);
-                  robot_status.push_back(static_cast<int>(rd.status));
-                }
+                log.record_cycle(st, p.diagnostics());
                 if (st == PlannerStatus::ErrorInvalidInput) break;
-                record(d.time_s);
+                record(p.diagnostics().time_s);
                 if (stop_when_finished && cell.finished()) break;
               }
             }
-            const pyb::ssize_t states = static_cast<pyb::ssize_t>(t.size());
-            const pyb::ssize_t cycles = static_cast<pyb::ssize_t>(status.size());
-            const pyb::ssize_t R = robots;
-            const auto doubles = [](const std::vector<double>& v, std::vector<pyb::ssize_t> s) {
-              pyb::array_t<double> out(s);
-              std::copy(v.begin(), v.end(), out.mutable_data());
-              return out;
-            };
-            const auto ints = [](const std::vector<int>& v, std::vector<pyb::ssize_t> s) {
-              pyb::array_t<int> out(s);
-              std::copy(v.begin(), v.end(), out.mutable_data());
-              return out;
-            };
-            const auto flags = [](const std::vector<std::uint8_t>& v, std::vector<pyb::ssize_t> s) {
-              pyb::array_t<bool> out(s);
-              bool* o = out.mutable_data();
-              for (std::size_t i = 0; i < v.size(); ++i) o[i] = v[i] != 0;
-              return out;
-            };
-            pyb::dict out;
-            out["t"] = doubles(t, {states});
-            out["q"] = doubles(q, {states, R, dof});
-            out["qd"] = doubles(qd, {states, R, dof});
-            out["qdd"] = doubles(qdd, {states, R, dof});
-            out["tcp"] = doubles(tcp, {states, R, 3});
-            out["min_clearance"] = doubles(min_clear, {states});
-            out["step_time_s"] = doubles(step_time, {cycles});
-            out["at_goal"] = flags(at_goal, {states, R});
-            out["yielded"] = flags(yielded, {cycles, R});
-            out["modified"] = flags(modified, {cycles, R});
-            out["waiting"] = flags(waiting, {cycles, R});
-            out["braking"] = flags(braking, {cycles, R});
-            out["status"] = ints(status, {cycles});
-            out["robot_status"] = ints(robot_status, {cycles, R});
-            out["cell_state"] = ints(cell_state, {states, R});
-            out["target"] = ints(target, {states, R});
-            out["task_priority"] = ints(priority, {states, R});
-            out["zone_holder"] = ints(holder, {states, static_cast<pyb::ssize_t>(zones)});
-            pyb::list pair_list;
-            for (std::size_t k = 0; k < pairs.size(); ++k) {
-              const pyb::ssize_t rows = pair_clearances ? states : 0;
-              pair_list.append(doubles(pairs[k], {rows, shape[k].first, shape[k].second}));
-            }
-            out["pair_clearances"] = pair_list;
-            out["obstacle_clearance"] = doubles(obstacle_clear, {states, R});
-            out["obstacle_pair"] = ints(obstacle_pair, {states, R, pyb::ssize_t{2}});
+            const pyb::ssize_t states = log.states();
+            const pyb::ssize_t r = robots;
+            pyb::dict out = log.to_dict();
+            out["cell_state"] = to_array<int>(cell_state, {states, r});
+            out["target"] = to_array<int>(target, {states, r});
+            out["task_priority"] = to_array<int>(priority, {states, r});
+            out["zone_holder"] = to_array<int>(holder, {states, static_cast<pyb::ssize_t>(zones)});
             return out;
           },
           pyb::arg("max_cycles"), pyb::arg("stop_when_finished") = true, pyb::arg("pair_clearances") = true,

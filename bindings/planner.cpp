@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "bindings.hpp"
+#include "run_log.hpp"
 #include "ssvplan/planner.hpp"
 
 namespace ssvplan::py {
@@ -967,136 +968,22 @@ void bind_planner(pyb::module_& m) {
             Planner& p = self.cast<Planner&>();
             drop_diagnostics(self);
             if (max_cycles < 0) throw pyb::value_error("max_cycles: must be >= 0, got " + std::to_string(max_cycles));
-            const int robots = p.robot_count();
-            int dof = 0;
-            for (int i = 0; i < robots; ++i) dof = std::max(dof, p.model(i).dof());
-            std::vector<double> t, q, qd, qdd, tcp, min_clear, step_time, obstacle_clear;
-            std::vector<int> obstacle_pair, robot_status;
-            std::vector<std::uint8_t> at_goal, yielded, modified, waiting, braking;
-            std::vector<int> status;
-            std::vector<std::vector<double>> pairs(static_cast<std::size_t>(p.pair_count()));
-            std::vector<std::pair<int, int>> pair_shape;
-            for (int a = 0; a < robots; ++a)
-              for (int b = a + 1; b < robots; ++b)
-                pair_shape.emplace_back(p.data(a).capsule_count(), p.data(b).capsule_count());
-            const auto record_state = [&](double time_s) {
-              p.update_kinematics();
-              t.push_back(time_s);
-              for (int i = 0; i < robots; ++i) {
-                const int n = p.model(i).dof();
-                for (int j = 0; j < dof; ++j) {
-                  q.push_back(j < n ? p.position(i)[j] : 0.0);
-                  qd.push_back(j < n ? p.velocity(i)[j] : 0.0);
-                  qdd.push_back(j < n ? p.acceleration(i)[j] : 0.0);
-                }
-                const Eigen::Vector3d x = p.data(i).tool_pose().translation();
-                tcp.insert(tcp.end(), {x.x(), x.y(), x.z()});
-              }
-            };
-            const auto record_clearances = [&]() {
-              double best = std::numeric_limits<double>::infinity();
-              int k = 0;
-              for (int a = 0; a < robots; ++a)
-                for (int b = a + 1; b < robots; ++b, ++k) {
-                  const RobotData& da = p.data(a);
-                  const RobotData& db = p.data(b);
-                  const auto [na, nb] = pair_shape[static_cast<std::size_t>(k)];
-                  for (int x = 0; x < na; ++x)
-                    for (int y = 0; y < nb; ++y) {
-                      const double c = capsule_clearance(da.capsules()[x], db.capsules()[y]).clearance;
-                      pairs[static_cast<std::size_t>(k)].push_back(c);
-                      best = std::min(best, c);
-                    }
-                }
-              min_clear.push_back(best);
-              // Robot-obstacle: per robot the smallest clearance of its moving capsules, and which pair.
-              for (int i = 0; i < robots; ++i) {
-                const RobotData& d = p.data(i);
-                double low = std::numeric_limits<double>::infinity();
-                int capsule = -1;
-                int obstacle = -1;
-                for (int o = 0; o < p.obstacle_count(); ++o)
-                  for (int c = 0; c < d.capsule_count(); ++c) {
-                    if (p.model(i).capsule_frame(c) < 0) continue;
-                    const double value = capsule_obstacle_clearance(d.capsules()[c], p.obstacle(o)).clearance;
-                    if (value < low) {
-                      low = value;
-                      capsule = c;
-                      obstacle = o;
-                    }
-                  }
-                obstacle_clear.push_back(low);
-                obstacle_pair.insert(obstacle_pair.end(), {capsule, obstacle});
-              }
-            };
+            RunLog log(p, /*pair_clearances=*/true, /*pad_tool=*/false);
+            const auto data_of = [&](int i) -> const RobotData& { return p.data(i); };
             {
               pyb::gil_scoped_release release;
-              record_state(p.diagnostics().time_s);
-              record_clearances();
-              for (int i = 0; i < robots; ++i) at_goal.push_back(0);
+              p.update_kinematics();
+              log.record_state(p, data_of, p.diagnostics().time_s);
               for (int cycle = 0; cycle < max_cycles; ++cycle) {
                 const PlannerStatus st = p.step();
-                const CycleDiagnostics& d = p.diagnostics();
-                status.push_back(static_cast<int>(st));
-                step_time.push_back(d.step_time_s);
-                for (int i = 0; i < robots; ++i) {
-                  const RobotDiagnostics& rd = d.robots[static_cast<std::size_t>(i)];
-                  yielded.push_back(rd.yielded);
-                  modified.push_back(rd.modified);
-                  waiting.push_back(rd.waiting);
-                  braking.push_back(rd.braking);
-                  at_goal.push_back(rd.at_goal);
-                  robot_status.push_back(static_cast<int>(rd.status));
-                }
+                log.record_cycle(st, p.diagnostics());
                 if (st == PlannerStatus::ErrorInvalidInput) break;
-                record_state(d.time_s);
-                record_clearances();
+                p.update_kinematics();
+                log.record_state(p, data_of, p.diagnostics().time_s);
                 if (stop_when_finished && st == PlannerStatus::Finished) break;
               }
             }
-            const pyb::ssize_t states = static_cast<pyb::ssize_t>(t.size());
-            const pyb::ssize_t cycles = static_cast<pyb::ssize_t>(status.size());
-            const auto array = [](std::vector<double>& v, std::vector<pyb::ssize_t> shape) {
-              pyb::array_t<double> out(shape);
-              std::copy(v.begin(), v.end(), out.mutable_data());
-              return out;
-            };
-            const auto flags = [](std::vector<std::uint8_t>& v, std::vector<pyb::ssize_t> shape) {
-              pyb::array_t<bool> out(shape);
-              bool* o = out.mutable_data();
-              for (std::size_t i = 0; i < v.size(); ++i) o[i] = v[i] != 0;
-              return out;
-            };
-            pyb::dict out;
-            out["t"] = array(t, {states});
-            out["q"] = array(q, {states, robots, dof});
-            out["qd"] = array(qd, {states, robots, dof});
-            out["qdd"] = array(qdd, {states, robots, dof});
-            out["tcp"] = array(tcp, {states, robots, 3});
-            out["min_clearance"] = array(min_clear, {states});
-            out["step_time_s"] = array(step_time, {cycles});
-            out["at_goal"] = flags(at_goal, {states, robots});
-            out["yielded"] = flags(yielded, {cycles, robots});
-            out["modified"] = flags(modified, {cycles, robots});
-            out["waiting"] = flags(waiting, {cycles, robots});
-            out["braking"] = flags(braking, {cycles, robots});
-            pyb::array_t<int> status_array(cycles);
-            std::copy(status.begin(), status.end(), status_array.mutable_data());
-            out["status"] = status_array;
-            pyb::list pair_list;
-            for (std::size_t k = 0; k < pairs.size(); ++k)
-              pair_list.append(array(pairs[k], {states, pair_shape[k].first, pair_shape[k].second}));
-            out["pair_clearances"] = pair_list;
-            pyb::array_t<double> obstacle_array({states, static_cast<pyb::ssize_t>(robots)});
-            std::copy(obstacle_clear.begin(), obstacle_clear.end(), obstacle_array.mutable_data());
-            out["obstacle_clearance"] = obstacle_array;
-            pyb::array_t<int> obstacle_pair_array({states, static_cast<pyb::ssize_t>(robots), pyb::ssize_t{2}});
-            std::copy(obstacle_pair.begin(), obstacle_pair.end(), obstacle_pair_array.mutable_data());
-            out["obstacle_pair"] = obstacle_pair_array;
-            pyb::array_t<int> robot_status_array({cycles, static_cast<pyb::ssize_t>(robots)});
-            std::copy(robot_status.begin(), robot_status.end(), robot_status_array.mutable_data());
-            out["robot_status"] = robot_status_array;
-            return out;
+            return log.to_dict();
           },
           pyb::arg("max_cycles"), pyb::arg("stop_when_finished") = true,
           "Runs up to max_cycles cycles in C++ and returns the log as numpy arrays: t (K,), q/qd/qdd "
