@@ -44,22 +44,11 @@ CELL_STATES = ("moving", "dwelling", "waiting_for_zone", "done", "no_program", "
 
 def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
     """[[zones]] tables -> Obstacle.box shapes (and the tables, JSON-ready)."""
-    from .scenario import ScenarioError, _known_keys, _vector, rpy_matrix
+    from .scenario import ScenarioError, _known_keys, _vector, named_tables, rpy_matrix
 
-    if not isinstance(tables, list):
-        raise ScenarioError("zones: expected a list of [[zones]] tables")
-    out, raw, names = [], [], set()
-    for index, table in enumerate(tables):
-        where = f"zones[{index}]"
-        if not isinstance(table, dict):
-            raise ScenarioError(f"{where}: expected a table")
-        name = table.get("name", f"zone{index}")
-        if not isinstance(name, str) or not name:
-            raise ScenarioError(f"{where}.name: expected a non-empty string, got {name!r}")
-        where = f"zones[{index}] ('{name}')"
-        if name in names:
-            raise ScenarioError(f"{where}.name: used twice")
-        names.add(name)
+    out: List[Any] = []
+    raw: List[Dict[str, Any]] = []
+    for table, name, where in named_tables(tables, "zones", "zone"):
         _known_keys(table, ZONE_KEYS, where)
         for key in ("center_m", "size_m"):
             if key not in table:

@@ -54,7 +54,7 @@ import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence
+from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence
 
 import numpy as np
 
@@ -386,22 +386,31 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
     )
 
 
-def _obstacles(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
-    """[[obstacles]] tables -> ssvplan.Obstacle objects (and the tables, JSON-ready)."""
+def named_tables(tables: Any, section: str, default_name: str) -> Iterator["tuple[Dict[str, Any], str, str]"]:
+    """Each table of a [[section]] list as (table, name, where): names non-empty strings, each used once
+    (default_name + index when absent); `where` names the table in messages, "section[i] ('name')"."""
     if not isinstance(tables, list):
-        raise ScenarioError("obstacles: expected a list of [[obstacles]] tables")
-    out, raw, names = [], [], set()
+        raise ScenarioError(f"{section}: expected a list of [[{section}]] tables")
+    names = set()
     for index, table in enumerate(tables):
-        where = f"obstacles[{index}]"
+        where = f"{section}[{index}]"
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: expected a table")
-        name = table.get("name", f"obstacle{index}")
+        name = table.get("name", f"{default_name}{index}")
         if not isinstance(name, str) or not name:
             raise ScenarioError(f"{where}.name: expected a non-empty string, got {name!r}")
-        where = f"obstacles[{index}] ('{name}')"
+        where = f"{section}[{index}] ('{name}')"
         if name in names:
             raise ScenarioError(f"{where}.name: used twice")
         names.add(name)
+        yield table, name, where
+
+
+def _obstacles(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
+    """[[obstacles]] tables -> ssvplan.Obstacle objects (and the tables, JSON-ready)."""
+    out: List[Any] = []
+    raw: List[Dict[str, Any]] = []
+    for table, name, where in named_tables(tables, "obstacles", "obstacle"):
         kind = _require(table, "type", where)
         if not isinstance(kind, str) or kind not in _OBSTACLE_KEYS:
             raise ScenarioError(f"{where}.type: expected one of {', '.join(_OBSTACLE_KEYS)}, got {kind!r}")

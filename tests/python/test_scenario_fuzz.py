@@ -44,6 +44,13 @@ def test_short_fuzz_run_finds_nothing(capsys):
         (lambda d: d["robots"][1].update(speed=1), r"robots\[1\]: unknown field 'speed'"),
         (lambda d: d["planner"].update(zone_min=[True, 0, 0]), "planner.zone_min: expected a list of numbers"),
         (lambda d: d["planner"].update(guard_max_evaluations=2**40), "planner.guard_max_evaluations: expected an int"),
+        (lambda d: d.update(obstacles={"a": 1}), r"obstacles: expected a list of \[\[obstacles\]\] tables"),
+        (lambda d: d.update(obstacles=[{"name": "t", "type": "sphere", "center_m": [0, 0, 2], "radius_m": 0.1}] * 2),
+         r"obstacles\[1\] \('t'\).name: used twice"),
+        (lambda d: d.update(zones=[5]), r"zones\[0\]: expected a table"),
+        (lambda d: d.update(zones=[{"name": ""}]), r"zones\[0\].name: expected a non-empty string"),
+        (lambda d: d.update(zones=[{"center_m": [0, 0, 1], "size_m": [1, 1, 1]}, {"name": "zone0"}]),
+         r"zones\[1\] \('zone0'\).name: used twice"),
     ],
 )
 def test_wrong_types_name_the_field(edit, message):
