@@ -25,6 +25,7 @@ using ssvplan::PlannerMode;
 using ssvplan::PlannerRobot;
 using ssvplan::PlannerSettings;
 using ssvplan::PlannerStatus;
+using ssvplan::RobotData;
 using ssvplan::RobotModel;
 
 using ssvplan_test::base;
@@ -73,6 +74,39 @@ PlannerSettings near() {
   PlannerSettings settings;
   settings.activation_margin_m = kActivation;
   return settings;
+}
+
+TEST(Planner, PairClearancesAreEveryCapsulePairOfTheSensedStateWhenEverRead) {
+  // Three robots, two near and one far, guard on (the guard reads the matrix of near pairs only). After
+  // each cycle, every robot pair's matrix is the brute force over the capsules the cycle sensed (data()),
+  // bit for bit, and its minimum is the pair's clearance, also when it is first read after
+  // update_kinematics() moved data() on.
+  std::vector<PlannerRobot> robots{robot("A", base(0, 0, 0), kForward, kAside),
+                                   robot("B", base(1.0, 0, 180), kAside, kForward),
+                                   robot("C", base(0.5, 3.0, -90), kForward, kAside)};
+  const PlannerSettings settings = PlannerSettings::preset("recommended");
+  ASSERT_TRUE(settings.guard);
+  Planner planner(std::move(robots), settings);
+  for (int k = 0; k < 60; ++k) {
+    planner.step();
+    std::vector<RobotData> sensed;
+    for (int i = 0; i < planner.robot_count(); ++i) sensed.push_back(planner.data(i));
+    if (k % 2 == 1) planner.update_kinematics();
+    for (int p = 0; p < planner.pair_count(); ++p) {
+      const ssvplan::PairDiagnostics& pd = planner.diagnostics().pairs[static_cast<std::size_t>(p)];
+      const RobotData& da = sensed[static_cast<std::size_t>(pd.robot_a)];
+      const RobotData& db = sensed[static_cast<std::size_t>(pd.robot_b)];
+      const double* matrix = planner.pair_clearances(p);
+      double least = std::numeric_limits<double>::infinity();
+      for (int x = 0; x < da.capsule_count(); ++x)
+        for (int y = 0; y < db.capsule_count(); ++y) {
+          const double c = ssvplan::capsule_clearance(da.capsules()[x], db.capsules()[y]).clearance;
+          ASSERT_EQ(matrix[x * db.capsule_count() + y], c) << "cycle " << k << " pair " << p;
+          least = std::min(least, c);
+        }
+      EXPECT_EQ(pd.clearance_m, least) << "cycle " << k << " pair " << p;
+    }
+  }
 }
 
 TEST(Planner, HeadOnConflictLowerPriorityYieldsAlongTau) {

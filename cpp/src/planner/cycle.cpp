@@ -199,7 +199,7 @@ const JointVector& Planner::a_max(int robot) const noexcept { return impl_->robo
 const RobotData& Planner::data(int robot) const noexcept { return impl_->robots[at(robot)].data; }
 const CycleDiagnostics& Planner::diagnostics() const noexcept { return impl_->diagnostics; }
 const double* Planner::pair_clearances(int pair) const noexcept {
-  return impl_->pair_clearances.data() + at(pair) * kMaxCapsules * kMaxCapsules;
+  return impl_->pair_matrix(at(pair));  // computed on the first read after a cycle
 }
 
 }  // namespace ssvplan

@@ -150,9 +150,25 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations) noexcept {
   // clearances (pair_clearances) this cycle has already computed.
   sweep_whole_motion(a, last);
   sweep_whole_motion(b, last);
-  const double* matrix = pair_clearances.data() + pair * kMaxCapsules * kMaxCapsules;
   const GuardBox& ba = boxes[static_cast<std::size_t>(a)];
   const GuardBox& bb = boxes[static_cast<std::size_t>(b)];
+  // Robots apart: the pair's minimum less each robot's largest sweep keeps the margin, so every capsule
+  // pair does (subtraction rounds monotonically: no capsule pair's test below can fail), and the matrix
+  // is not needed.
+  if (pair_sensed[pair]) {
+    const auto largest = [](const std::array<double, kMaxCapsules>& sweep, int count) {
+      double m = 0.0;
+      for (int k = 0; k < count; ++k) {
+        const double x = sweep[static_cast<std::size_t>(k)];
+        m = x > m || std::isnan(x) ? x : m;  // a NaN stays: the test below fails, as each capsule's would
+      }
+      return m;
+    };
+    if (diagnostics.pairs[pair].clearance_m - largest(ba.sweep, count_a) - largest(bb.sweep, count_b) >=
+        settings.guard_margin_m)
+      return true;
+  }
+  const double* matrix = pair_matrix(pair);
   // A capsule pair whose clearance now exceeds the two sweeps over the whole motion by the margin keeps
   // it over every part of the motion too (each interval's boxes lie in the whole motion's boxes): the
   // intervals check only the others ("open"), and sweep only the capsules those involve.

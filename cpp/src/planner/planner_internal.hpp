@@ -236,7 +236,14 @@ struct Planner::Impl {
   std::array<ObstacleCache, kMaxRobots> obstacle_cache{};
   std::vector<NamedObstacle> obstacles;
   std::vector<std::pair<int, int>> pairs;
-  std::vector<double> pair_clearances;  // pairs x kMaxCapsules^2
+  // Every capsule pair's clearance (pairs x kMaxCapsules^2), computed only where it is read (pair_matrix):
+  // sense_pairs() finds each pair's minimum by branch and bound, and the guard needs the whole matrix only
+  // for robots that come near each other.
+  std::vector<double> pair_clearances;
+  std::array<bool, kMaxRobotPairs> pair_matrix_ready{};  // pair_clearances of the pair are this cycle's
+  std::array<bool, kMaxRobotPairs> pair_sensed{};        // diagnostics.pairs[p].clearance_m is this cycle's minimum
+  std::array<std::array<Capsule, kMaxCapsules>, kMaxRobots> sensed_capsules{};  // as sense_pairs() saw them
+  std::array<int, kMaxRobots> sensed_count{};
   CycleDiagnostics diagnostics;
   CycleOutput output;  // of step()
   std::array<PriorityInput, kMaxRobots> priority_inputs{};
@@ -264,8 +271,9 @@ struct Planner::Impl {
 
   // sensing.cpp
   void extrapolate(int i) noexcept;
-  bool sense_pairs() noexcept;      // returns whether any pair is in conflict
-  bool sense_obstacles() noexcept;  // whether any robot is in conflict with an obstacle (d_act)
+  bool sense_pairs() noexcept;                           // returns whether any pair is in conflict
+  const double* pair_matrix(std::size_t pair) noexcept;  // pair_clearances of the pair, computed if need be
+  bool sense_obstacles() noexcept;                       // whether any robot is in conflict with an obstacle (d_act)
   void obstacle_clearances(int i, const RobotData& data, const Capsule* capsules, ObstacleContact& out,
                            ObstacleCache* cache = nullptr) noexcept;
   void advance_obstacle_cache(int i) noexcept;  // the current state (data), before obstacle_clearances

@@ -43,6 +43,11 @@ bool Planner::Impl::sense_pairs() noexcept {
   CycleDiagnostics& diag = diagnostics;
   diag.min_clearance_m = std::numeric_limits<double>::infinity();
   bool any_conflict = false;
+  for (int i = 0; i < robot_count(); ++i) {
+    const RobotData& d = robots[static_cast<std::size_t>(i)].data;
+    sensed_count[static_cast<std::size_t>(i)] = d.capsule_count();
+    std::copy(d.capsules(), d.capsules() + d.capsule_count(), sensed_capsules[static_cast<std::size_t>(i)].begin());
+  }
   for (std::size_t p = 0; p < pairs.size(); ++p) {
     const auto [a, b] = pairs[p];
     const RobotData& da = robots[static_cast<std::size_t>(a)].data;
@@ -52,12 +57,17 @@ bool Planner::Impl::sense_pairs() noexcept {
     pd.robot_a = a;
     pd.robot_b = b;
     ClearanceResult result;
-    double* matrix = pair_clearances.data() + p * kMaxCapsules * kMaxCapsules;
-    if (min_clearance(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
-                      static_cast<std::size_t>(db.capsule_count()), result, matrix) != Result::Ok) {
+    // The minimum by branch and bound: the same pair and value, bit for bit, as the exhaustive loop over
+    // the matrix, which waits until someone reads it (pair_matrix).
+    pair_matrix_ready[p] = false;
+    pair_sensed[p] = min_clearance(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
+                                   static_cast<std::size_t>(db.capsule_count()), result) == Result::Ok;
+    if (!pair_sensed[p]) {
       // A robot without capsules never conflicts. Anything else (non-finite capsules) must not leave the
       // last cycle's clearances for the guard's first check.
+      double* matrix = pair_clearances.data() + p * kMaxCapsules * kMaxCapsules;
       std::fill(matrix, matrix + kMaxCapsules * kMaxCapsules, -std::numeric_limits<double>::infinity());
+      pair_matrix_ready[p] = true;
       continue;
     }
     pd.clearance_m = result.clearance;
@@ -92,6 +102,22 @@ bool Planner::Impl::sense_pairs() noexcept {
     diag.min_clearance_m = std::min(diag.min_clearance_m, result.clearance);
   }
   return any_conflict;
+}
+
+const double* Planner::Impl::pair_matrix(std::size_t pair) noexcept {
+  double* matrix = pair_clearances.data() + pair * kMaxCapsules * kMaxCapsules;
+  if (pair_matrix_ready[pair]) return matrix;
+  pair_matrix_ready[pair] = true;
+  // From the capsules sense_pairs() saw (the robots' data may have moved on since, e.g. after
+  // update_kinematics()), with min_clearance's exhaustive loop: the values it always gave.
+  const auto [a, b] = pairs[pair];
+  ClearanceResult unused;
+  if (min_clearance(sensed_capsules[static_cast<std::size_t>(a)].data(),
+                    static_cast<std::size_t>(sensed_count[static_cast<std::size_t>(a)]),
+                    sensed_capsules[static_cast<std::size_t>(b)].data(),
+                    static_cast<std::size_t>(sensed_count[static_cast<std::size_t>(b)]), unused, matrix) != Result::Ok)
+    std::fill(matrix, matrix + kMaxCapsules * kMaxCapsules, -std::numeric_limits<double>::infinity());
+  return matrix;
 }
 
 void Planner::Impl::advance_obstacle_cache(int i) noexcept {

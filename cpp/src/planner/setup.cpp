@@ -254,6 +254,7 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = i + 1; j < n; ++j) impl.pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
   impl.pair_clearances.assign(impl.pairs.size() * kMaxCapsules * kMaxCapsules, std::numeric_limits<double>::infinity());
+  impl.pair_matrix_ready.fill(true);  // the infinities until the first cycle
   impl.obstacles = std::move(obstacles);
   impl.settings = std::move(settings);
   for (int i = 0; i < impl.robot_count(); ++i) {
