@@ -241,6 +241,7 @@ struct Planner::Impl {
   // for robots that come near each other.
   std::vector<double> pair_clearances;
   std::array<bool, kMaxRobotPairs> pair_matrix_ready{};  // pair_clearances of the pair are this cycle's
+  std::array<bool, kMaxRobotPairs> pair_matrix_read{};   // read since the last sense_pairs()
   std::array<bool, kMaxRobotPairs> pair_sensed{};        // diagnostics.pairs[p].clearance_m is this cycle's minimum
   std::array<std::array<Capsule, kMaxCapsules>, kMaxRobots> sensed_capsules{};  // as sense_pairs() saw them
   std::array<int, kMaxRobots> sensed_count{};

@@ -57,15 +57,18 @@ bool Planner::Impl::sense_pairs() noexcept {
     pd.robot_a = a;
     pd.robot_b = b;
     ClearanceResult result;
-    // The minimum by branch and bound: the same pair and value, bit for bit, as the exhaustive loop over
-    // the matrix, which waits until someone reads it (pair_matrix).
-    pair_matrix_ready[p] = false;
+    // A matrix read last cycle (robots near each other) is likely read again: the exhaustive loop gives
+    // it with the minimum. Else the minimum by branch and bound (the same pair and value, bit for bit),
+    // and the matrix waits until someone reads it (pair_matrix).
+    double* matrix = pair_clearances.data() + p * kMaxCapsules * kMaxCapsules;
+    pair_matrix_ready[p] = pair_matrix_read[p];
+    pair_matrix_read[p] = false;
     pair_sensed[p] = min_clearance(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
-                                   static_cast<std::size_t>(db.capsule_count()), result) == Result::Ok;
+                                   static_cast<std::size_t>(db.capsule_count()), result,
+                                   pair_matrix_ready[p] ? matrix : nullptr) == Result::Ok;
     if (!pair_sensed[p]) {
       // A robot without capsules never conflicts. Anything else (non-finite capsules) must not leave the
       // last cycle's clearances for the guard's first check.
-      double* matrix = pair_clearances.data() + p * kMaxCapsules * kMaxCapsules;
       std::fill(matrix, matrix + kMaxCapsules * kMaxCapsules, -std::numeric_limits<double>::infinity());
       pair_matrix_ready[p] = true;
       continue;
@@ -106,6 +109,7 @@ bool Planner::Impl::sense_pairs() noexcept {
 
 const double* Planner::Impl::pair_matrix(std::size_t pair) noexcept {
   double* matrix = pair_clearances.data() + pair * kMaxCapsules * kMaxCapsules;
+  pair_matrix_read[pair] = true;
   if (pair_matrix_ready[pair]) return matrix;
   pair_matrix_ready[pair] = true;
   // From the capsules sense_pairs() saw (the robots' data may have moved on since, e.g. after
