@@ -1,0 +1,55 @@
+// A fixed number of planner cycles, for instruction counts that do not depend on the machine's load:
+//
+//   valgrind --tool=callgrind --callgrind-out-file=cg.out build/bench/benchmarks/count_cycles rows8 3000
+//   callgrind_annotate --inclusive=yes cg.out | grep 'Planner::step()'
+//
+// Planner::step()'s inclusive count over the cycles it ran (printed) is the work per cycle; Google
+// Benchmark's loops run for a time instead, so their cycles differ from run to run. Cells: rows8 (the
+// 8-robot cell of bench_planner, preset "recommended"), paper (the paper scenario, guard on) and cell
+// (the same robots over a table, a fixture rail, a fence and the floor). The coordination layer is off:
+// its worker's rollouts call step() on their own thread, and callgrind would count them in. A finished
+// run starts again.
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "../examples/paper_scenario.hpp"
+#include "crowded_cells.hpp"
+
+int main(int argc, char** argv) {
+  const std::string cell = argc > 1 ? argv[1] : "";
+  const int cycles = argc > 2 ? std::atoi(argv[2]) : 0;
+  if ((cell != "rows8" && cell != "paper" && cell != "cell") || cycles <= 0) {
+    std::fprintf(stderr, "usage: count_cycles rows8|paper|cell CYCLES\n");
+    return 2;
+  }
+  std::vector<ssvplan::PlannerRobot> robots;
+  ssvplan::PlannerSettings settings;
+  std::vector<ssvplan::NamedObstacle> obstacles;
+  if (cell == "rows8") {
+    robots = ssvplan_bench::rows8();
+    settings = ssvplan::PlannerSettings::preset("recommended");
+  } else {
+    robots = paper_scenario::paper_robots();
+    settings = paper_scenario::settings(0.004, true);
+    if (cell == "cell") obstacles = paper_scenario::cell_obstacles();
+  }
+  settings.coordination = false;
+  ssvplan::Planner planner(std::move(robots), settings, std::move(obstacles));
+  int restarts = 0;
+  double closest = 1e9;
+  for (int k = 0; k < cycles; ++k) {
+    const ssvplan::PlannerStatus status = planner.step();
+    if (status == ssvplan::PlannerStatus::ErrorInvalidInput) return 1;
+    closest = std::min(closest, planner.diagnostics().min_clearance_m);
+    if (status == ssvplan::PlannerStatus::Finished) {
+      planner.reset();
+      ++restarts;
+    }
+  }
+  std::printf("%s: %d cycles (%d restarts), closest robot-robot clearance %.6f m\n", cell.c_str(), cycles, restarts,
+              closest);
+  return 0;
+}
