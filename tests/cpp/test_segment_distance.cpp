@@ -610,3 +610,127 @@ TEST(Capsule, PackedCullingEqualsBruteForceAndQuadReference) {
   std::printf("packed culling: worst |set minimum - reference| %.3g m\n", worst);
   EXPECT_LE(worst, 1e-12);
 }
+
+namespace {
+
+/// The projected bound of pair (a, b) against `best`, formed as the search forms it.
+/// The sphere bound and the projected bound of pair (a, b) against `best`, formed as the search forms them.
+bool sphere_bound_exceeds(const ssvplan::Capsule& a, const ssvplan::Capsule& b, double best) {
+  const Vector3d d = 0.5 * (a.p0 + a.p1) - 0.5 * (b.p0 + b.p1);
+  return ssvplan::internal::bound_exceeds(d.squaredNorm(), ssvplan::internal::reach(a) + ssvplan::internal::reach(b),
+                                          best);
+}
+
+bool projected_bound_exceeds(const ssvplan::Capsule& a, const ssvplan::Capsule& b, double best) {
+  using ssvplan::internal::coordinate_slack;
+  using ssvplan::internal::reach;
+  const Vector3d d = 0.5 * (a.p0 + a.p1) - 0.5 * (b.p0 + b.p1);
+  return ssvplan::internal::projected_exceeds(d, d.squaredNorm(), 0.5 * (a.p1 - a.p0), 0.5 * (b.p1 - b.p0),
+                                              a.radius + b.radius, reach(a) + reach(b),
+                                              coordinate_slack(a) + coordinate_slack(b), best);
+}
+
+}  // namespace
+
+// The projected bound (the gap of the two capsules' projections onto their centre line) and the sphere
+// bound are lower bounds: neither exceeds the pair's clearance from the quad-precision reference, nor the
+// computed one, on random and nearly parallel pairs near the origin and 1000 m from it, down to 1e-6 m
+// long axes (where the coordinates' rounding is larger than the pair's own).
+TEST(Capsule, ProjectedBoundNeverExceedsTheClearance) {
+  std::mt19937_64 rng(20261218);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int tight = 0;
+  for (int i = 0; i < 40000; ++i) {
+    const Pair p = i % 2 ? random_pair(rng) : near_parallel_pair(rng, std::pow(10.0, -(i % 12) - 1.0));
+    const double scale = (p.p1 - p.p0).norm() + (p.q1 - p.q0).norm();
+    const ssvplan::Capsule a{p.p0, p.p1, i % 3 == 0 ? 0.0 : 0.2 * scale * u(rng)};
+    const ssvplan::Capsule b{p.q0, p.q1, i % 5 == 0 ? 0.0 : 0.2 * scale * u(rng)};
+    const double computed = ssvplan::capsule_clearance_value(a, b);
+    const double reference = reference_distance(p.p0, p.p1, p.q0, p.q1) - a.radius - b.radius;
+    ASSERT_FALSE(projected_bound_exceeds(a, b, computed)) << "case " << i;
+    ASSERT_FALSE(projected_bound_exceeds(a, b, reference)) << "case " << i;
+    ASSERT_FALSE(sphere_bound_exceeds(a, b, computed)) << "case " << i;
+    ASSERT_FALSE(sphere_bound_exceeds(a, b, reference)) << "case " << i;
+    tight += projected_bound_exceeds(a, b, computed - 1e-6 * scale);
+  }
+  // Parallel axes side by side, offset across them: the bound is the clearance itself (up to the slack).
+  for (int i = 0; i < 1000; ++i) {
+    const Vector3d axis = Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5).normalized();
+    const Vector3d across = ssvplan::internal::any_orthogonal(axis);
+    const Vector3d origin(100.0 * u(rng), -50.0 * u(rng), 3.0 * u(rng));
+    const double gap = 0.01 + u(rng);
+    const ssvplan::Capsule a{origin, origin + 0.4 * axis, 0.06};
+    const ssvplan::Capsule b{origin + gap * across, origin + gap * across + 0.4 * axis, 0.05};
+    const double clearance = ssvplan::capsule_clearance_value(a, b);
+    EXPECT_FALSE(projected_bound_exceeds(a, b, clearance)) << "parallel " << i;
+    EXPECT_TRUE(projected_bound_exceeds(a, b, clearance - 1e-6)) << "parallel " << i;
+  }
+  EXPECT_GT(tight, 1000);  // the bound is close to the clearance often enough to matter
+}
+
+// With a limit, min_clearance_value gives min(limit, the brute-force minimum) bit for bit, for limits
+// below, at and above the minimum, on buffered, packed and unbuffered sets.
+TEST(Capsule, ValueBatchWithALimitIsTheMinimumBelowIt) {
+  std::mt19937_64 rng(20261219);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> size(1, 20);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int na = size(rng);
+    const int nb = size(rng);
+    const double shift = trial % 3 == 0 ? 0.0 : 1.0 + 2.0 * (u(rng) + 1.0);
+    std::vector<ssvplan::Capsule> a, b;
+    for (int i = 0; i < na; ++i)
+      a.push_back({Vector3d(u(rng), u(rng), u(rng)), Vector3d(u(rng), u(rng), u(rng)), 0.05 + 0.05 * u(rng)});
+    for (int j = 0; j < nb; ++j)
+      b.push_back(
+          {Vector3d(u(rng) + shift, u(rng), u(rng)), Vector3d(u(rng) + shift, u(rng), u(rng)), 0.05 + 0.05 * u(rng)});
+    double brute = std::numeric_limits<double>::infinity();
+    for (const auto& ca : a)
+      for (const auto& cb : b) brute = std::min(brute, ssvplan::capsule_clearance_value(ca, cb));
+    for (const double limit : {brute - 0.5, brute - 1e-12, brute, brute + 1e-12, brute + 0.3 * (u(rng) + 1.0),
+                               std::numeric_limits<double>::infinity()}) {
+      double value = 42.0;
+      ASSERT_EQ(ssvplan::min_clearance_value(a, b, value, limit), ssvplan::Result::Ok);
+      ASSERT_EQ(value, std::min(limit, brute)) << "trial " << trial << " limit " << limit;
+    }
+  }
+}
+
+// Two six-link arms side by side (parallel links a few centimetres apart, as in a crowded cell), turned
+// and shifted at random: the search equals the brute force, with ties between equal links of the two arms.
+TEST(Capsule, BranchAndBoundEqualsBruteForceOnParallelArms) {
+  std::mt19937_64 rng(20261220);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Eigen::Matrix3d turn =
+        Eigen::AngleAxisd(6.3 * u(rng), Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5).normalized())
+            .toRotationMatrix();
+    const Vector3d origin(10.0 * u(rng), 10.0 * u(rng), u(rng));
+    const double gap = trial % 4 == 0 ? 0.2 : 0.2 + 0.1 * u(rng);
+    std::vector<ssvplan::Capsule> a, b;
+    Vector3d joint = Vector3d::Zero();
+    for (int k = 0; k < 7; ++k) {
+      const Vector3d next = joint + Vector3d(0.1 + 0.3 * u(rng), 0.0, trial % 2 ? 0.0 : 0.05 * (u(rng) - 0.5));
+      const double radius = k == 0 ? 0.0 : 0.04 + 0.04 * u(rng);
+      a.push_back({origin + turn * joint, origin + turn * next, radius});
+      b.push_back({origin + turn * (joint + Vector3d(0, gap, 0)), origin + turn * (next + Vector3d(0, gap, 0)),
+                   trial % 4 == 0 ? radius : 0.04 + 0.04 * u(rng)});
+      joint = next;
+    }
+    // Set b's first two links (14 pairs: the scalar culling) and all seven (49: the packed culling).
+    for (const int nb : {2, 7}) {
+      double brute = std::numeric_limits<double>::infinity();
+      int bi = -1, bj = -1;
+      for (int i = 0; i < 7; ++i)
+        for (int j = 0; j < nb; ++j) {
+          const double c = ssvplan::capsule_clearance(a[i], b[j]).clearance;
+          if (c < brute) brute = c, bi = i, bj = j;
+        }
+      ssvplan::ClearanceResult r;
+      ASSERT_EQ(ssvplan::min_clearance(a.data(), 7, b.data(), static_cast<std::size_t>(nb), r), ssvplan::Result::Ok);
+      ASSERT_EQ(r.clearance, brute) << "trial " << trial << ", " << nb;
+      ASSERT_EQ(r.index_a, bi) << "trial " << trial << ", " << nb;
+      ASSERT_EQ(r.index_b, bj) << "trial " << trial << ", " << nb;
+    }
+  }
+}

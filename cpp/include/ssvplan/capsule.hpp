@@ -149,6 +149,11 @@ inline void consider_pair(const Capsule* a, const Capsule* b, std::size_t i, std
 /// error of the computed pair clearance (far below 1e-9 of the pair's scale, see segment_distance.hpp),
 /// so that a pair is skipped only if its computed clearance cannot reach the best so far.
 constexpr double kBoundSlack = 1e-8;
+/// Absolute slack per metre of coordinate (the largest |coordinate| of a capsule's axis midpoint): the
+/// rounding of the midpoints, and of the pair query's differences of coordinates, is relative to the
+/// coordinates, not to the pair (two micrometre capsules 1000 m from the origin). About 450 times the
+/// bound on that rounding; 1e-13 m for a capsule 1 m from the origin.
+constexpr double kCoordinateSlack = 1e-13;
 /// Sets up to this size keep centres and reaches in stack buffers (16 x 16 pairs: the robots' capsule
 /// cap, and under a page, so no stack probing on entry); larger sets form them per pair.
 constexpr std::size_t kBufferedCapsules = 16;
@@ -161,6 +166,24 @@ inline bool bound_exceeds(double center_distance_squared, double reach, double b
   constexpr double kInverseLowerSlack = 1.0 / (1.0 - kBoundSlack);
   const double limit = (best + (1.0 + kBoundSlack) * reach) * kInverseLowerSlack;
   return limit < 0.0 || center_distance_squared > limit * limit;
+}
+
+/// True when the gap between the two capsules' projections onto the line through their centres exceeds
+/// `best`: with d = c_b - c_a and h the half axes, every point of a's axis projects onto d / |d| within
+/// |h_a . d| / |d| of c_a, every point of b's within |h_b . d| / |d| of c_b, so
+/// |d| - (|h_a . d| + |h_b . d|) / |d| - r_a - r_b bounds the pair's clearance from below. It never
+/// exceeds bound_exceeds()'s |d| - |h_a| - |h_b| - r_a - r_b and is the clearance itself for parallel
+/// axes side by side: long links near each other, where the sphere bound culls little. The slack is
+/// bound_exceeds()'s, relative to |d| and to the spread, plus kBoundSlack * `reach` (the sum of half
+/// lengths and radii) for the rounding of the dot products, which is relative to |h| |d|, not to
+/// |h . d|, and `coordinate_slack` (kCoordinateSlack times both capsules' coordinate magnitudes, which
+/// `reach` includes too). A zero |d| gives NaN or -inf: false, the pair is evaluated.
+inline bool projected_exceeds(const Eigen::Vector3d& d, double distance_squared, const Eigen::Vector3d& half_a,
+                              const Eigen::Vector3d& half_b, double radii, double reach, double coordinate_slack,
+                              double best) noexcept {
+  const double distance = std::sqrt(distance_squared);
+  const double spread = (std::abs(half_a.dot(d)) + std::abs(half_b.dot(d))) / distance + radii;
+  return (1.0 - kBoundSlack) * distance - (1.0 + kBoundSlack) * spread - kBoundSlack * reach - coordinate_slack > best;
 }
 
 /// Sets with more pairs than this (and at most kBufferedCapsules capsules each) are culled in packets
@@ -180,39 +203,89 @@ inline std::size_t lowest_set_bit(std::uint32_t bits) noexcept {
 #endif
 }
 
-/// The branch and bound of search_min_clearance() on structure-of-arrays buffers, in packets of lanes:
-/// centres (ax, ay, az and bx, by, bz) and reaches of both sets, with room for set b's rows padded to
-/// whole packets. Evaluates the same pairs as the scalar pass, hence the same result bit for bit:
-/// * the squared centre distances of all pairs, a packet at a time, rows padded with a centre at
-///   infinity (+inf, never the seed) and a reach of -inf (bound -inf < 0: always culled);
+/// A buffered capsule set as structure of arrays: axis midpoints, half axes and reaches (half length
+/// plus radius, rounded up, plus the coordinate slack: the radius of the bounding sphere about the
+/// midpoint). Set b's rows have room for padding to whole packets.
+struct SetBuffers {
+  alignas(16) double x[kBufferedCapsules];
+  alignas(16) double y[kBufferedCapsules];
+  alignas(16) double z[kBufferedCapsules];
+  alignas(16) double hx[kBufferedCapsules];
+  alignas(16) double hy[kBufferedCapsules];
+  alignas(16) double hz[kBufferedCapsules];
+  alignas(16) double reach[kBufferedCapsules];
+  double slack[kBufferedCapsules];  ///< kCoordinateSlack * the midpoint's largest |coordinate|
+
+  /// Reaches' square roots run in single precision, four to a packed SSE2 instruction (Eigen arrays): a
+  /// double square root costs as much as a whole bound here. The float length is rounded up (relative
+  /// error of the conversions and the root below 2e-7, plus an absolute 1e-19 m for lengths whose
+  /// square underflows a float), so the bound stays a lower bound.
+  void fill(const Capsule* c, std::size_t count) noexcept {
+    alignas(16) float length[kBufferedCapsules];
+    for (std::size_t k = 0; k < count; ++k) {
+      const Eigen::Vector3d m = 0.5 * (c[k].p0 + c[k].p1);
+      const Eigen::Vector3d h = 0.5 * (c[k].p1 - c[k].p0);
+      x[k] = m.x();
+      y[k] = m.y();
+      z[k] = m.z();
+      hx[k] = h.x();
+      hy[k] = h.y();
+      hz[k] = h.z();
+      slack[k] = kCoordinateSlack * m.cwiseAbs().maxCoeff();
+      length[k] = static_cast<float>((c[k].p1 - c[k].p0).squaredNorm());
+    }
+    Eigen::Map<Eigen::ArrayXf> lengths(length, static_cast<Eigen::Index>(count));
+    lengths = lengths.sqrt();
+    for (std::size_t k = 0; k < count; ++k)
+      reach[k] = (0.5 * (1.0 + 1e-6)) * static_cast<double>(length[k]) + 1e-19 + c[k].radius + slack[k];
+    // Padding to whole packets, for search_packed() when this is set b: a centre at infinity (+inf,
+    // never the seed) and a reach of -inf (bound -inf < 0: always culled).
+    for (std::size_t k = count; k % Lanes::kWidth != 0; ++k) {
+      x[k] = std::numeric_limits<double>::infinity();
+      y[k] = 0.0;
+      z[k] = 0.0;
+      reach[k] = -std::numeric_limits<double>::infinity();
+    }
+  }
+};
+
+/// Whether pair (i, j), centre distance^2 `center_distance_squared`, is culled against `best`: first the
+/// sphere bound (no square root), then, for the pairs it keeps, the projected bound.
+inline bool culled(const Capsule* a, const SetBuffers& sa, std::size_t i, const Capsule* b, const SetBuffers& sb,
+                   std::size_t j, double center_distance_squared, double best) noexcept {
+  const double reach = sa.reach[i] + sb.reach[j];
+  if (bound_exceeds(center_distance_squared, reach, best)) return true;
+  return projected_exceeds(Eigen::Vector3d(sa.x[i] - sb.x[j], sa.y[i] - sb.y[j], sa.z[i] - sb.z[j]),
+                           center_distance_squared, Eigen::Vector3d(sa.hx[i], sa.hy[i], sa.hz[i]),
+                           Eigen::Vector3d(sb.hx[j], sb.hy[j], sb.hz[j]), a[i].radius + b[j].radius, reach,
+                           sa.slack[i] + sb.slack[j], best);
+}
+
+/// The branch and bound of search_min_clearance() on the buffers, in packets of lanes. Evaluates the
+/// same pairs as the scalar pass, hence the same result bit for bit:
+/// * the squared centre distances of all pairs, a packet at a time, over set b's padded rows;
 /// * the seed, the first pair with the closest centres, from a packed minimum and a packed compare
 ///   instead of a chain of dependent compares and branches;
-/// * the bounds of all pairs against the seed's clearance, with the arithmetic of bound_exceeds() lane
-///   by lane, as candidate bits per row; then the candidates in row-major order, each re-checked
-///   against the best so far. The bound only tightens as the best decreases (every step is monotonic),
-///   so a pair culled against the seed is culled by the one-pair-at-a-time pass too.
+/// * the sphere bounds of all pairs against the best after the seed, with the arithmetic of
+///   bound_exceeds() lane by lane, as candidate bits per row; then the candidates in row-major order,
+///   each re-checked against the best so far (culled()). Every bound only tightens as the best
+///   decreases (every step is monotonic), so a pair culled against the seed is culled by the
+///   one-pair-at-a-time pass too.
 inline void search_packed(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
-                          const double* ax, const double* ay, const double* az, const double* reach_a, double* bx,
-                          double* by, double* bz, double* reach_b, PairMinimum& best) noexcept {
+                          const SetBuffers& sa, const SetBuffers& sb, PairMinimum& best) noexcept {
   constexpr std::size_t kWidth = Lanes::kWidth;
-  const std::size_t stride = (count_b + kWidth - 1) / kWidth * kWidth;
-  for (std::size_t j = count_b; j < stride; ++j) {
-    bx[j] = std::numeric_limits<double>::infinity();
-    by[j] = 0.0;
-    bz[j] = 0.0;
-    reach_b[j] = -std::numeric_limits<double>::infinity();
-  }
+  const std::size_t stride = (count_b + kWidth - 1) / kWidth * kWidth;  // set b's padding: SetBuffers::fill
   alignas(16) double center_distance_squared[kBufferedCapsules * kBufferedCapsules];
   Lanes closest = Lanes::broadcast(std::numeric_limits<double>::infinity());
   for (std::size_t i = 0; i < count_a; ++i) {
     double* row = center_distance_squared + i * stride;
-    const Lanes x = Lanes::broadcast(ax[i]);
-    const Lanes y = Lanes::broadcast(ay[i]);
-    const Lanes z = Lanes::broadcast(az[i]);
+    const Lanes x = Lanes::broadcast(sa.x[i]);
+    const Lanes y = Lanes::broadcast(sa.y[i]);
+    const Lanes z = Lanes::broadcast(sa.z[i]);
     for (std::size_t j = 0; j < stride; j += kWidth) {
-      const Lanes dx = x - Lanes::load(bx + j);
-      const Lanes dy = y - Lanes::load(by + j);
-      const Lanes dz = z - Lanes::load(bz + j);
+      const Lanes dx = x - Lanes::load(sb.x + j);
+      const Lanes dy = y - Lanes::load(sb.y + j);
+      const Lanes dz = z - Lanes::load(sb.z + j);
       const Lanes squared = dx * dx + dy * dy + dz * dz;
       squared.store(row + j);
       closest = min(closest, squared);
@@ -237,7 +310,8 @@ inline void search_packed(const Capsule* a, std::size_t count_a, const Capsule* 
       break;
     }
   }
-  consider_pair(a, b, first_i, first_j, count_b, best);
+  if (!culled(a, sa, first_i, b, sb, first_j, lowest, best.clearance))  // the seed's squared distance is `lowest`
+    consider_pair(a, b, first_i, first_j, count_b, best);
   constexpr double kInverseLowerSlack = 1.0 / (1.0 - kBoundSlack);
   const Lanes seed_clearance = Lanes::broadcast(best.clearance);
   const Lanes zero = Lanes::broadcast(0.0);
@@ -245,10 +319,10 @@ inline void search_packed(const Capsule* a, std::size_t count_a, const Capsule* 
   const Lanes inverse_lower_slack = Lanes::broadcast(kInverseLowerSlack);
   std::uint32_t row_candidates[kBufferedCapsules];
   for (std::size_t i = 0; i < count_a; ++i) {
-    const Lanes reach_i = Lanes::broadcast(reach_a[i]);
+    const Lanes reach_i = Lanes::broadcast(sa.reach[i]);
     std::uint32_t bits = 0;
     for (std::size_t j = 0; j < stride; j += kWidth) {
-      const Lanes limit = (seed_clearance + upper_slack * (reach_i + Lanes::load(reach_b + j))) * inverse_lower_slack;
+      const Lanes limit = (seed_clearance + upper_slack * (reach_i + Lanes::load(sb.reach + j))) * inverse_lower_slack;
       const auto exceeds = limit < zero || Lanes::load(center_distance_squared + i * stride + j) > limit * limit;
       bits |= static_cast<std::uint32_t>((!exceeds).bits()) << j;
     }
@@ -258,142 +332,134 @@ inline void search_packed(const Capsule* a, std::size_t count_a, const Capsule* 
   for (std::size_t i = 0; i < count_a; ++i) {
     for (std::uint32_t bits = row_candidates[i]; bits != 0; bits &= bits - 1u) {
       const std::size_t j = lowest_set_bit(bits);
-      if (!bound_exceeds(center_distance_squared[i * stride + j], reach_a[i] + reach_b[j], best.clearance))
+      if (!culled(a, sa, i, b, sb, j, center_distance_squared[i * stride + j], best.clearance))
         consider_pair(a, b, i, j, count_b, best);
     }
   }
 }
 
-/// Half length plus radius of a capsule: the radius of its bounding sphere about the axis midpoint.
-inline double reach(const Capsule& c) noexcept { return 0.5 * (c.p1 - c.p0).norm() + c.radius; }
+/// kCoordinateSlack times the largest |coordinate| of a capsule's axis midpoint.
+inline double coordinate_slack(const Capsule& c) noexcept {
+  return kCoordinateSlack * (0.5 * (c.p0 + c.p1)).cwiseAbs().maxCoeff();
+}
 
-/// The minimum over all pairs, by branch and bound. |c_a - c_b| - h_a - h_b - r_a - r_b (c: axis
-/// midpoint, h: half length, r: radius) bounds a pair's clearance from below. The pair with the closest
-/// centres is evaluated first; its clearance then skips nearly every other pair in one row-major pass
-/// that evaluates only the pairs whose bound does not exceed the best so far. Same pair, same value as
-/// the exhaustive loop. Inputs must be valid and the sets non-empty. Buffered sets with more than
-/// kScalarCullingPairs pairs run the same search in packets (search_packed).
-inline PairMinimum search_min_clearance(const Capsule* a, std::size_t count_a, const Capsule* b,
-                                        std::size_t count_b) noexcept {
+/// The search of search_min_clearance() below on sets already in buffers (both at most kBufferedCapsules capsules,
+/// valid and non-empty, `sa` and `sb` filled from them): for callers that query one set against several others.
+inline PairMinimum search_buffered(const Capsule* a, const SetBuffers& sa, std::size_t count_a, const Capsule* b,
+                                   const SetBuffers& sb, std::size_t count_b,
+                                   double limit = std::numeric_limits<double>::infinity()) noexcept {
   PairMinimum best;
+  best.clearance = limit;
   if (count_a * count_b == 1) {
     consider_pair(a, b, 0, 0, count_b, best);
     return best;
   }
-  auto center = [](const Capsule& c) -> Eigen::Vector3d { return 0.5 * (c.p0 + c.p1); };
-  if (count_a > kBufferedCapsules || count_b > kBufferedCapsules) {
-    for (std::size_t i = 0; i < count_a; ++i) {
-      const Eigen::Vector3d center_a = center(a[i]);
-      const double reach_a = reach(a[i]);
-      for (std::size_t j = 0; j < count_b; ++j)
-        if (!bound_exceeds((center_a - center(b[j])).squaredNorm(), reach_a + reach(b[j]), best.clearance))
-          consider_pair(a, b, i, j, count_b, best);
-    }
-    return best;
-  }
-  // Structure of arrays: centres, and reaches whose square roots run in single precision, four to a
-  // packed SSE2 instruction (Eigen arrays): a double square root costs as much as a whole bound here.
-  // The float length is rounded up (relative error of the conversions and the root below 2e-7, plus an
-  // absolute 1e-19 m for lengths whose square underflows a float), so the bound stays a lower bound.
-  alignas(16) double ax[kBufferedCapsules], ay[kBufferedCapsules], az[kBufferedCapsules];
-  alignas(16) double bx[kBufferedCapsules], by[kBufferedCapsules], bz[kBufferedCapsules];
-  alignas(16) double reach_a[kBufferedCapsules], reach_b[kBufferedCapsules];
-  auto fill = [&center](const Capsule* c, std::size_t count, double* x, double* y, double* z, double* r) {
-    alignas(16) float length[kBufferedCapsules];
-    for (std::size_t k = 0; k < count; ++k) {
-      const Eigen::Vector3d m = center(c[k]);
-      x[k] = m.x();
-      y[k] = m.y();
-      z[k] = m.z();
-      length[k] = static_cast<float>((c[k].p1 - c[k].p0).squaredNorm());
-    }
-    Eigen::Map<Eigen::ArrayXf> lengths(length, static_cast<Eigen::Index>(count));
-    lengths = lengths.sqrt();
-    for (std::size_t k = 0; k < count; ++k)
-      r[k] = (0.5 * (1.0 + 1e-6)) * static_cast<double>(length[k]) + 1e-19 + c[k].radius;
-  };
-  fill(a, count_a, ax, ay, az, reach_a);
-  fill(b, count_b, bx, by, bz, reach_b);
   if (count_a * count_b > kScalarCullingPairs) {
-    search_packed(a, count_a, b, count_b, ax, ay, az, reach_a, bx, by, bz, reach_b, best);
+    search_packed(a, count_a, b, count_b, sa, sb, best);
     return best;
   }
+  // The squared centre distances, and the seed: the first pair with the closest centres.
   alignas(16) double center_distance_squared[kBufferedCapsules * kBufferedCapsules];
+  std::size_t first = 0;
+  double first_squared = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < count_a; ++i) {
     double* row = center_distance_squared + i * count_b;
     for (std::size_t j = 0; j < count_b; ++j) {
-      const double dx = ax[i] - bx[j];
-      const double dy = ay[i] - by[j];
-      const double dz = az[i] - bz[j];
+      const double dx = sa.x[i] - sb.x[j];
+      const double dy = sa.y[i] - sb.y[j];
+      const double dz = sa.z[i] - sb.z[j];
       row[j] = dx * dx + dy * dy + dz * dz;
+      if (row[j] < first_squared) {
+        first = i * count_b + j;
+        first_squared = row[j];
+      }
     }
   }
-  std::size_t first = 0;
-  const std::size_t pairs = count_a * count_b;
-  for (std::size_t k = 1; k < pairs; ++k)
-    if (center_distance_squared[k] < center_distance_squared[first]) first = k;
-  consider_pair(a, b, first / count_b, first % count_b, count_b, best);
+  if (!culled(a, sa, first / count_b, b, sb, first % count_b, first_squared, best.clearance))
+    consider_pair(a, b, first / count_b, first % count_b, count_b, best);
   for (std::size_t i = 0; i < count_a; ++i) {
     const double* row = center_distance_squared + i * count_b;
     for (std::size_t j = 0; j < count_b; ++j)
-      if (i * count_b + j != first && !bound_exceeds(row[j], reach_a[i] + reach_b[j], best.clearance))
+      if (i * count_b + j != first && !culled(a, sa, i, b, sb, j, row[j], best.clearance))
         consider_pair(a, b, i, j, count_b, best);
   }
   return best;
 }
 
-/// The error check shared by the set queries, without a branch per capsule: x * 0 is 0 for every
+/// Half length plus radius of a capsule, plus its coordinate slack: the radius of its bounding sphere
+/// about the axis midpoint, as the bounds use it.
+inline double reach(const Capsule& c) noexcept { return 0.5 * (c.p1 - c.p0).norm() + c.radius + coordinate_slack(c); }
+
+/// The minimum over all pairs below `limit`, by branch and bound: `best` starts at `limit`, and a pair
+/// is evaluated only if its lower bounds (the sphere bound |c_a - c_b| - h_a - h_b - r_a - r_b, c: axis
+/// midpoint, h: half length, r: radius, then the projected bound) do not exceed the best so far. The
+/// pair with the closest centres is evaluated first; its clearance then skips nearly every other pair
+/// in one row-major pass. Below the limit: the same pair, same value as the exhaustive loop. When no
+/// pair is below it, the clearance is `limit` (index 0, 0). Inputs must be valid and the sets
+/// non-empty. Buffered sets with more than kScalarCullingPairs pairs run the same search in packets
+/// (search_packed).
+inline PairMinimum search_min_clearance(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
+                                        double limit = std::numeric_limits<double>::infinity()) noexcept {
+  PairMinimum best;
+  best.clearance = limit;
+  if (count_a * count_b == 1) {
+    consider_pair(a, b, 0, 0, count_b, best);
+    return best;
+  }
+  if (count_a > kBufferedCapsules || count_b > kBufferedCapsules) {
+    auto center = [](const Capsule& c) -> Eigen::Vector3d { return 0.5 * (c.p0 + c.p1); };
+    auto half = [](const Capsule& c) -> Eigen::Vector3d { return 0.5 * (c.p1 - c.p0); };
+    for (std::size_t i = 0; i < count_a; ++i) {
+      const Eigen::Vector3d center_a = center(a[i]);
+      const double reach_a = reach(a[i]);
+      for (std::size_t j = 0; j < count_b; ++j) {
+        const Eigen::Vector3d d = center_a - center(b[j]);
+        const double distance_squared = d.squaredNorm();
+        const double reach_sum = reach_a + reach(b[j]);
+        if (bound_exceeds(distance_squared, reach_sum, best.clearance) ||
+            projected_exceeds(d, distance_squared, half(a[i]), half(b[j]), a[i].radius + b[j].radius, reach_sum,
+                              coordinate_slack(a[i]) + coordinate_slack(b[j]), best.clearance))
+          continue;
+        consider_pair(a, b, i, j, count_b, best);
+      }
+    }
+    return best;
+  }
+  SetBuffers sa;
+  SetBuffers sb;
+  sa.fill(a, count_a);
+  sb.fill(b, count_b);
+  return search_buffered(a, sa, count_a, b, sb, count_b, limit);
+}
+
+/// The error check of one set of the set queries, without a branch per capsule: x * 0 is 0 for every
 /// finite x and NaN otherwise, so sums of such products tell whether every coordinate is finite.
-inline Result check_sets(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b) noexcept {
-  if (count_a == 0 || count_b == 0) return Result::ErrorEmptyInput;
-  if (a == nullptr || b == nullptr) return Result::ErrorInvalidInput;
+inline Result check_set(const Capsule* c, std::size_t count) noexcept {
+  if (count == 0) return Result::ErrorEmptyInput;
+  if (c == nullptr) return Result::ErrorInvalidInput;
   Eigen::Vector3d zero_if_finite = Eigen::Vector3d::Zero();
   double radius_zero_if_finite = 0.0;
   double min_radius = std::numeric_limits<double>::infinity();
-  auto add = [&](const Capsule& c) {
-    zero_if_finite += c.p0 * 0.0 + c.p1 * 0.0;
-    radius_zero_if_finite += c.radius * 0.0;
-    min_radius = std::min(min_radius, c.radius);
-  };
-  for (std::size_t i = 0; i < count_a; ++i) add(a[i]);
-  for (std::size_t j = 0; j < count_b; ++j) add(b[j]);
+  for (std::size_t k = 0; k < count; ++k) {
+    zero_if_finite += c[k].p0 * 0.0 + c[k].p1 * 0.0;
+    radius_zero_if_finite += c[k].radius * 0.0;
+    min_radius = std::min(min_radius, c[k].radius);
+  }
   const bool finite = zero_if_finite.x() == 0.0 && zero_if_finite.y() == 0.0 && zero_if_finite.z() == 0.0 &&
                       radius_zero_if_finite == 0.0;
   return finite && min_radius >= 0.0 ? Result::Ok : Result::ErrorInvalidInput;
 }
 
-}  // namespace internal
+/// The error check shared by the set queries: an empty set first, then a null or invalid one.
+inline Result check_sets(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b) noexcept {
+  if (count_a == 0 || count_b == 0) return Result::ErrorEmptyInput;
+  const Result status = check_set(a, count_a);
+  return status != Result::Ok ? status : check_set(b, count_b);
+}
 
-/// Minimal clearance over all pairs (i, j) of set a (count_a capsules) and set b (count_b capsules).
-///
-/// If `pair_clearances` is not null it receives the clearance of every pair, row-major
-/// (pair_clearances[i * count_b + j]); it must hold count_a * count_b doubles.
-/// Returns Result::Ok, or an error with `out` untouched: ErrorEmptyInput for an empty set,
-/// ErrorInvalidInput for a null pointer, a non-finite coordinate or a negative radius.
-/// Without `pair_clearances` the pairs are searched by branch and bound on bounding spheres (see
-/// internal::search_min_clearance): the same pair and the same value, bit for bit, as the exhaustive
-/// loop, which runs when `pair_clearances` is given. Ties go to the first pair in row-major order.
-/// Real-time safe: noexcept, no allocation, cost at most count_a * count_b segment queries.
-inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
-                            ClearanceResult& out, double* pair_clearances = nullptr) noexcept {
-  const Result status = internal::check_sets(a, count_a, b, count_b);
-  if (status != Result::Ok) return status;
-
-  internal::PairMinimum best;
-  if (pair_clearances != nullptr) {
-    // Every pair is wanted: the exhaustive row-major loop.
-    for (std::size_t i = 0; i < count_a; ++i)
-      for (std::size_t j = 0; j < count_b; ++j) {
-        internal::SegmentParameters p;
-        const double distance = internal::pair_distance(a[i], b[j], p);
-        const double clearance = distance - a[i].radius - b[j].radius;
-        pair_clearances[i * count_b + j] = clearance;
-        if (clearance < best.clearance) best = {clearance, distance, i, j, p.s, p.t};
-      }
-  } else {
-    best = internal::search_min_clearance(a, count_a, b, count_b);
-  }
-  // Points and direction for the best pair only, from its parameters: the arithmetic of segment_distance().
+/// The full result of the pair the search found (index_a, index_b of sets a and b): points and direction
+/// from its parameters, with the arithmetic of segment_distance().
+inline void pair_result(const Capsule* a, const Capsule* b, const PairMinimum& best, ClearanceResult& out) noexcept {
   const Capsule& ca = a[best.index_a];
   const Capsule& cb = b[best.index_b];
   const Eigen::Vector3d d1 = ca.p1 - ca.p0;
@@ -414,17 +480,55 @@ inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule
   out.point_a = sd.point_a;
   out.point_b = sd.point_b;
   out.direction = separation_direction(ca, cb, sd);
+}
+
+}  // namespace internal
+
+/// Minimal clearance over all pairs (i, j) of set a (count_a capsules) and set b (count_b capsules).
+///
+/// If `pair_clearances` is not null it receives the clearance of every pair, row-major
+/// (pair_clearances[i * count_b + j]); it must hold count_a * count_b doubles.
+/// Returns Result::Ok, or an error with `out` untouched: ErrorEmptyInput for an empty set,
+/// ErrorInvalidInput for a null pointer, a non-finite coordinate or a negative radius.
+/// Without `pair_clearances` the pairs are searched by branch and bound on bounding spheres and on the
+/// capsules' projections onto their centre line (see internal::search_min_clearance): the same pair and
+/// the same value, bit for bit, as the exhaustive loop, which runs when `pair_clearances` is given.
+/// Ties go to the first pair in row-major order.
+/// Real-time safe: noexcept, no allocation, cost at most count_a * count_b segment queries.
+inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
+                            ClearanceResult& out, double* pair_clearances = nullptr) noexcept {
+  const Result status = internal::check_sets(a, count_a, b, count_b);
+  if (status != Result::Ok) return status;
+
+  internal::PairMinimum best;
+  if (pair_clearances != nullptr) {
+    // Every pair is wanted: the exhaustive row-major loop.
+    for (std::size_t i = 0; i < count_a; ++i)
+      for (std::size_t j = 0; j < count_b; ++j) {
+        internal::SegmentParameters p;
+        const double distance = internal::pair_distance(a[i], b[j], p);
+        const double clearance = distance - a[i].radius - b[j].radius;
+        pair_clearances[i * count_b + j] = clearance;
+        if (clearance < best.clearance) best = {clearance, distance, i, j, p.s, p.t};
+      }
+  } else {
+    best = internal::search_min_clearance(a, count_a, b, count_b);
+  }
+  internal::pair_result(a, b, best, out);
   return Result::Ok;
 }
 
 /// The minimal clearance only (metres): the same value as min_clearance().clearance, bit for bit,
 /// without closest points or direction. Same errors (with `clearance` untouched).
-/// Real-time safe: noexcept, no allocation.
+///
+/// With a `limit`, `clearance` receives min(limit, the minimal clearance), and only pairs that may lie
+/// below the limit are evaluated: for callers that read the value only below a threshold (a margin,
+/// or the minimum over other sets so far). Real-time safe: noexcept, no allocation.
 inline Result min_clearance_value(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
-                                  double& clearance) noexcept {
+                                  double& clearance, double limit = std::numeric_limits<double>::infinity()) noexcept {
   const Result status = internal::check_sets(a, count_a, b, count_b);
   if (status != Result::Ok) return status;
-  clearance = internal::search_min_clearance(a, count_a, b, count_b).clearance;
+  clearance = internal::search_min_clearance(a, count_a, b, count_b, limit).clearance;
   return Result::Ok;
 }
 
@@ -437,8 +541,9 @@ Result min_clearance(const ContainerA& a, const ContainerB& b, ClearanceResult& 
 
 /// min_clearance_value() over any two contiguous containers of Capsule.
 template <class ContainerA, class ContainerB>
-Result min_clearance_value(const ContainerA& a, const ContainerB& b, double& clearance) noexcept {
-  return min_clearance_value(a.data(), a.size(), b.data(), b.size(), clearance);
+Result min_clearance_value(const ContainerA& a, const ContainerB& b, double& clearance,
+                           double limit = std::numeric_limits<double>::infinity()) noexcept {
+  return min_clearance_value(a.data(), a.size(), b.data(), b.size(), clearance, limit);
 }
 
 }  // namespace ssvplan

@@ -105,7 +105,7 @@ class Clearance : public ob::StateValidityChecker {
         const RobotData& dj = data_[static_cast<std::size_t>(other)];
         double c = std::numeric_limits<double>::infinity();
         if (min_clearance_value(di.capsules(), static_cast<std::size_t>(di.capsule_count()), dj.capsules(),
-                                static_cast<std::size_t>(dj.capsule_count()), c) != Result::Ok)
+                                static_cast<std::size_t>(dj.capsule_count()), c, best) != Result::Ok)
           continue;  // a robot without capsules
         best = std::min(best, c);
         if (best < stop_below) return best;

@@ -27,10 +27,12 @@ void Planner::Impl::compute_goal_blocking(int max_cycles) noexcept {
       for (int i = 0; i < robot_count(); ++i) {
         if (i == j) continue;
         GoalBlocking& resting = blocking[static_cast<std::size_t>(i)];
+        // Only a clearance below margin - blocking can raise the blocking: pairs above that limit (with 1 nm
+        // to spare for the rounding of the two subtractions) are not evaluated, and the result is the same.
         double clearance = 0.0;
         if (min_clearance_value(resting.goal_capsules.data(), static_cast<std::size_t>(resting.goal_capsule_count),
                                 mover.scratch.capsules(), static_cast<std::size_t>(mover.scratch.capsule_count()),
-                                clearance) == Result::Ok)
+                                clearance, settings.activation_margin_m - resting.blocking_m + 1e-9) == Result::Ok)
           resting.blocking_m = std::max(resting.blocking_m, settings.activation_margin_m - clearance);
       }
       if (sim.status() == FilterStatus::Arrived && sim.position() == mover.goal) break;

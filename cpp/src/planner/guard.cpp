@@ -355,8 +355,8 @@ double Planner::Impl::immediate_clearance(int i) noexcept {
     }
     double clearance = 0.0;
     if (min_clearance_value(box.inflated.data(), static_cast<std::size_t>(robot.data.capsule_count()),
-                            ob.inflated.data(), static_cast<std::size_t>(other.scratch.capsule_count()),
-                            clearance) == Result::Ok)
+                            ob.inflated.data(), static_cast<std::size_t>(other.scratch.capsule_count()), clearance,
+                            worst) == Result::Ok)  // min(worst, the pair's minimum)
       worst = std::min(worst, clearance);
   }
   return worst;
