@@ -245,6 +245,12 @@ struct Planner::Impl {
   std::array<bool, kMaxRobotPairs> pair_sensed{};        // diagnostics.pairs[p].clearance_m is this cycle's minimum
   std::array<std::array<Capsule, kMaxCapsules>, kMaxRobots> sensed_capsules{};  // as sense_pairs() saw them
   std::array<int, kMaxRobots> sensed_count{};
+  // The sensed capsules as the branch and bound reads them, filled at most once a cycle for all the
+  // robot's pairs (every robot has at most kMaxCapsules = internal::kBufferedCapsules), whether they are
+  // valid (non-empty, finite, radii >= 0: what min_clearance() checks), and whether both are formed.
+  std::array<internal::SetBuffers, kMaxRobots> sensed_buffers{};
+  std::array<bool, kMaxRobots> sensed_valid{};
+  std::array<bool, kMaxRobots> sensed_buffered{};
   CycleDiagnostics diagnostics;
   CycleOutput output;  // of step()
   std::array<PriorityInput, kMaxRobots> priority_inputs{};

@@ -43,11 +43,25 @@ bool Planner::Impl::sense_pairs() noexcept {
   CycleDiagnostics& diag = diagnostics;
   diag.min_clearance_m = std::numeric_limits<double>::infinity();
   bool any_conflict = false;
+  static_assert(kMaxCapsules <= static_cast<int>(internal::kBufferedCapsules), "sensed sets fit the buffers");
   for (int i = 0; i < robot_count(); ++i) {
     const RobotData& d = robots[static_cast<std::size_t>(i)].data;
-    sensed_count[static_cast<std::size_t>(i)] = d.capsule_count();
-    std::copy(d.capsules(), d.capsules() + d.capsule_count(), sensed_capsules[static_cast<std::size_t>(i)].begin());
+    const auto r = static_cast<std::size_t>(i);
+    sensed_count[r] = d.capsule_count();
+    std::copy(d.capsules(), d.capsules() + d.capsule_count(), sensed_capsules[r].begin());
+    sensed_buffered[r] = false;
   }
+  // The buffers of a robot, filled when its first pair is searched (a pair whose matrix is wanted runs
+  // the exhaustive loop instead).
+  const auto buffered = [this](std::size_t r) {
+    if (!sensed_buffered[r]) {
+      const auto count = static_cast<std::size_t>(sensed_count[r]);
+      sensed_valid[r] = internal::check_set(sensed_capsules[r].data(), count) == Result::Ok;
+      if (sensed_valid[r]) sensed_buffers[r].fill(sensed_capsules[r].data(), count);
+      sensed_buffered[r] = true;
+    }
+    return sensed_valid[r];
+  };
   for (std::size_t p = 0; p < pairs.size(); ++p) {
     const auto [a, b] = pairs[p];
     const RobotData& da = robots[static_cast<std::size_t>(a)].data;
@@ -63,9 +77,21 @@ bool Planner::Impl::sense_pairs() noexcept {
     double* matrix = pair_clearances.data() + p * kMaxCapsules * kMaxCapsules;
     pair_matrix_ready[p] = pair_matrix_read[p];
     pair_matrix_read[p] = false;
-    pair_sensed[p] = min_clearance(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
-                                   static_cast<std::size_t>(db.capsule_count()), result,
-                                   pair_matrix_ready[p] ? matrix : nullptr) == Result::Ok;
+    if (pair_matrix_ready[p]) {
+      pair_sensed[p] = min_clearance(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
+                                     static_cast<std::size_t>(db.capsule_count()), result, matrix) == Result::Ok;
+    } else {
+      // min_clearance() on the buffers filled above: its check, its search, its result.
+      const auto ra = static_cast<std::size_t>(a);
+      const auto rb = static_cast<std::size_t>(b);
+      pair_sensed[p] = buffered(ra) && buffered(rb);
+      if (pair_sensed[p]) {
+        const internal::PairMinimum best = internal::search_buffered(
+            sensed_capsules[ra].data(), sensed_buffers[ra], static_cast<std::size_t>(sensed_count[ra]),
+            sensed_capsules[rb].data(), sensed_buffers[rb], static_cast<std::size_t>(sensed_count[rb]));
+        internal::pair_result(sensed_capsules[ra].data(), sensed_capsules[rb].data(), best, result);
+      }
+    }
     if (!pair_sensed[p]) {
       // A robot without capsules never conflicts. Anything else (non-finite capsules) must not leave the
       // last cycle's clearances for the guard's first check.
