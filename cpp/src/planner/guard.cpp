@@ -18,11 +18,15 @@ double Planner::Impl::guarded_position(int i, int j, int n) const noexcept {
                              robot.filter.a_max()[j], n);
 }
 
-int Planner::Impl::brake_cycles(int i) const noexcept {
+int Planner::Impl::brake_cycles(int i) noexcept {
+  // Formed once per filter state: every pair of the robot asks for it.
+  GuardBox& box = boxes[static_cast<std::size_t>(i)];
+  if (box.braking_cycles >= 0) return box.braking_cycles;
   const DynamicNonlinearFilter& f = robots[static_cast<std::size_t>(i)].filter;
   int cycles = 0;
   for (int j = 0; j < f.dof(); ++j)
     cycles = std::max(cycles, brake_axis_cycles(f.velocity()[j], f.cycle_time_s(), f.a_max()[j]));
+  box.braking_cycles = cycles;
   return cycles;
 }
 
@@ -66,12 +70,16 @@ void Planner::Impl::sweep_from_current(int i) noexcept {
 }
 
 void Planner::Impl::sweep_whole_motion(int i, int last) noexcept {
-  // The robot-obstacle and the robot-pair proofs start from the same sweep whenever their `last` agree.
+  // Braking ends after brake_cycles(i): from then on every joint is at its rest position, the same
+  // double whatever the cycle (brake_axis_position), so the box over [-1, last] is the box over
+  // [-1, min(last, brake_cycles(i))] bit for bit. The robot-obstacle proof and every robot-pair proof of
+  // the robot (their `last` is at least brake_cycles(i)) start from one sweep.
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
-  if (box.swept_last == last) return;
-  motion_box(i, -1, last);
+  const int key = std::min(last, brake_cycles(i));
+  if (box.swept_last == key) return;
+  motion_box(i, -1, key);
   sweep_from_current(i);
-  box.swept_last = last;
+  box.swept_last = key;
 }
 
 void Planner::Impl::inflate_box(int i, const bool* needed) noexcept {
@@ -90,6 +98,32 @@ void Planner::Impl::inflate_box(int i, const bool* needed) noexcept {
     c.radius += sweep[static_cast<std::size_t>(k)];
     box.inflated[static_cast<std::size_t>(k)] = c;
   }
+}
+
+void Planner::Impl::inflate_interval(int i, int n0, int n1, const bool* needed) noexcept {
+  // The inflated capsules of the robot's box over [n0, n1], kept for the robot's other proofs this state:
+  // every pair's proof starts with the whole motion [-1, last], which is the same box for every
+  // last >= brake_cycles(i) (see sweep_whole_motion), and so may later intervals be. A capsule's inflation
+  // does not depend on which others are formed.
+  GuardBox& box = boxes[static_cast<std::size_t>(i)];
+  const int count = robots[static_cast<std::size_t>(i)].data.capsule_count();  // what `needed` refers to
+  const int stop = brake_cycles(i);
+  const int k0 = std::min(n0, stop);
+  const int k1 = std::min(n1, stop);
+  std::array<bool, kMaxCapsules> wanted{};
+  bool formed = box.inflated_n0 == k0 && box.inflated_n1 == k1;
+  for (int k = 0; k < count; ++k) {
+    const auto c = static_cast<std::size_t>(k);
+    wanted[c] = needed == nullptr || needed[k];
+    formed = formed && (!wanted[c] || box.inflated_formed[c]);
+    if (box.inflated_n0 == k0 && box.inflated_n1 == k1) wanted[c] = wanted[c] || box.inflated_formed[c];
+  }
+  if (formed) return;
+  motion_box(i, k0, k1);
+  inflate_box(i, wanted.data());
+  box.inflated_n0 = k0;
+  box.inflated_n1 = k1;
+  box.inflated_formed = wanted;
 }
 
 namespace {
@@ -187,10 +221,8 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations) noexcept {
     }
   if (open_count == 0) return true;
   return prove_intervals(last, settings.guard_max_evaluations, evaluations, [&](int n0, int n1) {
-    motion_box(a, n0, n1);
-    motion_box(b, n0, n1);
-    inflate_box(a, needed_a.data());
-    inflate_box(b, needed_b.data());
+    inflate_interval(a, n0, n1, needed_a.data());
+    inflate_interval(b, n0, n1, needed_b.data());
     // Non-finite capsules fail the comparison: braking is the safe answer.
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
@@ -241,8 +273,7 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations) noexcept {
   }
   if (open_count == 0) return true;
   return prove_intervals(last, settings.guard_max_evaluations, evaluations, [&](int n0, int n1) {
-    motion_box(i, n0, n1);
-    inflate_box(i, needed.data());
+    inflate_interval(i, n0, n1, needed.data());
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
       const Obstacle& shape = obstacles[static_cast<std::size_t>(e % kMaxObstacles)].shape;
@@ -260,7 +291,7 @@ void Planner::Impl::brake(int i, std::array<bool, kMaxRobots>& braking) noexcept
   robot.filter = robot.before;
   robot.filter.brake();
   braking[static_cast<std::size_t>(i)] = true;
-  boxes[static_cast<std::size_t>(i)].swept_last = -2;
+  boxes[static_cast<std::size_t>(i)].state_changed();
 }
 
 void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
@@ -270,7 +301,7 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
   // that already brakes (disabled or faulted) is handled like one the guard made brake: its braking was
   // checked last cycle, unless its state was just replaced from a measurement, which no proof covers.
   int evaluations = 0;
-  for (GuardBox& box : boxes) box.swept_last = -2;
+  for (GuardBox& box : boxes) box.state_changed();
   std::array<bool, kMaxRobotPairs> verified{};
   const auto start_braking = [&](int i, std::size_t pair) {
     brake(i, braking);
@@ -310,7 +341,7 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
         continue;
       }
       rh.filter = bh.candidate;
-      bh.swept_last = -2;
+      bh.state_changed();
       braking[static_cast<std::size_t>(high)] = false;
       start_braking(low, p);
       if (pair_safe(p, evaluations)) continue;
@@ -325,6 +356,7 @@ double Planner::Impl::immediate_clearance(int i) noexcept {
   // other robots (likewise) and the obstacles.
   Motion& robot = robots[static_cast<std::size_t>(i)];
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
+  box.inflated_n0 = -3;  // `inflated` holds other capsules now
   forward_kinematics(robot.model, robot.data, robot.filter.position());
   std::array<double, kMaxCapsules> sweep{};
   capsule_sweep_bounds(robot.model, robot.data, box.tolerance, sweep.data());
@@ -346,6 +378,7 @@ double Planner::Impl::immediate_clearance(int i) noexcept {
     if (j == i) continue;
     Motion& other = robots[static_cast<std::size_t>(j)];
     GuardBox& ob = boxes[static_cast<std::size_t>(j)];
+    ob.inflated_n0 = -3;
     forward_kinematics(other.model, other.scratch, other.filter.position());
     capsule_sweep_bounds(other.model, other.scratch, ob.tolerance, sweep.data());
     for (int k = 0; k < other.scratch.capsule_count(); ++k) {

@@ -94,7 +94,21 @@ struct Planner::Impl {
     JointVector tolerance{};  // per joint: the real robot may be this far from the command
     std::array<Capsule, kMaxCapsules> inflated{};
     std::array<double, kMaxCapsules> sweep{};
-    int swept_last{-2};  // the `last` that sweep covers from the current state; -2: none (the state changed)
+    int swept_last{-2};      // the `last` that sweep covers from the current state; -2: none (the state changed)
+    int braking_cycles{-1};  // brake_cycles() of the current state; -1: not yet formed (the state changed)
+    // The interval [n0, n1] (each at most braking_cycles: the same box) that `inflated` holds, and which of
+    // its capsules are formed; inflated_n0 = -3: none.
+    int inflated_n0{-3};
+    int inflated_n1{-3};
+    std::array<bool, kMaxCapsules> inflated_formed{};
+
+    /// The filter state was replaced: the sweep, the braking cycles and the inflated capsules formed from
+    /// it are gone.
+    void state_changed() noexcept {
+      swept_last = -2;
+      braking_cycles = -1;
+      inflated_n0 = -3;
+    }
 
     explicit GuardBox(const DynamicNonlinearFilter& filter) : candidate(filter) {}
   };
@@ -305,8 +319,9 @@ struct Planner::Impl {
   void motion_box(int i, int n0, int n1) noexcept;
   void sweep_from_current(int i) noexcept;
   void sweep_whole_motion(int i, int last) noexcept;  // motion_box(i, -1, last) and its sweep, once per state
-  void inflate_box(int i, const bool* needed = nullptr) noexcept;  // needed: per capsule, or all
-  int brake_cycles(int i) const noexcept;
+  void inflate_box(int i, const bool* needed = nullptr) noexcept;             // needed: per capsule, or all
+  void inflate_interval(int i, int n0, int n1, const bool* needed) noexcept;  // motion_box + inflate_box, kept
+  int brake_cycles(int i) noexcept;
   double guarded_position(int i, int j, int n) const noexcept;
   /// Clearance of robot i's capsules (at data) inflated by the tolerance sweep to everything else now.
   double immediate_clearance(int i) noexcept;
