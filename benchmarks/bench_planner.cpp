@@ -93,8 +93,15 @@ void run(benchmark::State& state, ssvplan::Planner& planner, Cycle cycle) {
   report(state, split);
 }
 
+// The paper scenario's cycle, step() with the coordination layer in real-time mode, as a controller runs
+// it: its results take effect when the worker is done, and the cycle never waits. (With the preset's
+// fixed latencies, step() is a reproducible simulation and waits for a result that is due: that wait
+// is the worker's compute time, not the cycle's.)
 void BM_PlannerStep(benchmark::State& state) {
-  ssvplan::Planner planner(paper_scenario::paper_robots(), paper_scenario::settings(0.004, state.range(0) != 0));
+  ssvplan::PlannerSettings s = paper_scenario::settings(0.004, state.range(0) != 0);
+  s.coordination_latency_s = 0.0;
+  s.coordination_order_latency_s = 0.0;
+  ssvplan::Planner planner(paper_scenario::paper_robots(), s);
   run(state, planner, [&] { return planner.step(); });
 }
 
