@@ -301,7 +301,13 @@ void bind_kinematics(pyb::module_& m) {
               data = converted.data();
             }
             const Eigen::Isometry3d pose = tool_pose_for(r.model, data);
-            if (out.is_none()) return pyb::cast(matrix(pose));
+            if (out.is_none()) {
+              // One new array written in place: casting an Eigen matrix copies it to the heap and wraps
+              // it in a capsule-owned array (two allocations and a capsule per call).
+              pyb::array_t<double> fresh({pyb::ssize_t{4}, pyb::ssize_t{4}});
+              write_pose(pose, fresh.mutable_data());
+              return std::move(fresh);
+            }
             write_pose(pose, writable_float64(out, "out", {4, 4}));
             return pyb::reinterpret_borrow<pyb::object>(out);
           },
