@@ -669,7 +669,8 @@ TEST(Capsule, ProjectedBoundNeverExceedsTheClearance) {
 }
 
 // With a limit, min_clearance_value gives min(limit, the brute-force minimum) bit for bit, for limits
-// below, at and above the minimum, on buffered, packed and unbuffered sets.
+// below, at and above the minimum, on buffered, packed and unbuffered sets; a NaN limit is an error that
+// leaves the result untouched.
 TEST(Capsule, ValueBatchWithALimitIsTheMinimumBelowIt) {
   std::mt19937_64 rng(20261219);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -693,6 +694,10 @@ TEST(Capsule, ValueBatchWithALimitIsTheMinimumBelowIt) {
       ASSERT_EQ(ssvplan::min_clearance_value(a, b, value, limit), ssvplan::Result::Ok);
       ASSERT_EQ(value, std::min(limit, brute)) << "trial " << trial << " limit " << limit;
     }
+    double untouched = 42.0;
+    ASSERT_EQ(ssvplan::min_clearance_value(a, b, untouched, std::numeric_limits<double>::quiet_NaN()),
+              ssvplan::Result::ErrorInvalidInput);
+    ASSERT_EQ(untouched, 42.0);
   }
 }
 

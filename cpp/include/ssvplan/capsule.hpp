@@ -523,11 +523,13 @@ inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule
 ///
 /// With a `limit`, `clearance` receives min(limit, the minimal clearance), and only pairs that may lie
 /// below the limit are evaluated: for callers that read the value only below a threshold (a margin,
-/// or the minimum over other sets so far). Real-time safe: noexcept, no allocation.
+/// or the minimum over other sets so far). A NaN limit is ErrorInvalidInput. Real-time safe: noexcept,
+/// no allocation.
 inline Result min_clearance_value(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
                                   double& clearance, double limit = std::numeric_limits<double>::infinity()) noexcept {
   const Result status = internal::check_sets(a, count_a, b, count_b);
   if (status != Result::Ok) return status;
+  if (std::isnan(limit)) return Result::ErrorInvalidInput;
   clearance = internal::search_min_clearance(a, count_a, b, count_b, limit).clearance;
   return Result::Ok;
 }
