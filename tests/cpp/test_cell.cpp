@@ -221,6 +221,34 @@ TEST(Cell, NoneHitsTheRailSsvWithTheGuardKeepsTheMarginToEverything) {
   EXPECT_GE(worst.obstacles, 0.005 - 1e-9);
 }
 
+// Mode none with the guard: A drives at the rail, B at A, and the guard holds both back, cycle after cycle.
+// Every cycle's proofs of their steps fail, as they must (their rest states are closer than the margin):
+// each ends at its second failed interval with one state check instead of running the whole budget (the
+// three failing proofs of the pair took up to 39 evaluations a cycle that way).
+TEST(Cell, TheGuardHoldingRobotsBackEndsEachFailingProofEarly) {
+  const auto obstacles = cell_obstacles();
+  PlannerSettings s;
+  s.mode = PlannerMode::None;
+  s.guard = true;
+  s.guard_margin_m = 0.005;
+  Planner planner(cell_robots(), s, obstacles);
+  int held = 0;
+  int most = 0;
+  Clearances worst{1.0, 1.0};
+  for (int k = 0; k < 400 && planner.step() != PlannerStatus::Finished; ++k) {
+    const Clearances c = measure(planner, obstacles, {planner.position(0), planner.position(1)});
+    worst.robots = std::min(worst.robots, c.robots);
+    worst.obstacles = std::min(worst.obstacles, c.obstacles);
+    if (!planner.diagnostics().robots[0].braking) continue;
+    ++held;
+    most = std::max(most, planner.diagnostics().guard_evaluations);
+  }
+  EXPECT_GE(worst.robots, s.guard_margin_m - 1e-9);
+  EXPECT_GE(worst.obstacles, s.guard_margin_m - 1e-9);
+  ASSERT_GE(held, 300);  // A stays held at the rail
+  EXPECT_LE(most, 2 * s.guard_max_evaluations);
+}
+
 TEST(Cell, StartsAndGoalsInContactAreRefusedNamingRobotCapsuleAndObstacle) {
   auto robots = cell_robots();
   std::vector<NamedObstacle> obstacles = cell_obstacles();

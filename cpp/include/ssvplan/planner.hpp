@@ -312,9 +312,11 @@ struct CycleDiagnostics {
   double min_clearance_m{std::numeric_limits<double>::infinity()};  ///< robot-robot
   /// Robot-obstacle, exact below obstacle_clearance_exact_below(d_act), a lower bound at least that above.
   double min_obstacle_clearance_m{std::numeric_limits<double>::infinity()};
-  double step_time_s{0.0};   ///< wall-clock time the cycle took
-  int guard_evaluations{0};  ///< interval evaluations (FK + clearance) the guard made this cycle
-  int obstacle_queries{0};   ///< exact capsule-obstacle clearance queries this cycle (sensing and guard)
+  double step_time_s{0.0};  ///< wall-clock time the cycle took
+  /// Evaluations (FK + clearances) the guard made this cycle: of time intervals, and of single states that
+  /// end a failing proof early.
+  int guard_evaluations{0};
+  int obstacle_queries{0};  ///< exact capsule-obstacle clearance queries this cycle (sensing and guard)
   int pair_count{0};
   int robot_count{0};
   std::array<PairDiagnostics, kMaxRobotPairs> pairs{};

@@ -82,19 +82,19 @@ void Planner::Impl::sweep_whole_motion(int i, int last) noexcept {
   box.swept_last = key;
 }
 
-void Planner::Impl::inflate_box(int i, const bool* needed) noexcept {
-  // FK at the centre of the current box and every capsule (or the `needed` ones) inflated by its swept
-  // bound.
+void Planner::Impl::inflate_box(int i, const bool* needed, bool kinematics) noexcept {
+  // FK at the centre of the current box (unless `kinematics` is false: centre_data holds it already) and
+  // every capsule (or the `needed` ones) inflated by its swept bound.
   Motion& robot = robots[static_cast<std::size_t>(i)];
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
   box.centre = 0.5 * (box.lo + box.hi);
   box.half = 0.5 * (box.hi - box.lo);
-  forward_kinematics(robot.model, robot.scratch, box.centre);
+  if (kinematics) forward_kinematics(robot.model, box.centre_data, box.centre);
   std::array<double, kMaxCapsules> sweep{};
-  capsule_sweep_bounds(robot.model, robot.scratch, box.half, sweep.data(), needed);
-  for (int k = 0; k < robot.scratch.capsule_count(); ++k) {
+  capsule_sweep_bounds(robot.model, box.centre_data, box.half, sweep.data(), needed);
+  for (int k = 0; k < box.centre_data.capsule_count(); ++k) {
     if (needed != nullptr && !needed[k]) continue;
-    Capsule c = robot.scratch.capsules()[k];
+    Capsule c = box.centre_data.capsules()[k];
     c.radius += sweep[static_cast<std::size_t>(k)];
     box.inflated[static_cast<std::size_t>(k)] = c;
   }
@@ -104,26 +104,38 @@ void Planner::Impl::inflate_interval(int i, int n0, int n1, const bool* needed) 
   // The inflated capsules of the robot's box over [n0, n1], kept for the robot's other proofs this state:
   // every pair's proof starts with the whole motion [-1, last], which is the same box for every
   // last >= brake_cycles(i) (see sweep_whole_motion), and so may later intervals be. A capsule's inflation
-  // does not depend on which others are formed.
+  // does not depend on which others are formed, so a proof that needs more capsules of the kept box forms
+  // only those, from the kept FK at its centre.
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
   const int count = robots[static_cast<std::size_t>(i)].data.capsule_count();  // what `needed` refers to
   const int stop = brake_cycles(i);
   const int k0 = std::min(n0, stop);
   const int k1 = std::min(n1, stop);
-  std::array<bool, kMaxCapsules> wanted{};
-  bool formed = box.inflated_n0 == k0 && box.inflated_n1 == k1;
+  const bool kept = box.inflated_n0 == k0 && box.inflated_n1 == k1;
+  std::array<bool, kMaxCapsules> missing{};
+  bool formed = true;
   for (int k = 0; k < count; ++k) {
     const auto c = static_cast<std::size_t>(k);
-    wanted[c] = needed == nullptr || needed[k];
-    formed = formed && (!wanted[c] || box.inflated_formed[c]);
-    if (box.inflated_n0 == k0 && box.inflated_n1 == k1) wanted[c] = wanted[c] || box.inflated_formed[c];
+    missing[c] = (needed == nullptr || needed[k]) && !(kept && box.inflated_formed[c]);
+    formed = formed && !missing[c];
   }
   if (formed) return;
   motion_box(i, k0, k1);
-  inflate_box(i, wanted.data());
+  inflate_box(i, missing.data(), !kept);
+  if (!kept) box.inflated_formed.fill(false);
+  for (int k = 0; k < count; ++k)
+    box.inflated_formed[static_cast<std::size_t>(k)] =
+        box.inflated_formed[static_cast<std::size_t>(k)] || missing[static_cast<std::size_t>(k)];
   box.inflated_n0 = k0;
   box.inflated_n1 = k1;
-  box.inflated_formed = wanted;
+}
+
+void Planner::Impl::state_kinematics(int i, int n) noexcept {
+  // FK (into scratch) at the commanded state n of the guarded motion (see guarded_position).
+  Motion& robot = robots[static_cast<std::size_t>(i)];
+  JointVector q = robot.filter.position();
+  for (int j = 0; j < robot.filter.dof(); ++j) q[j] = guarded_position(i, j, n);
+  forward_kinematics(robot.model, robot.scratch, q);
 }
 
 namespace {
@@ -136,16 +148,30 @@ int split_point(int n0, int n1, int last) noexcept {
   return std::clamp(static_cast<int>(std::lround(last - std::sqrt(0.5 * (r0 * r0 + r1 * r1)))), n0 + 1, n1 - 1);
 }
 
+/// Below the margin by more than round-off: the exact capsules of a state of the motion that come this
+/// close prove that no split can clear it (the inflated capsules of every interval holding that state
+/// contain them, so their clearance is at most this, below the margin).
+constexpr double kStateCloseSlack_m = 1e-9;
+
 /// The guard's proof over time intervals, depth first: `interval_clear(n0, n1)` says whether the motion
 /// over [n0, n1] keeps the margin (one evaluation: FK and inflated clearances); one that does not is split
 /// where half of its braking travel is done, down to single cycles. Every evaluation pops one interval and
 /// pushes at most two, so the stack grows by one per evaluation; at most `budget` evaluations.
-template <class IntervalClear>
-bool prove_intervals(int last, int budget, int& evaluations, IntervalClear interval_clear) noexcept {
+///
+/// At the second failed interval the proof asks `state_close(n1)`, whether the exact capsules at the
+/// interval's last state (for the tail of the motion, the rest state, where a robot heading for something
+/// comes closest) are closer than the margin: then every interval holding that state fails, down to
+/// single cycles, and the proof cannot succeed within any budget. One such check per proof, outside the
+/// budget: it only ends a proof that fails anyway, sooner (a robot the guard holds back for several cycles
+/// ran the whole budget every cycle).
+template <class IntervalClear, class StateClose>
+bool prove_intervals(int last, int budget, int& evaluations, IntervalClear interval_clear,
+                     StateClose state_close) noexcept {
   std::array<std::pair<int, int>, kMaxGuardEvaluations + 1> stack{};
   std::size_t top = 0;
   stack[top++] = {-1, last};
   int used = 0;
+  int failures = 0;
   bool safe = true;
   while (top > 0) {
     const auto [n0, n1] = stack[--top];
@@ -158,6 +184,13 @@ bool prove_intervals(int last, int budget, int& evaluations, IntervalClear inter
     if (n1 - n0 <= 1 || top + 2 > stack.size()) {
       safe = false;
       break;
+    }
+    if (++failures == 2 && used < budget) {
+      ++evaluations;
+      if (state_close(n1)) {
+        safe = false;
+        break;
+      }
     }
     const int mid = split_point(n0, n1, last);
     stack[top++] = {mid, n1};
@@ -220,7 +253,7 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations) noexcept {
       needed_b[static_cast<std::size_t>(l)] = true;
     }
   if (open_count == 0) return true;
-  return prove_intervals(last, settings.guard_max_evaluations, evaluations, [&](int n0, int n1) {
+  const auto interval_clear = [&](int n0, int n1) {
     inflate_interval(a, n0, n1, needed_a.data());
     inflate_interval(b, n0, n1, needed_b.data());
     // Non-finite capsules fail the comparison: braking is the safe answer.
@@ -232,7 +265,19 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations) noexcept {
         return false;
     }
     return true;
-  });
+  };
+  const auto state_close = [&](int n) {
+    state_kinematics(a, n);
+    state_kinematics(b, n);
+    for (int m = 0; m < open_count; ++m) {
+      const int e = open[static_cast<std::size_t>(m)];
+      if (capsule_clearance_value(ra.scratch.capsules()[e / kMaxCapsules], rb.scratch.capsules()[e % kMaxCapsules]) <
+          settings.guard_margin_m - kStateCloseSlack_m)
+        return true;
+    }
+    return false;
+  };
+  return prove_intervals(last, settings.guard_max_evaluations, evaluations, interval_clear, state_close);
 }
 
 bool Planner::Impl::obstacles_safe(int i, int& evaluations) noexcept {
@@ -272,7 +317,7 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations) noexcept {
     }
   }
   if (open_count == 0) return true;
-  return prove_intervals(last, settings.guard_max_evaluations, evaluations, [&](int n0, int n1) {
+  const auto interval_clear = [&](int n0, int n1) {
     inflate_interval(i, n0, n1, needed.data());
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
@@ -283,7 +328,20 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations) noexcept {
       if (!(capsule_obstacle_clearance(c, shape).clearance >= settings.guard_margin_m)) return false;
     }
     return true;
-  });
+  };
+  const auto state_close = [&](int n) {
+    state_kinematics(i, n);
+    for (int m = 0; m < open_count; ++m) {
+      const int e = open[static_cast<std::size_t>(m)];
+      ++diagnostics.obstacle_queries;
+      if (capsule_obstacle_clearance(robot.scratch.capsules()[e / kMaxObstacles],
+                                     obstacles[static_cast<std::size_t>(e % kMaxObstacles)].shape)
+              .clearance < settings.guard_margin_m - kStateCloseSlack_m)
+        return true;
+    }
+    return false;
+  };
+  return prove_intervals(last, settings.guard_max_evaluations, evaluations, interval_clear, state_close);
 }
 
 void Planner::Impl::brake(int i, std::array<bool, kMaxRobots>& braking) noexcept {

@@ -94,6 +94,7 @@ struct Planner::Impl {
     JointVector tolerance{};  // per joint: the real robot may be this far from the command
     std::array<Capsule, kMaxCapsules> inflated{};
     std::array<double, kMaxCapsules> sweep{};
+    RobotData centre_data;   // FK at the centre of the box [inflated_n0, inflated_n1] (only inflate_box writes it)
     int swept_last{-2};      // the `last` that sweep covers from the current state; -2: none (the state changed)
     int braking_cycles{-1};  // brake_cycles() of the current state; -1: not yet formed (the state changed)
     // The interval [n0, n1] (each at most braking_cycles: the same box) that `inflated` holds, and which of
@@ -110,7 +111,7 @@ struct Planner::Impl {
       inflated_n0 = -3;
     }
 
-    explicit GuardBox(const DynamicNonlinearFilter& filter) : candidate(filter) {}
+    GuardBox(const DynamicNonlinearFilter& filter, const RobotModel& model) : candidate(filter), centre_data(model) {}
   };
 
   /// Goal blocking: the capsules at the goal and how far they intrude into the others' paths.
@@ -319,8 +320,9 @@ struct Planner::Impl {
   void motion_box(int i, int n0, int n1) noexcept;
   void sweep_from_current(int i) noexcept;
   void sweep_whole_motion(int i, int last) noexcept;  // motion_box(i, -1, last) and its sweep, once per state
-  void inflate_box(int i, const bool* needed = nullptr) noexcept;             // needed: per capsule, or all
+  void inflate_box(int i, const bool* needed, bool kinematics) noexcept;      // needed: per capsule, or all
   void inflate_interval(int i, int n0, int n1, const bool* needed) noexcept;  // motion_box + inflate_box, kept
+  void state_kinematics(int i, int n) noexcept;  // FK into scratch at the state n of the guarded motion
   int brake_cycles(int i) noexcept;
   double guarded_position(int i, int j, int n) const noexcept;
   /// Clearance of robot i's capsules (at data) inflated by the tolerance sweep to everything else now.

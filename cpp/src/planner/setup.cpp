@@ -233,7 +233,7 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
   }
   for (Impl::Motion& robot : impl.robots) {
     impl.lookahead.emplace_back();
-    impl.boxes.emplace_back(robot.filter);
+    impl.boxes.emplace_back(robot.filter, robot.model);
     Impl::GuardBox& box = impl.boxes.back();
     box.lo = box.hi = box.centre = box.half = robot.start;
     box.tolerance = settings.tracking_tolerance_per_joint_rad.size() != 0
