@@ -153,25 +153,36 @@ int split_point(int n0, int n1, int last) noexcept {
 /// contain them, so their clearance is at most this, below the margin).
 constexpr double kStateCloseSlack_m = 1e-9;
 
+/// When a proof checks the rest state `last` with `state_close` (see prove_intervals).
+struct RestCheck {
+  bool first{false};       ///< before any interval: this proof failed last cycle (a robot held stays held)
+  bool tail_again{false};  ///< when the tail [n0, last] fails a second time (a robot heading at a static
+                           ///< obstacle comes closest at rest)
+};
+
 /// The guard's proof over time intervals, depth first: `interval_clear(n0, n1)` says whether the motion
 /// over [n0, n1] keeps the margin (one evaluation: FK and inflated clearances); one that does not is split
 /// where half of its braking travel is done, down to single cycles. Every evaluation pops one interval and
 /// pushes at most two, so the stack grows by one per evaluation; at most `budget` evaluations.
 ///
-/// At the second failed interval the proof asks `state_close(n1)`, whether the exact capsules at the
-/// interval's last state (for the tail of the motion, the rest state, where a robot heading for something
-/// comes closest) are closer than the margin: then every interval holding that state fails, down to
-/// single cycles, and the proof cannot succeed within any budget. One such check per proof, outside the
-/// budget: it only ends a proof that fails anyway, sooner (a robot the guard holds back for several cycles
-/// ran the whole budget every cycle).
+/// `state_close(n)` says whether the exact capsules at the state n of the motion come closer than the
+/// margin: then every interval holding that state fails, down to single cycles, and the proof cannot
+/// succeed within any budget. It is asked at most once per proof, of the rest state, when `rest` says
+/// so, outside the budget: it only ends a proof that fails anyway, sooner (a robot the guard held back
+/// ran the whole budget in every proof of every cycle it was held). Where the proof succeeds, the check
+/// is one evaluation more, so it is asked only where a failure is likely.
 template <class IntervalClear, class StateClose>
-bool prove_intervals(int last, int budget, int& evaluations, IntervalClear interval_clear,
+bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, IntervalClear interval_clear,
                      StateClose state_close) noexcept {
+  if (rest.first) {
+    ++evaluations;
+    if (state_close(last)) return false;
+  }
   std::array<std::pair<int, int>, kMaxGuardEvaluations + 1> stack{};
   std::size_t top = 0;
   stack[top++] = {-1, last};
   int used = 0;
-  int failures = 0;
+  int tail_failures = 0;
   bool safe = true;
   while (top > 0) {
     const auto [n0, n1] = stack[--top];
@@ -185,9 +196,9 @@ bool prove_intervals(int last, int budget, int& evaluations, IntervalClear inter
       safe = false;
       break;
     }
-    if (++failures == 2 && used < budget) {
+    if (n1 == last && ++tail_failures == 2 && rest.tail_again && !rest.first && used < budget) {
       ++evaluations;
-      if (state_close(n1)) {
+      if (state_close(last)) {
         safe = false;
         break;
       }
@@ -202,7 +213,7 @@ bool prove_intervals(int last, int budget, int& evaluations, IntervalClear inter
 
 }  // namespace
 
-bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations) noexcept {
+bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held) noexcept {
   // Whether robots a and b, each in its current filter state (stepped or braking), can both brake to rest
   // from it without coming closer than guard_margin_m, this cycle's step included. Depth-first over time
   // intervals: an interval whose inflated clearance is too small is split, down to single cycles.
@@ -277,10 +288,13 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations) noexcept {
     }
     return false;
   };
-  return prove_intervals(last, settings.guard_max_evaluations, evaluations, interval_clear, state_close);
+  // Two robots may come closest anywhere on their motions: the rest state is checked first only where
+  // this pair's proof failed last cycle.
+  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, false}, interval_clear,
+                         state_close);
 }
 
-bool Planner::Impl::obstacles_safe(int i, int& evaluations) noexcept {
+bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held) noexcept {
   // The same proof for one robot against the static obstacles.
   if (obstacles.empty()) return true;
   const Motion& robot = robots[static_cast<std::size_t>(i)];
@@ -341,7 +355,8 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations) noexcept {
     }
     return false;
   };
-  return prove_intervals(last, settings.guard_max_evaluations, evaluations, interval_clear, state_close);
+  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, true}, interval_clear,
+                         state_close);
 }
 
 void Planner::Impl::brake(int i, std::array<bool, kMaxRobots>& braking) noexcept {
@@ -366,10 +381,24 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
     for (std::size_t q = 0; q < pairs.size(); ++q)
       if (q != pair && (pairs[q].first == i || pairs[q].second == i)) verified[q] = false;
   };
+  // A proof that failed last cycle checks the rest state first (prove_intervals): held records whether
+  // a robot's obstacle proof failed, and whether any proof of a pair did.
   for (int i = 0; i < robot_count(); ++i) {
-    if (braking[static_cast<std::size_t>(i)]) continue;
-    if (!obstacles_safe(i, evaluations)) brake(i, braking);
+    bool& held = obstacle_held[static_cast<std::size_t>(i)];
+    if (braking[static_cast<std::size_t>(i)]) {
+      held = false;
+      continue;
+    }
+    held = !obstacles_safe(i, evaluations, held);
+    if (held) brake(i, braking);
   }
+  const std::array<bool, kMaxRobotPairs> held_before = pair_held;
+  pair_held.fill(false);
+  const auto prove_pair = [&](std::size_t p) {
+    const bool safe = pair_safe(p, evaluations, held_before[p]);
+    pair_held[p] = pair_held[p] || !safe;
+    return safe;
+  };
   for (bool changed = true; changed;) {
     changed = false;
     for (std::size_t p = 0; p < pairs.size(); ++p) {
@@ -379,7 +408,7 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
       const bool brake_a = braking[static_cast<std::size_t>(a)];
       const bool brake_b = braking[static_cast<std::size_t>(b)];
       if (brake_a && brake_b) continue;
-      if (pair_safe(p, evaluations)) continue;
+      if (prove_pair(p)) continue;
       changed = true;
       if (brake_a || brake_b) {
         start_braking(brake_a ? b : a, p);
@@ -394,7 +423,7 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
       GuardBox& bh = boxes[static_cast<std::size_t>(high)];
       bh.candidate = rh.filter;
       brake(high, braking);
-      if (pair_safe(p, evaluations)) {
+      if (prove_pair(p)) {
         start_braking(high, p);  // already braking: only the other pairs of `high` are checked again
         continue;
       }
@@ -402,7 +431,7 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
       bh.state_changed();
       braking[static_cast<std::size_t>(high)] = false;
       start_braking(low, p);
-      if (pair_safe(p, evaluations)) continue;
+      if (prove_pair(p)) continue;
       start_braking(high, p);
     }
   }

@@ -243,6 +243,9 @@ struct Planner::Impl {
   std::vector<Motion> robots;
   std::vector<Lookahead> lookahead;
   std::vector<GuardBox> boxes;
+  // Whether a proof of the pair, and the robot's obstacle proof, failed in the guard's last cycle.
+  std::array<bool, kMaxRobotPairs> pair_held{};
+  std::array<bool, kMaxRobots> obstacle_held{};
   std::vector<GoalBlocking> blocking;
   std::vector<Zone> zones;
   std::vector<Progress> progress;
@@ -314,8 +317,8 @@ struct Planner::Impl {
 
   // guard.cpp
   void guard(std::array<bool, kMaxRobots>& braking) noexcept;
-  bool pair_safe(std::size_t pair, int& evaluations) noexcept;
-  bool obstacles_safe(int i, int& evaluations) noexcept;
+  bool pair_safe(std::size_t pair, int& evaluations, bool held) noexcept;  // held: its proof failed last cycle
+  bool obstacles_safe(int i, int& evaluations, bool held) noexcept;
   void brake(int i, std::array<bool, kMaxRobots>& braking) noexcept;
   void motion_box(int i, int n0, int n1) noexcept;
   void sweep_from_current(int i) noexcept;

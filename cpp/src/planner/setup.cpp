@@ -363,6 +363,8 @@ void Planner::Impl::reset() noexcept {
   zone_holder = -1;
   boosted = -1;
   cycle = 0;
+  pair_held.fill(false);
+  obstacle_held.fill(false);
   reset_coordination();
   diagnostics = CycleDiagnostics{};
   diagnostics.robot_count = robot_count();
