@@ -223,8 +223,8 @@ TEST(Cell, NoneHitsTheRailSsvWithTheGuardKeepsTheMarginToEverything) {
 
 // Mode none with the guard: A drives at the rail, B at A, and the guard holds both back, cycle after cycle.
 // Every cycle's proofs of their steps fail, as they must (their rest states are closer than the margin):
-// each ends at its second failed interval with one state check instead of running the whole budget (the
-// three failing proofs of the pair took up to 39 evaluations a cycle that way).
+// a proof that failed last cycle checks the rest state first and ends there, instead of running the
+// whole budget (the three failing proofs of the pair took up to 39 evaluations a cycle that way; now 3).
 TEST(Cell, TheGuardHoldingRobotsBackEndsEachFailingProofEarly) {
   const auto obstacles = cell_obstacles();
   PlannerSettings s;
