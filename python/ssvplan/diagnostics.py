@@ -201,7 +201,8 @@ class CycleDiagnostics(_DictAccess):
     step_time_s: float
     """Wall-clock time the cycle took."""
     guard_evaluations: int
-    """Interval evaluations (FK + clearance) the guard made."""
+    """Evaluations (FK + clearances) the guard made: of time intervals, and of rest states that end a
+    failing proof early."""
     pairs: Tuple[PairDiagnostics, ...]
     """One per robot pair, in the order of Planner.pairs."""
     robots: Tuple[RobotDiagnostics, ...]
