@@ -25,6 +25,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include <Eigen/Core>
 
@@ -86,8 +87,33 @@ struct AxisLanes {
   typename L::Mask limited, arrived;
 };
 
+/// The per-joint constants of one update: the limits, their reciprocals and the parts of the landing
+/// tolerances that depend on them only, formed once per filter (NonlinearFilter) or per call (the free
+/// function) by the same expressions, so that both give the same bits.
 template <class L>
-inline AxisLanes<L> axis_step_lanes(L x, L v, L r, L reference_velocity, L T, L inv_T, L V, L U, L inv_U) noexcept {
+struct AxisConstants {
+  L V, U, inv_U;
+  L position_tolerance;  ///< 1e-9 U T^2
+  L velocity_tolerance;  ///< 1e-9 U T
+};
+
+/// The constants of the cycle time: T, 1 / T and T / 2.
+template <class L>
+struct CycleConstants {
+  L T, inv_T, half_T;
+};
+
+inline double landing_position_tolerance(double a_max, double T) noexcept { return 1e-9 * a_max * T * T; }
+inline double landing_velocity_tolerance(double a_max, double T) noexcept { return 1e-9 * a_max * T; }
+
+template <class L>
+inline AxisLanes<L> axis_step_lanes(L x, L v, L r, L reference_velocity, const CycleConstants<L>& cycle,
+                                    const AxisConstants<L>& axis) noexcept {
+  const L T = cycle.T;
+  const L inv_T = cycle.inv_T;
+  const L V = axis.V;
+  const L U = axis.U;
+  const L inv_U = axis.inv_U;
   const L zero = L::broadcast(0.0);
   const L one = L::broadcast(1.0);
   const L half = L::broadcast(0.5);
@@ -100,8 +126,8 @@ inline AxisLanes<L> axis_step_lanes(L x, L v, L r, L reference_velocity, L T, L 
   const L z = (e * inv_T + half * ed) * inv_T;
   const L zd = ed * inv_T;
   const L m = floor_non_negative(half * (one + sqrt(one + L::broadcast(8.0) * abs(z))));
-  const L sign_z = select_or_zero(z > zero, one) - select_or_zero(z < zero, one);
-  const L sigma = zd + z / m + half * (m - one) * sign_z;
+  // (m - 1) / 2 sign(z), as the product with sign(z) in {-1, 0, 1} gives it (-0 for z < 0 and m = 1).
+  const L sigma = zd + z / m + select_or_zero(z != zero, flip_sign(half * (m - one), z));
   const L u_filter = -U * clamp(sigma, -one, one);
   AxisLanes<L> out;
   out.limited = abs(sigma) > one;
@@ -109,11 +135,11 @@ inline AxisLanes<L> axis_step_lanes(L x, L v, L r, L reference_velocity, L T, L 
   // v > V: the limit was lowered below the current speed: brake towards V at up to U, harder if the
   // filter asks for it, and never speed up. v < -V: the mirror image. Else the velocity bound as a clamp
   // of u; the +-U bounds keep the rounding of (V - v) / T from ever producing an acceleration beyond U.
-  const typename L::Mask above = v > V;
-  const typename L::Mask below = v < -V;
   const L u_inside = clamp(u_filter, max(-U, (-V - v) * inv_T), min(U, (V - v) * inv_T));
   L u = u_inside;
-  if ((above || below).bits() != 0) {  // rare: only after set_limits lowered a limit mid-motion
+  if ((abs(v) > V).bits() != 0) {  // rare: only after set_limits lowered a limit mid-motion
+    const typename L::Mask above = v > V;
+    const typename L::Mask below = v < -V;
     const L u_above = min(u_filter, -min(U, (v - V) * inv_T));
     const L u_below = max(u_filter, min(U, (-V - v) * inv_T));
     u = select(above, u_above, select(below, u_below, u_inside));
@@ -123,7 +149,7 @@ inline AxisLanes<L> axis_step_lanes(L x, L v, L r, L reference_velocity, L T, L 
   out.limited = out.limited || u != u_filter;
 
   out.velocity = v + T * u;
-  out.position = x + half * T * (out.velocity + v);
+  out.position = x + cycle.half_T * (out.velocity + v);
   out.acceleration = u;
 
   // Rounding floor of the landing test. Positions carry the rounding of every update since the move
@@ -136,9 +162,10 @@ inline AxisLanes<L> axis_step_lanes(L x, L v, L r, L reference_velocity, L T, L 
     return out;
   }
   const L rounding = L::broadcast(1024.0 * kEpsilon) * max(max(abs(r), abs(x)), one);
-  const L position_tolerance = L::broadcast(1e-9) * U * T * T + rounding;
-  const L velocity_tolerance = L::broadcast(1e-9) * U * T + rounding * inv_T;
+  const L position_tolerance = axis.position_tolerance + rounding;
+  const L velocity_tolerance = axis.velocity_tolerance + rounding * inv_T;
   out.arrived = at_rest && abs(out.position - r) <= position_tolerance && abs(out.velocity) <= velocity_tolerance;
+  if (out.arrived.bits() == 0) return out;  // landing is one sample of a move: most samples skip the snap
   out.position = select(out.arrived, r, out.position);
   out.velocity = select(out.arrived, zero, out.velocity);
   // Differs from u by the snap, <= tolerance / T.
@@ -169,9 +196,14 @@ inline AxisFilterOutput nonlinear_filter_axis_step(double position_rad, double v
                                                    double reference_velocity_rad_s, double cycle_time_s,
                                                    double v_max_rad_s, double a_max_rad_s2) noexcept {
   using L = internal::ScalarLanes;
-  const internal::AxisLanes<L> lanes = internal::axis_step_lanes<L>(
-      {position_rad}, {velocity_rad_s}, {reference_rad}, {reference_velocity_rad_s}, {cycle_time_s},
-      {1.0 / cycle_time_s}, {v_max_rad_s}, {a_max_rad_s2}, {1.0 / a_max_rad_s2});
+  const internal::CycleConstants<L> cycle{{cycle_time_s}, {1.0 / cycle_time_s}, {0.5 * cycle_time_s}};
+  const internal::AxisConstants<L> axis{{v_max_rad_s},
+                                        {a_max_rad_s2},
+                                        {1.0 / a_max_rad_s2},
+                                        {internal::landing_position_tolerance(a_max_rad_s2, cycle_time_s)},
+                                        {internal::landing_velocity_tolerance(a_max_rad_s2, cycle_time_s)}};
+  const internal::AxisLanes<L> lanes = internal::axis_step_lanes<L>({position_rad}, {velocity_rad_s}, {reference_rad},
+                                                                    {reference_velocity_rad_s}, cycle, axis);
   AxisFilterOutput out;
   out.position = lanes.position.v;
   out.velocity = lanes.velocity.v;
@@ -270,12 +302,18 @@ class NonlinearFilter {
       throw std::invalid_argument("cycle_time_s must be > 0, got " + number_string(cycle_time_s));
     dof_ = static_cast<int>(n);
     inv_cycle_time_s_ = 1.0 / cycle_time_s;
+    half_cycle_time_s_ = 0.5 * cycle_time_s;
+    position_tolerance_ = Vector::Zero(n);
+    velocity_tolerance_ = Vector::Zero(n);
+    jump_reach_ = Vector::Zero(n);
     v_max_ = v_max;
     a_max_ = a_max;
-    inv_a_max_ = a_max.cwiseInverse();
+    form_limit_constants();
     v_active_ = v_max;
     a_active_ = a_max;
     inv_a_active_ = inv_a_max_;
+    position_tolerance_active_ = position_tolerance_;
+    velocity_tolerance_active_ = velocity_tolerance_;
     position_ = Vector::Zero(n);
     velocity_ = Vector::Zero(n);
     acceleration_ = Vector::Zero(n);
@@ -319,10 +357,11 @@ class NonlinearFilter {
     if (reference.size() != dof_ || !all_finite(reference)) return fail();
     Vector rd = Vector::Zero(dof_);
     if (has_previous_reference_) {
+      const int n = joints();
       int i = 0;
       if constexpr (kHasPackets)
-        for (; i + kPacket <= dof_; i += kPacket) estimate_reference_velocity<internal::Lanes>(reference, rd, i);
-      for (; i < dof_; ++i) estimate_reference_velocity<internal::ScalarLanes>(reference, rd, i);
+        for (; i + kPacket <= n; i += kPacket) estimate_reference_velocity<internal::Lanes>(reference, rd, i);
+      for (; i < n; ++i) estimate_reference_velocity<internal::ScalarLanes>(reference, rd, i);
     }
     return update(reference, rd);
   }
@@ -362,7 +401,7 @@ class NonlinearFilter {
       return FilterStatus::ErrorInvalidInput;
     v_max_ = v_max;
     a_max_ = a_max;
-    inv_a_max_ = a_max.cwiseInverse();
+    form_limit_constants();
     active_limits_configured_ = false;
     sync_valid_ = false;
     return status_;
@@ -447,12 +486,24 @@ class NonlinearFilter {
     return status_;
   }
 
+  /// What the update needs of the configured limits, formed when they are set, not every cycle.
+  void form_limit_constants() noexcept {
+    inv_a_max_ = a_max_.cwiseInverse();
+    for (int i = 0; i < dof_; ++i) {
+      position_tolerance_[i] = internal::landing_position_tolerance(a_max_[i], cycle_time_s_);
+      velocity_tolerance_[i] = internal::landing_velocity_tolerance(a_max_[i], cycle_time_s_);
+      jump_reach_[i] = v_max_[i] * cycle_time_s_ * (1.0 + 1e-9);
+    }
+  }
+
   /// Active limits = configured limits; copied only when they were not already (the common case).
   void use_configured_limits() noexcept {
     if (active_limits_configured_) return;
     v_active_ = v_max_;
     a_active_ = a_max_;
     inv_a_active_ = inv_a_max_;
+    position_tolerance_active_ = position_tolerance_;
+    velocity_tolerance_active_ = velocity_tolerance_;
     active_limits_configured_ = true;
   }
 
@@ -488,8 +539,13 @@ class NonlinearFilter {
       v_active_[i] = shares ? distance[i] * speed : v_max_[i];
       a_active_[i] = shares ? distance[i] * accel : a_max_[i];
       inv_a_active_[i] = shares ? 1.0 / a_active_[i] : inv_a_max_[i];
+      position_tolerance_active_[i] = internal::landing_position_tolerance(a_active_[i], cycle_time_s_);
+      velocity_tolerance_active_[i] = internal::landing_velocity_tolerance(a_active_[i], cycle_time_s_);
     }
   }
+
+  /// The number of joints, a compile-time constant for a fixed Dof (the loops over packets unroll).
+  int joints() const noexcept { return Dof == Eigen::Dynamic ? dof_ : Dof; }
 
   /// Joints per packet of the vectorised update; the joints past the last full packet run as scalars.
   static constexpr int kPacket = static_cast<int>(internal::Lanes::kWidth);
@@ -501,21 +557,34 @@ class NonlinearFilter {
   template <class L>
   void estimate_reference_velocity(const Vector& reference, Vector& rd, int i) const noexcept {
     const L delta = L::load(reference.data() + i) - L::load(previous_reference_.data() + i);
-    const L reach = L::load(v_max_.data() + i) * L::broadcast(cycle_time_s_) * L::broadcast(1.0 + 1e-9);
+    const L reach = L::load(jump_reach_.data() + i);
     select(abs(delta) <= reach, delta * L::broadcast(inv_cycle_time_s_), L::broadcast(0.0)).store(rd.data() + i);
   }
 
   /// What one update tells about joints [i, i + width), accumulated over the packets.
+  /// The packets' masks are combined lane by lane and read once, after the last packet.
   struct UpdateFlags {
     unsigned changed_bits{0u};  ///< bit i: joint i's reference changed in this step
-    bool all_arrived{true};
-    bool any_limited{false};
+    internal::Lanes::Mask packets_arrived{internal::Lanes::Mask::from_bits(~0u)};  ///< lane-wise over the packets
+    internal::Lanes::Mask packets_limited{internal::Lanes::Mask::from_bits(0u)};
+    bool tail_arrived{true};  ///< the joints past the last packet
+    bool tail_limited{false};
+    bool all_arrived() const noexcept { return packets_arrived.bits() == internal::Lanes::kAllLanes && tail_arrived; }
+    bool any_limited() const noexcept { return packets_limited.bits() != 0 || tail_limited; }
+  };
+
+  /// What every packet of one update reads, copied out of the filter: the compiler cannot keep members
+  /// in registers across the packets' stores to the state.
+  struct UpdateConstants {
+    double T, inv_T, half_T;
+    unsigned changed_before;  ///< reference_changed_mask_
   };
 
   /// The filter on joints [i, i + width). Joints at rest on a reference at rest (x = r, v = 0, rd = 0)
   /// stay there, so a packet of them is not computed.
   template <class L>
-  void update_lanes(const Vector& reference, const Vector& reference_velocity, int i, UpdateFlags& flags) noexcept {
+  void update_lanes(const Vector& reference, const Vector& reference_velocity, int i, const UpdateConstants& c,
+                    UpdateFlags& flags) noexcept {
     using Mask = typename L::Mask;
     const L x = L::load(position_.data() + i);
     const L v = L::load(velocity_.data() + i);
@@ -531,38 +600,47 @@ class NonlinearFilter {
       arrived = r == r;
       limited = r != r;
     } else {
-      const internal::AxisLanes<L> out =
-          internal::axis_step_lanes<L>(x, v, r, rd, L::broadcast(cycle_time_s_), L::broadcast(inv_cycle_time_s_), v_max,
-                                       L::load(a_active_.data() + i), L::load(inv_a_active_.data() + i));
+      const internal::CycleConstants<L> cycle{L::broadcast(c.T), L::broadcast(c.inv_T), L::broadcast(c.half_T)};
+      const internal::AxisConstants<L> axis{v_max, L::load(a_active_.data() + i), L::load(inv_a_active_.data() + i),
+                                            L::load(position_tolerance_active_.data() + i),
+                                            L::load(velocity_tolerance_active_.data() + i)};
+      const internal::AxisLanes<L> out = internal::axis_step_lanes<L>(x, v, r, rd, cycle, axis);
       out.position.store(position_.data() + i);
       out.velocity.store(velocity_.data() + i);
       out.acceleration.store(acceleration_.data() + i);
-      arrived = out.arrived || (out.position == r && out.velocity == zero && rd == zero);
+      arrived = out.arrived;  // x = r, v = 0, rd = 0 after the update is within the landing tolerance
       limited = out.limited || abs(rd) > v_max;
     }
     // A reference that changed in this cycle and the one before moves (a single jump does not); a
     // reference velocity also says so. Only then is a held-back output "Limited".
-    const unsigned lanes = static_cast<unsigned>(L::kAllLanes);
-    const Mask changed =
-        Mask::from_bits(has_previous_reference_ ? lanes : 0u) && r != L::load(previous_reference_.data() + i);
-    const Mask moving = rd != zero || (changed && Mask::from_bits(reference_changed_mask_ >> i));
+    const Mask changed = r != L::load(previous_reference_.data() + i);  // false without a previous reference
+    const Mask moving = rd != zero || (changed && Mask::from_bits(c.changed_before >> i));
     flags.changed_bits |= static_cast<unsigned>(changed.bits()) << i;
-    flags.all_arrived = flags.all_arrived && arrived.bits() == L::kAllLanes;
-    flags.any_limited = flags.any_limited || (moving && limited).bits() != 0;
+    if constexpr (std::is_same_v<L, internal::Lanes>) {
+      flags.packets_arrived = flags.packets_arrived && arrived;
+      flags.packets_limited = flags.packets_limited || (moving && limited);
+    } else {
+      flags.tail_arrived = flags.tail_arrived && arrived.bits() == L::kAllLanes;
+      flags.tail_limited = flags.tail_limited || (moving && limited).bits() != 0;
+    }
   }
 
   FilterStatus update(const Vector& reference, const Vector& reference_velocity) noexcept {
     update_synchronisation(reference, reference_velocity);
+    // Without a previous reference none changed: comparing with this one says so to every packet.
+    if (!has_previous_reference_) previous_reference_ = reference;
     UpdateFlags flags;
+    const UpdateConstants c{cycle_time_s_, inv_cycle_time_s_, half_cycle_time_s_, reference_changed_mask_};
+    const int n = joints();
     int i = 0;
     if constexpr (kHasPackets)
-      for (; i + kPacket <= dof_; i += kPacket) update_lanes<internal::Lanes>(reference, reference_velocity, i, flags);
-    for (; i < dof_; ++i) update_lanes<internal::ScalarLanes>(reference, reference_velocity, i, flags);
+      for (; i + kPacket <= n; i += kPacket) update_lanes<internal::Lanes>(reference, reference_velocity, i, c, flags);
+    for (; i < n; ++i) update_lanes<internal::ScalarLanes>(reference, reference_velocity, i, c, flags);
     reference_changed_mask_ = flags.changed_bits;
     previous_reference_ = reference;
     has_previous_reference_ = true;
-    status_ = flags.all_arrived ? FilterStatus::Arrived
-                                : (flags.any_limited ? FilterStatus::Limited : FilterStatus::Tracking);
+    status_ = flags.all_arrived() ? FilterStatus::Arrived
+                                  : (flags.any_limited() ? FilterStatus::Limited : FilterStatus::Tracking);
     return status_;
   }
 
@@ -570,15 +648,21 @@ class NonlinearFilter {
   Vector a_max_{};
   Vector v_active_{};
   Vector a_active_{};
-  Vector inv_a_max_{};     ///< 1 / a_max, per joint
-  Vector inv_a_active_{};  ///< 1 / active_a_max
+  Vector inv_a_max_{};                  ///< 1 / a_max, per joint
+  Vector inv_a_active_{};               ///< 1 / active_a_max
+  Vector position_tolerance_{};         ///< landing_position_tolerance(a_max, T), per joint
+  Vector velocity_tolerance_{};         ///< landing_velocity_tolerance(a_max, T), per joint
+  Vector position_tolerance_active_{};  ///< the same of active_a_max
+  Vector velocity_tolerance_active_{};
+  Vector jump_reach_{};  ///< v_max T (1 + 1e-9): a reference moving farther in one cycle jumps (see step())
   Vector position_{};
   Vector velocity_{};
   Vector acceleration_{};
   Vector previous_reference_{};
   Vector sync_reference_{};
   double cycle_time_s_{0.0};
-  double inv_cycle_time_s_{0.0};  ///< 1 / cycle_time_s_
+  double inv_cycle_time_s_{0.0};   ///< 1 / cycle_time_s_
+  double half_cycle_time_s_{0.0};  ///< cycle_time_s_ / 2
   int dof_{0};
   unsigned reference_changed_mask_{0u};  ///< bit i: joint i's reference changed in the last step
   bool synchronized_{false};

@@ -50,6 +50,8 @@ struct ScalarLanes {
   friend ScalarLanes min(ScalarLanes a, ScalarLanes b) noexcept { return {std::min(a.v, b.v)}; }
   friend ScalarLanes max(ScalarLanes a, ScalarLanes b) noexcept { return {std::max(a.v, b.v)}; }
   friend ScalarLanes abs(ScalarLanes a) noexcept { return {std::abs(a.v)}; }
+  /// a with its sign bit flipped where b's is set (-a for b < 0 and b = -0, a otherwise).
+  friend ScalarLanes flip_sign(ScalarLanes a, ScalarLanes b) noexcept { return {std::signbit(b.v) ? -a.v : a.v}; }
   friend ScalarLanes sqrt(ScalarLanes a) noexcept { return {std::sqrt(a.v)}; }
   /// floor for x >= 0 (NaN stays NaN).
   friend ScalarLanes floor_non_negative(ScalarLanes a) noexcept { return {std::floor(a.v)}; }
@@ -65,9 +67,10 @@ struct PackedLanes {
     friend Mask operator||(Mask a, Mask b) noexcept { return {_mm_or_pd(a.m, b.m)}; }
     friend Mask operator!(Mask a) noexcept { return {_mm_xor_pd(a.m, _mm_castsi128_pd(_mm_set1_epi32(-1)))}; }
     int bits() const noexcept { return _mm_movemask_pd(m); }
+    /// Lane l true when bit l is set; bits above the lowest two are ignored. One load from a table.
     static Mask from_bits(unsigned bits) noexcept {
-      return {_mm_castsi128_pd(
-          _mm_set_epi64x(-static_cast<long long>((bits >> 1) & 1u), -static_cast<long long>(bits & 1u)))};
+      alignas(16) static constexpr long long kMasks[4][2] = {{0, 0}, {-1, 0}, {0, -1}, {-1, -1}};
+      return {_mm_load_pd(reinterpret_cast<const double*>(kMasks[bits & 3u]))};
     }
   };
   static constexpr int kAllLanes = 3;
@@ -95,6 +98,9 @@ struct PackedLanes {
   /// std::max(a, b) = a < b ? b : a; maxpd(x, y) = x > y ? x : y.
   friend PackedLanes max(PackedLanes a, PackedLanes b) noexcept { return {_mm_max_pd(b.v, a.v)}; }
   friend PackedLanes abs(PackedLanes a) noexcept { return {_mm_andnot_pd(_mm_set1_pd(-0.0), a.v)}; }
+  friend PackedLanes flip_sign(PackedLanes a, PackedLanes b) noexcept {
+    return {_mm_xor_pd(a.v, _mm_and_pd(b.v, _mm_set1_pd(-0.0)))};
+  }
   friend PackedLanes sqrt(PackedLanes a) noexcept { return {_mm_sqrt_pd(a.v)}; }
   /// floor for x >= 0 without SSE4.1, exact as std::floor: below 2^31 by truncation to int32; else,
   /// below 2^52, (x + 2^52) - 2^52 is x rounded to an integer, one too many when it rounded up; from 2^52
