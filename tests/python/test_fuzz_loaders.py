@@ -3,6 +3,7 @@ naming the file. The long run (10^6 inputs) is `python scripts/fuzz_loaders.py`.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -24,4 +25,10 @@ def test_short_fuzz_run_of_the_loaders_finds_nothing(tmp_path):
     )
     findings = sorted(p.name for p in artifacts.glob("*")) if artifacts.exists() else []
     assert result.returncode == 0 and not findings, (findings, result.stderr[-3000:])
-    assert "Done 2500 runs" in result.stderr
+    # libFuzzer ends with "Done N runs in S second(s)" and the final stats. Both counts are read as
+    # numbers and the message shows the end of the log: once, in a full suite run, the exact string
+    # "Done 2500 runs" was missing from a clean run, and the truncated message did not say why.
+    done = re.search(r"Done (\d+) runs", result.stderr)
+    executed = re.search(r"stat::number_of_executed_units:\s*(\d+)", result.stderr)
+    counts = [int(m.group(1)) for m in (done, executed) if m]
+    assert counts and min(counts) >= 2500, result.stderr[-3000:]
