@@ -303,17 +303,16 @@ class NonlinearFilter {
     dof_ = static_cast<int>(n);
     inv_cycle_time_s_ = 1.0 / cycle_time_s;
     half_cycle_time_s_ = 0.5 * cycle_time_s;
-    position_tolerance_ = Vector::Zero(n);
-    velocity_tolerance_ = Vector::Zero(n);
     jump_reach_ = Vector::Zero(n);
+    position_tolerance_active_ = Vector::Zero(n);
+    velocity_tolerance_active_ = Vector::Zero(n);
     v_max_ = v_max;
     a_max_ = a_max;
     form_limit_constants();
     v_active_ = v_max;
     a_active_ = a_max;
     inv_a_active_ = inv_a_max_;
-    position_tolerance_active_ = position_tolerance_;
-    velocity_tolerance_active_ = velocity_tolerance_;
+    form_active_tolerances();
     position_ = Vector::Zero(n);
     velocity_ = Vector::Zero(n);
     acceleration_ = Vector::Zero(n);
@@ -489,10 +488,15 @@ class NonlinearFilter {
   /// What the update needs of the configured limits, formed when they are set, not every cycle.
   void form_limit_constants() noexcept {
     inv_a_max_ = a_max_.cwiseInverse();
+    for (int i = 0; i < dof_; ++i) jump_reach_[i] = v_max_[i] * cycle_time_s_ * (1.0 + 1e-9);
+  }
+
+  /// The landing tolerances of the active limits, formed when those change. Not kept for the configured
+  /// limits as well: the planner copies its filters several times a cycle, and every vector costs.
+  void form_active_tolerances() noexcept {
     for (int i = 0; i < dof_; ++i) {
-      position_tolerance_[i] = internal::landing_position_tolerance(a_max_[i], cycle_time_s_);
-      velocity_tolerance_[i] = internal::landing_velocity_tolerance(a_max_[i], cycle_time_s_);
-      jump_reach_[i] = v_max_[i] * cycle_time_s_ * (1.0 + 1e-9);
+      position_tolerance_active_[i] = internal::landing_position_tolerance(a_active_[i], cycle_time_s_);
+      velocity_tolerance_active_[i] = internal::landing_velocity_tolerance(a_active_[i], cycle_time_s_);
     }
   }
 
@@ -502,8 +506,7 @@ class NonlinearFilter {
     v_active_ = v_max_;
     a_active_ = a_max_;
     inv_a_active_ = inv_a_max_;
-    position_tolerance_active_ = position_tolerance_;
-    velocity_tolerance_active_ = velocity_tolerance_;
+    form_active_tolerances();
     active_limits_configured_ = true;
   }
 
@@ -650,10 +653,8 @@ class NonlinearFilter {
   Vector a_active_{};
   Vector inv_a_max_{};                  ///< 1 / a_max, per joint
   Vector inv_a_active_{};               ///< 1 / active_a_max
-  Vector position_tolerance_{};         ///< landing_position_tolerance(a_max, T), per joint
-  Vector velocity_tolerance_{};         ///< landing_velocity_tolerance(a_max, T), per joint
-  Vector position_tolerance_active_{};  ///< the same of active_a_max
-  Vector velocity_tolerance_active_{};
+  Vector position_tolerance_active_{};  ///< landing_position_tolerance(active_a_max, T), per joint
+  Vector velocity_tolerance_active_{};  ///< landing_velocity_tolerance(active_a_max, T), per joint
   Vector jump_reach_{};  ///< v_max T (1 + 1e-9): a reference moving farther in one cycle jumps (see step())
   Vector position_{};
   Vector velocity_{};
