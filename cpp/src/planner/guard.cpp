@@ -163,7 +163,9 @@ struct RestCheck {
 /// The guard's proof over time intervals, depth first: `interval_clear(n0, n1)` says whether the motion
 /// over [n0, n1] keeps the margin (one evaluation: FK and inflated clearances); one that does not is split
 /// where half of its braking travel is done, down to single cycles. Every evaluation pops one interval and
-/// pushes at most two, so the stack grows by one per evaluation; at most `budget` evaluations.
+/// pushes at most two, so the stack grows by one per evaluation; at most `budget` evaluations, and the
+/// proof gives up as soon as the intervals left outnumber the evaluations left (each needs one): the
+/// same answer as running the budget out, in up to half the evaluations.
 ///
 /// `state_close(n)` says whether the exact capsules at the state n of the motion come closer than the
 /// margin: then every interval holding that state fails, down to single cycles, and the proof cannot
@@ -185,11 +187,13 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, Int
   int tail_failures = 0;
   bool safe = true;
   while (top > 0) {
-    const auto [n0, n1] = stack[--top];
-    if (used >= budget) {
+    // Every interval still on the stack takes at least one evaluation to clear: when they outnumber
+    // what is left of the budget, the proof cannot succeed, and ends now rather than after the budget.
+    if (used + static_cast<int>(top) > budget) {
       safe = false;
       break;
     }
+    const auto [n0, n1] = stack[--top];
     ++used;
     if (interval_clear(n0, n1)) continue;
     if (n1 - n0 <= 1 || top + 2 > stack.size()) {
