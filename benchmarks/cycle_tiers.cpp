@@ -1,0 +1,99 @@
+// The deterministic part of the planner's cycle time: the same run again and again, and for every cycle
+// index the best of its times over the passes. Preemption and cache misses from other processes fall
+// out (a cycle is slow in every pass only if its work is), which a shared VM's wall-clock p99 cannot
+// tell apart:
+//
+//   build/bench/benchmarks/cycle_tiers paper 60
+//
+// Cells as in count_cycles: rows8, paper (guard on), cell (the paper's robots over a table, a fixture
+// rail, a fence and the floor). The coordination layer is off, so every pass is the same run. Prints,
+// for free cycles (no pair in conflict) and conflict cycles, the mean, 99th percentile and largest of
+// the per-index best times, and the slowest indices with their guard evaluations.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "../examples/paper_scenario.hpp"
+#include "crowded_cells.hpp"
+
+namespace {
+
+struct Cycle {
+  double best_us{1e300};
+  int guard_evaluations{0};
+  bool conflict{false};
+};
+
+void report(const char* tier, const std::vector<Cycle>& cycles, bool conflict) {
+  std::vector<std::pair<double, int>> times;  // (best us, index)
+  for (std::size_t k = 0; k < cycles.size(); ++k)
+    if (cycles[k].conflict == conflict) times.emplace_back(cycles[k].best_us, static_cast<int>(k));
+  if (times.empty()) {
+    std::printf("%s cycles: none\n", tier);
+    return;
+  }
+  std::sort(times.begin(), times.end());
+  double mean = 0.0;
+  for (const auto& t : times) mean += t.first / static_cast<double>(times.size());
+  const auto p99 = times[static_cast<std::size_t>(0.99 * static_cast<double>(times.size() - 1))].first;
+  std::printf("%s cycles: %zu, best per index: mean %.2f us, p99 %.2f us, max %.2f us; slowest:", tier, times.size(),
+              mean, p99, times.back().first);
+  for (std::size_t n = 0; n < std::min<std::size_t>(5, times.size()); ++n) {
+    const auto& [us, k] = times[times.size() - 1 - n];
+    std::printf(" k=%d %.2f us (%d guard evaluations)", k, us, cycles[static_cast<std::size_t>(k)].guard_evaluations);
+  }
+  std::printf("\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string cell = argc > 1 ? argv[1] : "";
+  const int passes = argc > 2 ? std::atoi(argv[2]) : 0;
+  if ((cell != "rows8" && cell != "paper" && cell != "cell") || passes <= 0) {
+    std::fprintf(stderr, "usage: cycle_tiers rows8|paper|cell PASSES\n");
+    return 2;
+  }
+  std::vector<ssvplan::PlannerRobot> robots;
+  ssvplan::PlannerSettings settings;
+  std::vector<ssvplan::NamedObstacle> obstacles;
+  if (cell == "rows8") {
+    robots = ssvplan_bench::rows8();
+    settings = ssvplan::PlannerSettings::preset("recommended");
+  } else {
+    robots = paper_scenario::paper_robots();
+    settings = paper_scenario::settings(0.004, true);
+    if (cell == "cell") obstacles = paper_scenario::cell_obstacles();
+  }
+  settings.coordination = false;
+  ssvplan::Planner planner(std::move(robots), settings, std::move(obstacles));
+  constexpr int kMaxCycles = 20000;  // a run that has not finished by then is cut there, every pass
+  std::vector<Cycle> cycles;
+  for (int pass = 0; pass < passes; ++pass) {
+    planner.reset();
+    for (int k = 0; k < kMaxCycles; ++k) {
+      const auto start = std::chrono::steady_clock::now();
+      const ssvplan::PlannerStatus status = planner.step();
+      const auto stop = std::chrono::steady_clock::now();
+      if (status == ssvplan::PlannerStatus::ErrorInvalidInput) return 1;
+      if (static_cast<int>(cycles.size()) <= k) {
+        Cycle c;
+        c.guard_evaluations = planner.diagnostics().guard_evaluations;
+        for (int p = 0; p < planner.pair_count(); ++p)
+          c.conflict = c.conflict || planner.diagnostics().pairs[p].conflict;
+        cycles.push_back(c);
+      }
+      Cycle& c = cycles[static_cast<std::size_t>(k)];
+      c.best_us = std::min(c.best_us, std::chrono::duration<double, std::micro>(stop - start).count());
+      if (status == ssvplan::PlannerStatus::Finished) break;
+    }
+  }
+  std::printf("%s: %zu cycles a run, best of %d passes per cycle index\n", cell.c_str(), cycles.size(), passes);
+  report("free", cycles, false);
+  report("conflict", cycles, true);
+  return 0;
+}
