@@ -15,29 +15,16 @@
 #include <string>
 #include <vector>
 
-#include "../examples/paper_scenario.hpp"
-#include "crowded_cells.hpp"
+#include "cycle_cells.hpp"
 
 int main(int argc, char** argv) {
   const std::string cell = argc > 1 ? argv[1] : "";
   const int cycles = argc > 2 ? std::atoi(argv[2]) : 0;
-  if ((cell != "rows8" && cell != "paper" && cell != "cell") || cycles <= 0) {
+  if (!ssvplan_bench::is_cycle_cell(cell) || cycles <= 0) {
     std::fprintf(stderr, "usage: count_cycles rows8|paper|cell CYCLES\n");
     return 2;
   }
-  std::vector<ssvplan::PlannerRobot> robots;
-  ssvplan::PlannerSettings settings;
-  std::vector<ssvplan::NamedObstacle> obstacles;
-  if (cell == "rows8") {
-    robots = ssvplan_bench::rows8();
-    settings = ssvplan::PlannerSettings::preset("recommended");
-  } else {
-    robots = paper_scenario::paper_robots();
-    settings = paper_scenario::settings(0.004, true);
-    if (cell == "cell") obstacles = paper_scenario::cell_obstacles();
-  }
-  settings.coordination = false;
-  ssvplan::Planner planner(std::move(robots), settings, std::move(obstacles));
+  ssvplan::Planner planner = ssvplan_bench::cycle_cell_planner(cell);
   int restarts = 0;
   double closest = 1e9;
   for (int k = 0; k < cycles; ++k) {

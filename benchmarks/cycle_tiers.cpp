@@ -17,8 +17,7 @@
 #include <utility>
 #include <vector>
 
-#include "../examples/paper_scenario.hpp"
-#include "crowded_cells.hpp"
+#include "cycle_cells.hpp"
 
 namespace {
 
@@ -54,23 +53,11 @@ void report(const char* tier, const std::vector<Cycle>& cycles, bool conflict) {
 int main(int argc, char** argv) {
   const std::string cell = argc > 1 ? argv[1] : "";
   const int passes = argc > 2 ? std::atoi(argv[2]) : 0;
-  if ((cell != "rows8" && cell != "paper" && cell != "cell") || passes <= 0) {
+  if (!ssvplan_bench::is_cycle_cell(cell) || passes <= 0) {
     std::fprintf(stderr, "usage: cycle_tiers rows8|paper|cell PASSES\n");
     return 2;
   }
-  std::vector<ssvplan::PlannerRobot> robots;
-  ssvplan::PlannerSettings settings;
-  std::vector<ssvplan::NamedObstacle> obstacles;
-  if (cell == "rows8") {
-    robots = ssvplan_bench::rows8();
-    settings = ssvplan::PlannerSettings::preset("recommended");
-  } else {
-    robots = paper_scenario::paper_robots();
-    settings = paper_scenario::settings(0.004, true);
-    if (cell == "cell") obstacles = paper_scenario::cell_obstacles();
-  }
-  settings.coordination = false;
-  ssvplan::Planner planner(std::move(robots), settings, std::move(obstacles));
+  ssvplan::Planner planner = ssvplan_bench::cycle_cell_planner(cell);
   constexpr int kMaxCycles = 20000;  // a run that has not finished by then is cut there, every pass
   std::vector<Cycle> cycles;
   for (int pass = 0; pass < passes; ++pass) {
