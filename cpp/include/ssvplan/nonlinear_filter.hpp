@@ -542,12 +542,11 @@ class NonlinearFilter {
       v_active_[i] = shares ? distance[i] * speed : v_max_[i];
       a_active_[i] = shares ? distance[i] * accel : a_max_[i];
       inv_a_active_[i] = shares ? 1.0 / a_active_[i] : inv_a_max_[i];
-      position_tolerance_active_[i] = internal::landing_position_tolerance(a_active_[i], cycle_time_s_);
-      velocity_tolerance_active_[i] = internal::landing_velocity_tolerance(a_active_[i], cycle_time_s_);
     }
+    form_active_tolerances();
   }
 
-  /// The number of joints, a compile-time constant for a fixed Dof (the loops over packets unroll).
+  /// The number of joints, a compile-time constant for a fixed Dof (the packet loops' trip count is known).
   int joints() const noexcept { return Dof == Eigen::Dynamic ? dof_ : Dof; }
 
   /// Joints per packet of the vectorised update; the joints past the last full packet run as scalars.
