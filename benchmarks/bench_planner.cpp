@@ -3,7 +3,9 @@
 // controller's cycle, Planner::update with measured states, in the cell (the same robots over a table,
 // a fixture rail, a fence and the floor), guard on; and a crowded cell of 8 KR6 R700 in two facing rows
 // (28 pairs, guard on, preset "recommended" with the coordination layer running beside the cycle in real
-// time), and the coordination layer's compute time per result for 4 KR6 on a circle.
+// time), and the coordination layer's compute time per result for 4 KR6 on a circle. The cell's cycle
+// runs with the preset's coordination layer on (1) and off (0); every cycle benchmark also times a fixed
+// 5 us job between its cycles (FloorJob), the machine's floor in the same seconds.
 //
 //   ./build/bench/benchmarks/bench_planner --benchmark_repetitions=3
 #include <benchmark/benchmark.h>
@@ -23,8 +25,43 @@ using ssvplan_bench::deg;
 using ssvplan_bench::kr6_at;
 using ssvplan_bench::rows8;
 
+/// The machine's floor under the cycles' timing: a fixed chain of dependent multiply-adds, calibrated to
+/// take `ns` when nothing interrupts it. Timed between the cycles, call by call like them, its p99 is
+/// what this machine adds at the 99th percentile to a job of that length in the same seconds
+/// (preemption, interrupts, the hypervisor), whatever the job computes. It works in registers only, so
+/// it leaves the cycles' caches as they were.
+class FloorJob {
+ public:
+  explicit FloorJob(double ns) {
+    double fastest = 1e300;  // the fastest of 200 runs of 10000 steps: the time per step
+    for (int r = 0; r < 200; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      run(10000);
+      fastest =
+          std::min(fastest, std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count());
+    }
+    steps_ = static_cast<std::int64_t>(ns / (fastest / 10000.0));
+  }
+  /// Runs the job once and returns its wall-clock time (ns).
+  double timed() {
+    const auto t0 = std::chrono::steady_clock::now();
+    run(steps_);
+    return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+ private:
+  void run(std::int64_t steps) {
+    for (std::int64_t k = 0; k < steps; ++k) x_ = x_ * 0.999999 + 1e-9;
+    benchmark::DoNotOptimize(x_);
+  }
+  std::int64_t steps_{0};
+  double x_{1.0};
+};
+
+constexpr double kFloorNs = 5000.0;  // the free-cycle target of the cell and of the paper scenario
+
 struct Split {
-  std::vector<double> conflict_ns, free_ns;
+  std::vector<double> conflict_ns, free_ns, floor_ns;
   // Deterministic work per cycle, summed: guard evaluations (FK + inflated clearances) and exact
   // capsule-obstacle queries, and the largest number of guard evaluations in one cycle.
   struct Work {
@@ -48,6 +85,7 @@ void report(benchmark::State& state, Split& split) {
   };
   stats(split.conflict_ns, "conflict");
   stats(split.free_ns, "free");
+  stats(split.floor_ns, "floor5us");
   const auto work = [&](const Split::Work& w, const char* name) {
     if (w.cycles == 0.0) return;
     state.counters[std::string(name) + "_guard_evals"] = w.evaluations / w.cycles;
@@ -67,12 +105,15 @@ bool in_conflict(const ssvplan::Planner& planner) {
   return conflict;
 }
 
-// Runs the scenario from the start to the end again and again, timing each cycle with steady_clock.
+// Runs the scenario from the start to the end again and again, timing each cycle with steady_clock, and
+// after each cycle the 5 us floor job (counters floor5us_*: the machine's state in the same seconds).
 template <class Cycle>
 void run(benchmark::State& state, ssvplan::Planner& planner, Cycle cycle) {
   Split split;
   split.conflict_ns.reserve(1 << 20);
   split.free_ns.reserve(1 << 20);
+  split.floor_ns.reserve(1 << 20);
+  FloorJob floor(kFloorNs);
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
     const ssvplan::PlannerStatus status = cycle();
@@ -89,6 +130,7 @@ void run(benchmark::State& state, ssvplan::Planner& planner, Cycle cycle) {
       w.max_evaluations = std::max(w.max_evaluations, static_cast<double>(d.guard_evaluations));
     }
     if (status == ssvplan::PlannerStatus::Finished) planner.reset();
+    if (split.floor_ns.size() < split.floor_ns.capacity()) split.floor_ns.push_back(floor.timed());
   }
   report(state, split);
 }
@@ -106,9 +148,12 @@ void BM_PlannerStep(benchmark::State& state) {
 }
 
 // The controller's cycle in the cell: measured positions in (here the last commands), commands out.
+// Argument 1: the preset's coordination layer on (its worker thread plans on the other core while the
+// cycle is timed); 0: off.
 void BM_CellControllerCycle(benchmark::State& state) {
-  ssvplan::Planner planner(paper_scenario::paper_robots(), paper_scenario::settings(0.004, true),
-                           paper_scenario::cell_obstacles());
+  ssvplan::PlannerSettings s = paper_scenario::settings(0.004, true);
+  s.coordination = state.range(0) != 0;
+  ssvplan::Planner planner(paper_scenario::paper_robots(), s, paper_scenario::cell_obstacles());
   ssvplan::CycleInput input;
   ssvplan::CycleOutput output;
   run(state, planner, [&] {
@@ -117,7 +162,7 @@ void BM_CellControllerCycle(benchmark::State& state) {
     return planner.update(input, output);
   });
 }
-BENCHMARK(BM_CellControllerCycle)->MinTime(2.0);
+BENCHMARK(BM_CellControllerCycle)->Arg(1)->Arg(0)->MinTime(2.0);
 
 BENCHMARK(BM_PlannerStep)->Arg(0)->Arg(1)->MinTime(2.0);
 
