@@ -43,6 +43,8 @@ with atheris.instrument_imports(
     import ssvplan.fit_capsules as fit_capsules
 
 logging.getLogger("trimesh").setLevel(logging.CRITICAL)  # trimesh logs every bad file with a traceback
+# libFuzzer ends the process with exit(), past Python's own clean-up: the directory stays behind in
+# $TMPDIR (the test suite points TMPDIR into its own temporary directory).
 WORK = Path(tempfile.mkdtemp(prefix="ssvplan_fuzz_"))
 KR6 = ssvplan.robot_data_dir() / "kr6r700sixx"
 KR6_URDF_TEXT = KR6.with_suffix(".urdf").read_text()

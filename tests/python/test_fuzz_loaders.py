@@ -3,6 +3,7 @@ naming the file. The long run (10^6 inputs) is `python scripts/fuzz_loaders.py`.
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -22,6 +23,9 @@ def test_short_fuzz_run_of_the_loaders_finds_nothing(tmp_path):
         [sys.executable, str(ROOT / "scripts" / "fuzz_loaders.py"), "--runs", "2500", "--seed", "1",
          "--timeout", "20", "--artifacts", str(artifacts)],
         cwd=tmp_path, capture_output=True, text=True, timeout=240,
+        # The script's work directory (tempfile.mkdtemp) then lies under tmp_path: libFuzzer ends the
+        # process with exit(), so the script cannot remove it itself.
+        env={**os.environ, "TMPDIR": str(tmp_path)},
     )
     findings = sorted(p.name for p in artifacts.glob("*")) if artifacts.exists() else []
     assert result.returncode == 0 and not findings, (findings, result.stderr[-3000:])
