@@ -67,7 +67,9 @@ def gantt_axes(ax: Any, t: np.ndarray, robots: Sequence[str], cell_state: np.nda
 
     handles = [Patch(color=c, label=s.replace("_", " ")) for s, c in _STATE_COLORS.items() if s != "held"]
     handles.append(Patch(color="black", label="held by the planner"))
-    ax.legend(handles=handles, fontsize=7, loc="upper right", ncol=5)
+    # Beside the axes, not over them: inside, the legend hid the end of the bars (the last cycles and
+    # "done").
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0), frameon=False)
 
 
 def gantt(run: "Run", path: Path) -> None:
