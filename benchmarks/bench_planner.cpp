@@ -138,9 +138,11 @@ void run(benchmark::State& state, ssvplan::Planner& planner, Cycle cycle) {
 // The paper scenario's cycle, step() with the coordination layer in real-time mode, as a controller runs
 // it: its results take effect when the worker is done, and the cycle never waits. (With the preset's
 // fixed latencies, step() is a reproducible simulation and waits for a result that is due: that wait
-// is the worker's compute time, not the cycle's.)
+// is the worker's compute time, not the cycle's.) Arguments: the guard (1 on), the layer (1 on; 0 off,
+// so that its worker does not load the other vCPU while the cycle is timed).
 void BM_PlannerStep(benchmark::State& state) {
   ssvplan::PlannerSettings s = paper_scenario::settings(0.004, state.range(0) != 0);
+  s.coordination = state.range(1) != 0;
   s.coordination_latency_s = 0.0;
   s.coordination_order_latency_s = 0.0;
   ssvplan::Planner planner(paper_scenario::paper_robots(), s);
@@ -164,7 +166,7 @@ void BM_CellControllerCycle(benchmark::State& state) {
 }
 BENCHMARK(BM_CellControllerCycle)->Arg(1)->Arg(0)->MinTime(2.0);
 
-BENCHMARK(BM_PlannerStep)->Arg(0)->Arg(1)->MinTime(2.0);
+BENCHMARK(BM_PlannerStep)->Args({0, 1})->Args({1, 1})->Args({1, 0})->MinTime(2.0);
 
 // The real-time cycle of 8 robots (28 pairs), guard on, the coordination layer on (real-time mode: its
 // results, stall answers and priority orders alike, take effect when the worker is done; the cycle
