@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import List, Optional, Union
+from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +21,7 @@ __all__ = [
     "TOOL_DOWN_SEEDS_DEG",
     "RobotInfo",
     "available_robots",
+    "derived_tool_down_seed",
     "load_robot",
     "robot_data_dir",
     "robot_description_path",
@@ -133,12 +134,64 @@ def robot_info(name: Union[str, "os.PathLike[str]"], samples: int = 4000, seed: 
                      len(model.capsule_names), datasheet)
 
 
+#: Tool-down seeds found by derived_tool_down_seed(), by robot (name, limits and zero-pose FK in the base
+#: frame, so that two different robots of one name do not share a seed).
+_DERIVED_SEEDS: Dict[Tuple[object, ...], np.ndarray] = {}
+
+
+def derived_tool_down_seed(model: RobotModel, attempts: int = 300) -> np.ndarray:
+    """A tool-down seed (rad) for a robot without a TOOL_DOWN_SEEDS_DEG entry: a robot brought with
+    ``ssvplan fit-capsules``. The numeric IK solves for the tool pointing down at a point in front of the
+    base (the shipped seeds' (0.45, 0, 0.45) m, or nearer or further by the robot's reach when that is
+    out of reach) from seeded random starts; of the solutions, the one furthest inside the joint limits
+    (least sum of squared offsets from the middle of each range, in half ranges) is kept. Deterministic:
+    the same robot gives the same seed. Raises ValueError naming the robot if no start reaches a target.
+    """
+    from .poses import pose_matrix, tool_down
+
+    base = np.asarray(model.base_pose)
+    lower = np.maximum(np.asarray(model.lower, dtype=float), -np.pi)
+    upper = np.minimum(np.asarray(model.upper, dtype=float), np.pi)
+    middle = 0.5 * (lower + upper)
+    zero_pose = np.linalg.inv(base) @ np.asarray(model.fk(np.clip(np.zeros(model.num_joints), lower, upper)))
+    key = (model.name, tuple(np.round(lower, 12)), tuple(np.round(upper, 12)), tuple(np.round(zero_pose, 9).ravel()))
+    if key in _DERIVED_SEEDS:
+        return _DERIVED_SEEDS[key].copy()
+    point, axis = first_joint_axis(model)
+    rng = np.random.default_rng(0)
+    reach = 0.0
+    for q in rng.uniform(lower, upper, size=(500, model.num_joints)):
+        offset = np.asarray(model.fk(q))[:3, 3] - point
+        reach = max(reach, float(np.linalg.norm(offset - (offset @ axis) * axis)))
+    half_range = np.maximum(0.5 * (upper - lower), 1e-9)
+    for local in ([0.45, 0.0, 0.45], [0.6 * reach, 0.0, 0.45], [0.5 * reach, 0.0, 0.5 * reach]):
+        target = base @ pose_matrix(np.asarray(local), tool_down(np.pi))
+        best, best_score = None, np.inf
+        for start in rng.uniform(lower, upper, size=(attempts, model.num_joints)):
+            q, ok, _ = model.ik(target, start)
+            if not ok:
+                continue
+            q = np.asarray(q, dtype=float)
+            score = float(np.sum(((q - middle) / half_range) ** 2))
+            if score < best_score:
+                best, best_score = q, score
+        if best is not None:
+            _DERIVED_SEEDS[key] = best
+            return best.copy()
+    raise ValueError(
+        f"robot '{model.name}': no tool-down pose found in front of the base for a seed (tried (0.45, 0, 0.45) m "
+        f"and points at {reach:.2f} m reach); add a seed to ssvplan.robots.TOOL_DOWN_SEEDS_DEG[{model.name!r}]"
+    )
+
+
 def tool_down_seed(model: RobotModel, local_position: npt.ArrayLike) -> np.ndarray:
     """IK seed for a tool-down target at local_position (m, in the robot's base frame): the robot's
-    TOOL_DOWN_SEEDS_DEG entry with joint 1 turned towards the target, clipped to the limits."""
-    if model.name not in TOOL_DOWN_SEEDS_DEG:
-        raise ValueError(f"robot '{model.name}': no tool-down seed (known: {', '.join(sorted(TOOL_DOWN_SEEDS_DEG))})")
-    seed = np.radians(np.asarray(TOOL_DOWN_SEEDS_DEG[model.name], dtype=float))
+    TOOL_DOWN_SEEDS_DEG entry (for a robot without one, derived_tool_down_seed()) with joint 1 turned
+    towards the target, clipped to the limits."""
+    if model.name in TOOL_DOWN_SEEDS_DEG:
+        seed = np.radians(np.asarray(TOOL_DOWN_SEEDS_DEG[model.name], dtype=float))
+    else:
+        seed = derived_tool_down_seed(model)
     _, axis_world = first_joint_axis(model)
     axis = np.asarray(model.base_pose)[:3, :3].T @ axis_world
     local = np.asarray(local_position, dtype=float)

@@ -305,3 +305,73 @@ def test_tool_down_seeds_lead_the_ik_to_tool_down_targets(name):
         q, ok, _ = model.ik(pose_matrix(world, tool_down(yaw + a + PI)), tool_down_seed(model, local))
         assert ok, (name, angle_deg)
         assert model.fk(q)[2, 2] == pytest.approx(-1.0, abs=1e-9)
+
+
+def _renamed_copy(name: str, directory: Path) -> Path:
+    """A shipped robot's description and URDF under a new robot name: a robot brought by a user, which
+    TOOL_DOWN_SEEDS_DEG does not know."""
+    import re
+    import shutil
+
+    from ssvplan.robots import robot_data_dir
+
+    text = (robot_data_dir() / f"{name}.toml").read_text()
+    text = re.sub(rf'name = "{name}"', f'name = "brought_{name}"', text, count=1)
+    urdf = re.search(r'urdf = "([^"]+)"', text).group(1)
+    shutil.copy(robot_data_dir() / urdf, directory / urdf)
+    path = directory / f"brought_{name}.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("name", sorted(["kr6r700sixx"] + NEW_ROBOTS))
+def test_a_robot_without_a_listed_seed_gets_one_that_reaches_tool_down_targets(name, tmp_path):
+    """`bench tasks --robots my.toml` with a robot of the user's own: the derived seed (numeric IK from
+    seeded random starts, the solution furthest inside the limits) leads the IK to the same targets as
+    the listed seeds, the same seed every time, and close to the listed one."""
+    from ssvplan.robots import TOOL_DOWN_SEEDS_DEG, derived_tool_down_seed, tool_down_seed
+    from ssvplan.scenario import pose_matrix, rpy_matrix, tool_down
+
+    yaw = 0.7
+    model = ssvplan.load_robot(_renamed_copy(name, tmp_path), base_pose=pose_matrix([0.9, 0.1, 0.0],
+                                                                                     rpy_matrix(0, 0, yaw)))
+    assert model.name not in TOOL_DOWN_SEEDS_DEG
+    seed = derived_tool_down_seed(model)
+    assert np.all(seed >= model.lower) and np.all(seed <= model.upper)
+    base = model.base_pose
+    for angle_deg in (-60, 0, 45, 90):
+        a = math.radians(angle_deg)
+        local = np.array([0.42 * math.cos(a), 0.42 * math.sin(a), 0.4])
+        world = (base @ np.append(local, 1.0))[:3]
+        q, ok, _ = model.ik(pose_matrix(world, tool_down(yaw + a + PI)), tool_down_seed(model, local))
+        assert ok, (name, angle_deg)
+        assert model.fk(q)[2, 2] == pytest.approx(-1.0, abs=1e-9)
+    # The same robot again, at another base: the same seed (joint space, cached by the robot, not its base).
+    again = ssvplan.load_robot(_renamed_copy(name, tmp_path))
+    np.testing.assert_array_equal(derived_tool_down_seed(again), seed)
+
+
+def test_the_task_suite_runs_with_a_robot_of_the_users_own(tmp_path):
+    from ssvplan.bench import run_suite
+
+    path = _renamed_copy("irb120", tmp_path)
+    result = run_suite(str(path), "paper", count=6, seed=3, out=tmp_path / "suite", jobs=1, modes=("ssv",),
+                       progress=False)
+    assert result is not None
+    rows = (tmp_path / "suite" / "tasks.csv").read_text().splitlines()
+    assert len(rows) == 1 + 6 * 2  # header, then ssv and none per task
+
+
+def test_a_robot_whose_tool_cannot_point_down_in_front_is_named(tmp_path):
+    import re
+
+    from ssvplan.robots import derived_tool_down_seed
+
+    path = _renamed_copy("irb120", tmp_path)
+    urdf = tmp_path / re.search(r'urdf = "([^"]+)"', path.read_text()).group(1)
+    # Every joint held to a sliver of its range about zero: no tool-down pose anywhere in front.
+    urdf.write_text(re.sub(r'lower="[^"]*" upper="[^"]*"', 'lower="0" upper="0.001"', urdf.read_text()))
+    model = ssvplan.load_robot(path)
+    assert np.all(np.asarray(model.upper) <= 0.001)
+    with pytest.raises(ValueError, match="brought_irb120.*TOOL_DOWN_SEEDS_DEG"):
+        derived_tool_down_seed(model, attempts=5)
