@@ -73,6 +73,10 @@ _OBSTACLE_KEYS = {
 }
 
 
+#: Most cycles one scenario run may take (duration_s / cycle_time_s): 11.1 h at 4 ms. The run keeps every
+#: cycle's state in its log (about 0.5 kB a cycle for two robots), and the C++ loop counts cycles in an int.
+MAX_SCENARIO_CYCLES = 10_000_000
+
 _SCENARIO_KEYS = ("name", "description", "cycle_time_s", "duration_s", "planner", "obstacles", "robots", "zones")
 _ROBOT_KEYS = ("name", "model", "base_position_m", "base_rpy_deg", "v_max_rad_s", "a_max_rad_s2", "task_priority",
                "tool_capsule", "start", "goal", "cycles", "program")
@@ -296,6 +300,12 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
     _known_keys(data, _SCENARIO_KEYS, "scenario")
     cycle_time_s = _number(_require(data, "cycle_time_s", "scenario"), "cycle_time_s", positive=True)
     duration_s = _number(data.get("duration_s", 20.0), "duration_s", positive=True)
+    cycles = math.ceil(duration_s / cycle_time_s)
+    if cycles > MAX_SCENARIO_CYCLES:
+        raise ScenarioError(
+            f"duration_s: {duration_s:g} s at cycle_time_s {cycle_time_s:g} s is {cycles} cycles; at most "
+            f"{MAX_SCENARIO_CYCLES} (the run logs every cycle)"
+        )
     name = _string(data.get("name", path.stem if path else "scenario"), "name")
     description = data.get("description", "")
     if not isinstance(description, str):
