@@ -82,7 +82,7 @@ class RunLog {
       int obstacle = -1;
       for (int o = 0; o < p.obstacle_count(); ++o)
         for (int c = 0; c < d.capsule_count(); ++c) {
-          if (p.model(i).capsule_frame(c) < 0) continue;
+          if (p.model(i).capsule_fixed(c)) continue;  // stands where the robot is mounted
           const double value = capsule_obstacle_clearance(d.capsules()[c], p.obstacle(o)).clearance;
           if (value < low) {
             low = value;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <random>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -241,6 +242,7 @@ RobotModel::RobotModel(std::string name, KinematicChain chain, std::string base_
   }
   capsule_specs_ = capsule_specs;
   link_capsule_count_ = static_cast<int>(capsule_specs.size());
+  find_fixed_capsules();
 
   const detail::OpwDerivation opw = detail::detect_opw(chain_, lower_, upper_);
   if (opw.ok) {
@@ -380,6 +382,38 @@ void RobotModel::set_base_pose(const Eigen::Isometry3d& base_pose) {
 
 const std::string& RobotModel::capsule_name(int i) const noexcept {
   return i >= link_capsule_count_ ? tool_capsule_name_ : capsule_specs_[static_cast<std::size_t>(i)].name;
+}
+
+void RobotModel::find_fixed_capsules() {
+  // FK at the zero pose (clipped to the limits), at the middle of the limits and at 16 seeded random joint
+  // vectors within them (ranges cut to one turn). A capsule on a moving link is fixed when both its end
+  // points stay within 1e-9 m of their zero-pose place in every sample: they are polynomials in the
+  // joints' sines and cosines, so end points that stay put over 17 random samples stay put everywhere.
+  constexpr double kPi = 3.14159265358979323846;
+  const JointVector lo = lower_.cwiseMax(-kPi);
+  const JointVector hi = upper_.cwiseMin(kPi);
+  std::array<Eigen::Isometry3d, kMaxSegments> reference{};
+  std::array<Eigen::Isometry3d, kMaxSegments> sample{};
+  const JointVector zero = JointVector::Zero(lo.size()).cwiseMax(lo).cwiseMin(hi);
+  chain_forward(chain_, Eigen::Isometry3d::Identity(), zero.data(), reference.data());
+  for (int c = 0; c < link_capsule_count_; ++c) capsule_fixed_[static_cast<std::size_t>(c)] = true;
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int n = 0; n < 17; ++n) {
+    JointVector q = 0.5 * (lo + hi);
+    if (n > 0)
+      for (Eigen::Index j = 0; j < q.size(); ++j) q[j] = lo[j] + unit(rng) * (hi[j] - lo[j]);
+    chain_forward(chain_, Eigen::Isometry3d::Identity(), q.data(), sample.data());
+    for (int c = 0; c < link_capsule_count_; ++c) {
+      const int frame = capsule_frame_[static_cast<std::size_t>(c)];
+      if (frame < 0) continue;  // the base link
+      const Capsule& local = capsule_local_[static_cast<std::size_t>(c)];
+      const auto f = static_cast<std::size_t>(frame);
+      const bool stays = (reference[f] * local.p0 - sample[f] * local.p0).norm() <= 1e-9 &&
+                         (reference[f] * local.p1 - sample[f] * local.p1).norm() <= 1e-9;
+      capsule_fixed_[static_cast<std::size_t>(c)] = capsule_fixed_[static_cast<std::size_t>(c)] && stays;
+    }
+  }
 }
 
 int RobotModel::capsule_frame(int i) const noexcept {

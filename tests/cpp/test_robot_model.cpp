@@ -338,6 +338,39 @@ TEST(ForwardKinematics, ToolCapsuleIsCheckedAndLast) {
   EXPECT_EQ(d.checked_capsule_count(), 6);
 }
 
+TEST(RobotModel, FixedCapsulesAreTheOnesNoJointMoves) {
+  // KR6: only the base; its link-1 capsule leans off joint 1's axis, so it moves.
+  RobotModel kr = kr6();
+  EXPECT_TRUE(kr.capsule_fixed(0));
+  for (int k = 1; k < kr.capsule_count(); ++k) EXPECT_FALSE(kr.capsule_fixed(k)) << kr.capsule_name(k);
+  // UR5e of the robot library: the base and the first link's capsule, which lies on joint 1's axis (its
+  // lower hemisphere reaches 67 mm below the mounting plane); every capsule after it moves.
+  const RobotModel ur = RobotModel::from_description_file(data_dir() + "/robots/ur5e.toml");
+  ASSERT_EQ(ur.capsule_name(1), "link_1");
+  EXPECT_TRUE(ur.capsule_fixed(0));
+  EXPECT_TRUE(ur.capsule_fixed(1));
+  for (int k = 2; k < ur.capsule_count(); ++k) EXPECT_FALSE(ur.capsule_fixed(k)) << ur.capsule_name(k);
+  // Checked against the definition: at random joint vectors the fixed capsules do not move, the others do.
+  RobotData a(ur), b(ur);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  JointVector q0(6), q1(6);
+  for (int j = 0; j < 6; ++j) q0[j] = u(rng), q1[j] = u(rng);
+  forward_kinematics(ur, a, q0.cwiseMax(ur.lower()).cwiseMin(ur.upper()));
+  forward_kinematics(ur, b, q1.cwiseMax(ur.lower()).cwiseMin(ur.upper()));
+  for (int k = 0; k < ur.capsule_count(); ++k) {
+    const double moved =
+        (a.capsules()[k].p0 - b.capsules()[k].p0).norm() + (a.capsules()[k].p1 - b.capsules()[k].p1).norm();
+    if (ur.capsule_fixed(k))
+      EXPECT_LT(moved, 1e-12) << ur.capsule_name(k);
+    else
+      EXPECT_GT(moved, 1e-3) << ur.capsule_name(k);
+  }
+  // The tool capsule moves with the flange: never fixed, also on its axis.
+  kr.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.1), 0.04);
+  EXPECT_FALSE(kr.capsule_fixed(kr.capsule_count() - 1));
+}
+
 TEST(ForwardKinematics, InvalidQIsRejectedWithoutTouchingData) {
   const RobotModel m = kr6();
   RobotData d(m);

@@ -375,3 +375,32 @@ def test_a_robot_whose_tool_cannot_point_down_in_front_is_named(tmp_path):
     assert np.all(np.asarray(model.upper) <= 0.001)
     with pytest.raises(ValueError, match="brought_irb120.*TOOL_DOWN_SEEDS_DEG"):
         derived_tool_down_seed(model, attempts=5)
+
+
+@pytest.mark.parametrize("name", sorted(["kr6r700sixx"] + NEW_ROBOTS))
+def test_every_shipped_robot_stands_on_a_floor_plane(name):
+    """A robot mounted on the floor (z = 0) with the floor as an obstacle: the capsules whose shape cannot
+    change with the joints (the base, and irb120's, ur5e's and iiwa7's first-link capsule along joint 1's
+    axis, whose end hemisphere reaches below the mounting plane) are not checked against it; every other
+    capsule is, and the robot moving about keeps the guard's margin to the floor."""
+    from ssvplan.robots import tool_down_seed
+    from ssvplan.scenario import pose_matrix, tool_down
+
+    model = ssvplan.load_robot(name)
+    floor = ssvplan.Obstacle.plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], name="floor")
+    qs = []
+    for angle in (0.0, 1.2):
+        local = np.array([0.42 * math.cos(angle), 0.42 * math.sin(angle), 0.35])
+        q, ok, _ = model.ik(pose_matrix(local, tool_down(angle + PI)), tool_down_seed(model, local))
+        assert ok
+        qs.append(np.asarray(q))
+    robot = ssvplan.PlannerRobot(model, qs[0], qs[1], v_max=2.0, a_max=10.0, name="R")
+    planner = ssvplan.Planner([robot], ssvplan.PlannerSettings.preset("recommended"), obstacles=[floor])
+    log = planner.run(600, stop_when_finished=True)
+    assert planner.robot_status(0) == "arrived"
+    assert float(np.min(log["obstacle_clearance"])) >= 0.005 - 1e-12
+    # Only the robot's own capsules that never move are left out: the others come near the floor.
+    names = list(model.capsule_names)
+    left_out = {"kr6r700sixx": ["base"]}.get(name, [names[0]] + (["link_1"] if name in ("irb120", "ur5e", "iiwa7") else []))
+    closest = {names[int(c)] for c in np.asarray(log["obstacle_pair"])[:, 0, 0]}
+    assert closest and not closest & set(left_out), closest

@@ -125,6 +125,14 @@ class RobotModel {
   }
   /// Frame a capsule is attached to: -1 = base link, else a segment index. Tool capsule: last segment.
   int capsule_frame(int i) const noexcept;
+  /// True when capsule i keeps its shape in the world whatever the joints do: a capsule of the base link,
+  /// or one that the joints before it only turn about its own axis (the robot library's first-link
+  /// capsules along joint 1's axis), found when the model is built. Such capsules stand where the robot
+  /// is mounted (their end hemispheres may reach into the floor or table it stands on): the planner
+  /// checks them against other robots but not against obstacles. The tool capsule is never fixed.
+  bool capsule_fixed(int i) const noexcept {
+    return i < link_capsule_count_ && capsule_fixed_[static_cast<std::size_t>(i)];
+  }
   /// Capsule i in its own link frame.
   const Capsule& capsule_local(int i) const noexcept {
     return i >= link_capsule_count_ ? tool_capsule_ : capsule_local_[static_cast<std::size_t>(i)];
@@ -150,6 +158,7 @@ class RobotModel {
              const Eigen::Isometry3d& base_pose);
 
  private:
+  void find_fixed_capsules();  // fills capsule_fixed_ (see capsule_fixed())
   std::string name_;
   KinematicChain chain_{};
   std::string base_link_;
@@ -166,6 +175,7 @@ class RobotModel {
   std::array<Capsule, kMaxCapsules> capsule_local_{};
   std::array<int, kMaxCapsules> capsule_frame_{};
   std::array<bool, kMaxCapsules> capsule_checked_{};
+  std::array<bool, kMaxCapsules> capsule_fixed_{};
   int link_capsule_count_{0};
   Capsule tool_capsule_{};
   bool has_tool_capsule_{false};

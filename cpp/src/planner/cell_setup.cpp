@@ -35,7 +35,7 @@ void check_target(const Planner& planner, int robot, int entry, const ProgramTar
   forward_kinematics(model, data, t.joints);
   for (int o = 0; o < planner.obstacle_count(); ++o)
     for (int k = 0; k < data.capsule_count(); ++k) {
-      if (model.capsule_frame(k) < 0) continue;  // base capsules rest on their mounting
+      if (model.capsule_fixed(k)) continue;  // fixed capsules rest on their mounting
       if (capsule_obstacle_clearance(data.capsules()[k], planner.obstacle(o)).clearance < 0.0)
         throw std::invalid_argument(at + ".joints: capsule '" + model.capsule_name(k) +
                                     "' is in contact with obstacle '" + planner.obstacle_name(o) + "'");

@@ -112,7 +112,7 @@ class Clearance : public ob::StateValidityChecker {
       }
       const RobotModel& model = *problem_.models[static_cast<std::size_t>(i)];
       for (int k = 0; k < di.capsule_count(); ++k) {
-        if (model.capsule_frame(k) < 0) continue;  // a base capsule stands on something
+        if (model.capsule_fixed(k)) continue;  // a fixed capsule stands on something
         for (int o = 0; o < problem_.obstacle_count; ++o) {
           best = std::min(best, capsule_obstacle_clearance(di.capsules()[k], problem_.obstacles[o]).clearance);
           if (best < stop_below) return best;

@@ -70,9 +70,9 @@ struct Planner::Impl {
 
     Motion(PlannerRobot&& setup, const JointVector& v, const JointVector& a, double ts, bool sync);
     int capsule_count() const noexcept { return model.capsule_count(); }
-    /// Capsules that move with the joints (not attached to the base link): the ones checked against
-    /// obstacles (a base capsule cannot move, and the robot stands on something).
-    bool capsule_moves(int k) const noexcept { return model.capsule_frame(k) >= 0; }
+    /// Capsules whose shape changes with the joints: the ones checked against obstacles (a fixed capsule,
+    /// RobotModel::capsule_fixed(), stands where the robot is mounted).
+    bool capsule_moves(int k) const noexcept { return !model.capsule_fixed(k); }
   };
 
   /// Brake-aware activation: the joint state lookahead_s ahead and its capsules.

@@ -1,6 +1,7 @@
 // The program target clearance (PlannerSettings::program_target_clearance_m): a robot ready for its next
-// motion starts it only once its next target keeps the clearance to every other robot's goal. Base
-// capsules (they rest on their mounting) take no part: no program could change their clearance.
+// motion starts it only once its next target keeps the clearance to every other robot's goal. Fixed
+// capsules (RobotModel::capsule_fixed(): they rest on their mounting) take no part: no program could
+// change their clearance.
 #include <limits>
 
 #include "cell_internal.hpp"
@@ -13,9 +14,9 @@ double moving_clearance(const RobotModel& model_a, const RobotData& a, const Rob
                         const RobotData& b) noexcept {
   double low = std::numeric_limits<double>::infinity();
   for (int x = 0; x < a.capsule_count(); ++x) {
-    if (model_a.capsule_frame(x) < 0) continue;
+    if (model_a.capsule_fixed(x)) continue;
     for (int y = 0; y < b.capsule_count(); ++y) {
-      if (model_b.capsule_frame(y) < 0) continue;
+      if (model_b.capsule_fixed(y)) continue;
       const double c = capsule_clearance(a.capsules()[x], b.capsules()[y]).clearance;
       if (c < low) low = c;
     }
