@@ -331,7 +331,7 @@ def _bar(show: bool, done: int, total: int, started: float) -> None:
 
 
 def write_report(table: Dict[str, Dict[str, Any]], kind: str, count: int, seed: int, out: Path,
-                 elapsed_s: float) -> str:
+                 elapsed_s: float, figures: bool = True) -> str:
     lines = [f"# Cell suite: {kind} ({CELL_KINDS[kind].description})", "",
              f"`ssvplan bench cells --cell {kind} --count {count} --seed {seed}`: {count} cells, "
              f"{CYCLES} program cycles per robot, every mode on the same cells ({elapsed_s:.0f} s).", "",
@@ -350,7 +350,10 @@ def write_report(table: Dict[str, Dict[str, Any]], kind: str, count: int, seed: 
     if "ssv" in table and "none" in table:
         gap = table["ssv"]["throughput_median"] / max(table["none"]["throughput_median"], 1e-9) - 1
         lines += [f"ssv median throughput vs none: {100 * gap:+.1f} %"]
-    lines += ["", "![throughput](throughput.png) ![waiting](waiting.png)", "", "![gantt](gantt.png)", ""]
+    if figures:  # with --no-figures there are none to link
+        lines += ["", "![throughput](throughput.png) ![waiting](waiting.png)", "", "![gantt](gantt.png)", ""]
+    else:
+        lines += [""]
     text = "\n".join(lines)
     (out / "report.md").write_text(text)
     return text
@@ -421,5 +424,5 @@ def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] =
 
         suite_figures(rows, modes, out)
         gantt_cell(kind, seed, modes, out)
-    report = write_report(table, kind, count, seed, out, elapsed)
+    report = write_report(table, kind, count, seed, out, elapsed, figures)
     return {"table": table, "elapsed_s": elapsed, "cells": count, "report": report}

@@ -13,6 +13,17 @@ import numpy as np
 from . import __version__, min_clearance, segment_distance
 
 
+def _seed(text: str) -> int:
+    """--seed: a non-negative integer (numpy's generators take no negative seeds)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
 def _demo(args: argparse.Namespace) -> int:
     """Distance queries on two capsule 'arms' crossing each other, written as JSON."""
     out = Path(args.out)
@@ -132,7 +143,7 @@ def _add_bench_cells(bench_sub: "argparse._SubParsersAction") -> None:
     )
     cells.add_argument("--cell", default="facing2", choices=list(CELL_KINDS), help="cell kind (default facing2)")
     cells.add_argument("--count", type=int, default=20, help="number of cells (default 20)")
-    cells.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    cells.add_argument("--seed", type=_seed, default=1, help="random seed (default 1)")
     cells.add_argument("--out", required=True, help="output directory")
     cells.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
     cells.add_argument("--modes", default=",".join(CELL_MODES), help="comma-separated modes (default: all)")
@@ -292,7 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="robot arrangement (paper = facing, 900 mm apart); 'all' runs every layout into OUT/<layout>/",
     )
     tasks.add_argument("--count", type=int, default=100, help="number of tasks (default 100)")
-    tasks.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    tasks.add_argument("--seed", type=_seed, default=1, help="random seed (default 1)")
     tasks.add_argument("--out", required=True, help="output directory")
     tasks.add_argument("--jobs", type=int, default=None,
                        help="worker processes, or Dask workers of the LocalCluster (default: all cores)")

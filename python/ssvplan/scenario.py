@@ -321,6 +321,15 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
                 raise ScenarioError(f"{where}: unknown setting '{key}' (known: {', '.join(sorted(_PLANNER_KEYS))})")
     for table in [planner_table, *by_mode.values()]:
         _check_setting_types(table)
+    for where, table in [("planner", planner_table), *((f"planner.{m}", t) for m, t in by_mode.items())]:
+        # The zone box is checked here for every mode: the planner checks it only when zone_blocking runs,
+        # which `--mode all` reaches after the other modes' runs.
+        low = {**planner_table, **table}.get("zone_min")
+        high = {**planner_table, **table}.get("zone_max")
+        if low is not None and high is not None and not np.all(np.asarray(low, float) <= np.asarray(high, float)):
+            raise ScenarioError(
+                f"{where}.zone_min: must be <= zone_max on every axis, got {list(low)} and {list(high)}"
+            )
     obstacles, obstacle_tables = _obstacles(data.get("obstacles", []))
     robots_table = _require(data, "robots", "scenario")
     if not isinstance(robots_table, list) or not robots_table:

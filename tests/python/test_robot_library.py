@@ -401,6 +401,7 @@ def test_every_shipped_robot_stands_on_a_floor_plane(name):
     assert float(np.min(log["obstacle_clearance"])) >= 0.005 - 1e-12
     # Only the robot's own capsules that never move are left out: the others come near the floor.
     names = list(model.capsule_names)
-    left_out = {"kr6r700sixx": ["base"]}.get(name, [names[0]] + (["link_1"] if name in ("irb120", "ur5e", "iiwa7") else []))
+    on_axis = ["link_1"] if name in ("irb120", "ur5e", "iiwa7") else []
+    left_out = ["base"] if name == "kr6r700sixx" else [names[0], *on_axis]
     closest = {names[int(c)] for c in np.asarray(log["obstacle_pair"])[:, 0, 0]}
     assert closest and not closest & set(left_out), closest

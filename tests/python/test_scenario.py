@@ -121,6 +121,9 @@ BASE = PAPER.read_text()
         (lambda s: s.replace('name = "B"', 'name = "A"'), "names must be unique"),
         (lambda s: s.replace("guard = true", 'guard = "yes"'), "planner.guard: expected true or false"),
         (lambda s: s.replace("via_gain = 1.5", 'via_gain = "1.5"'), "planner.via_gain: expected a number"),
+        # An inverted zone box, refused at load, not when zone_blocking runs after the other modes.
+        (lambda s: s.replace("zone_min = [0.40, -0.6, 0.0]", "zone_min = [0.60, -0.6, 0.0]"),
+         r"planner.zone_min: must be <= zone_max"),
         # More cycles than a run may log (and than the C++ loop's int counts): an error, not a traceback.
         (lambda s: s.replace("duration_s = 8.0", "duration_s = 1e7"), r"duration_s: 1e\+07 s .* at most 10000000"),
     ],
