@@ -6,9 +6,14 @@
 //   build/bench/benchmarks/cycle_tiers paper 60
 //
 // Cells as in count_cycles: rows8, paper (guard on), cell (the paper's robots over a table, a fixture
-// rail, a fence and the floor). The coordination layer is off, so every pass is the same run. Prints,
-// for free cycles (no pair in conflict) and conflict cycles, the mean, 99th percentile and largest of
-// the per-index best times, and the slowest indices with their guard evaluations.
+// rail, a fence and the floor). The coordination layer is off, so every pass is the same run. A third
+// argument `update` times the controller's cycle, Planner::update() with the last commands as the
+// measured positions (as bench_planner's BM_CellControllerCycle), instead of step(). Prints, for free
+// cycles and conflict cycles (a robot pair, or a robot and an obstacle, in conflict: bench_planner's
+// split), the mean, 99th percentile and largest of the per-index best times, and the slowest indices
+// with their guard evaluations.
+//
+//   build/bench/benchmarks/cycle_tiers cell 300 update
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -53,18 +58,24 @@ void report(const char* tier, const std::vector<Cycle>& cycles, bool conflict) {
 int main(int argc, char** argv) {
   const std::string cell = argc > 1 ? argv[1] : "";
   const int passes = argc > 2 ? std::atoi(argv[2]) : 0;
-  if (!ssvplan_bench::is_cycle_cell(cell) || passes <= 0) {
-    std::fprintf(stderr, "usage: cycle_tiers rows8|paper|cell PASSES\n");
+  const bool update = argc > 3 && std::string(argv[3]) == "update";
+  if (!ssvplan_bench::is_cycle_cell(cell) || passes <= 0 || (argc > 3 && !update) || argc > 4) {
+    std::fprintf(stderr, "usage: cycle_tiers rows8|paper|cell PASSES [update]\n");
     return 2;
   }
   ssvplan::Planner planner = ssvplan_bench::cycle_cell_planner(cell);
   constexpr int kMaxCycles = 20000;  // a run that has not finished by then is cut there, every pass
   std::vector<Cycle> cycles;
+  ssvplan::CycleInput input;
+  ssvplan::CycleOutput output;
   for (int pass = 0; pass < passes; ++pass) {
     planner.reset();
     for (int k = 0; k < kMaxCycles; ++k) {
+      if (update)
+        for (int i = 0; i < planner.robot_count(); ++i)
+          input.robots[static_cast<std::size_t>(i)].position = planner.position(i);
       const auto start = std::chrono::steady_clock::now();
-      const ssvplan::PlannerStatus status = planner.step();
+      const ssvplan::PlannerStatus status = update ? planner.update(input, output) : planner.step();
       const auto stop = std::chrono::steady_clock::now();
       if (status == ssvplan::PlannerStatus::ErrorInvalidInput) return 1;
       if (static_cast<int>(cycles.size()) <= k) {
@@ -72,6 +83,8 @@ int main(int argc, char** argv) {
         c.guard_evaluations = planner.diagnostics().guard_evaluations;
         for (int p = 0; p < planner.pair_count(); ++p)
           c.conflict = c.conflict || planner.diagnostics().pairs[p].conflict;
+        for (int i = 0; i < planner.robot_count(); ++i)
+          c.conflict = c.conflict || planner.diagnostics().robots[static_cast<std::size_t>(i)].obstacle_conflict;
         cycles.push_back(c);
       }
       Cycle& c = cycles[static_cast<std::size_t>(k)];
@@ -79,7 +92,8 @@ int main(int argc, char** argv) {
       if (status == ssvplan::PlannerStatus::Finished) break;
     }
   }
-  std::printf("%s: %zu cycles a run, best of %d passes per cycle index\n", cell.c_str(), cycles.size(), passes);
+  std::printf("%s (%s): %zu cycles a run, best of %d passes per cycle index\n", cell.c_str(),
+              update ? "update()" : "step()", cycles.size(), passes);
   report("free", cycles, false);
   report("conflict", cycles, true);
   return 0;
