@@ -273,6 +273,15 @@ void bind_kinematics(pyb::module_& m) {
             return out;
           },
           "True for the capsules that take part in robot-robot checks.")
+      .def_property_readonly(
+          "capsule_fixed",
+          [](const PyRobot& r) {
+            pyb::array_t<bool> out(r.model.capsule_count());
+            for (int i = 0; i < r.model.capsule_count(); ++i) out.mutable_data()[i] = r.model.capsule_fixed(i);
+            return out;
+          },
+          "True for the capsules whose shape no joint changes (the base link's, and those a joint only turns "
+          "about their own axis): they stand where the robot is mounted and are not checked against obstacles.")
       .def(
           "fk",
           [](PyRobot& r, const pyb::handle& q, const pyb::handle& out) -> pyb::object {

@@ -232,6 +232,11 @@ class RobotModel:
         True for the capsules that take part in robot-robot checks.
         """
     @property
+    def capsule_fixed(self) -> numpy.typing.NDArray[numpy.bool]:
+        """
+        True for the capsules whose shape no joint changes (the base link's, and those a joint only turns about their own axis): they stand where the robot is mounted and are not checked against obstacles.
+        """
+    @property
     def capsule_names(self) -> list[str]:
         ...
     @property

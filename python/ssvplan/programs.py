@@ -65,10 +65,10 @@ def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
 
 
 def _moving_capsules(model: Any, q: np.ndarray) -> "tuple[np.ndarray, np.ndarray, np.ndarray]":
-    """World capsules at q and which of them move with the joints (base capsules rest on their mounting)."""
+    """World capsules at q and which of them are checked against obstacles: all but the fixed ones
+    (RobotModel.capsule_fixed, the planner's definition: they rest on the robot's mounting)."""
     segments, radii = model.capsules(q)
-    other, _ = model.capsules(np.asarray(q) + 0.1)
-    moving = np.any(np.abs(np.asarray(segments) - np.asarray(other)) > 1e-9, axis=(1, 2))
+    moving = ~np.asarray(model.capsule_fixed, dtype=bool)
     return np.asarray(segments), np.asarray(radii), moving
 
 
