@@ -292,11 +292,19 @@ def test_robots_command_lists_every_robot(capsys):
 @pytest.mark.parametrize("name", sorted(["kr6r700sixx"] + NEW_ROBOTS))
 def test_tool_down_seeds_lead_the_ik_to_tool_down_targets(name):
     """The seed the task suite needs per robot: IK from it reaches tool-down targets around the robot."""
-    from ssvplan.robots import tool_down_seed
-    from ssvplan.scenario import pose_matrix, rpy_matrix, tool_down
+    from ssvplan.scenario import pose_matrix, rpy_matrix
 
     yaw = 0.7
     model = ssvplan.load_robot(name, base_pose=pose_matrix([0.9, 0.1, 0.0], rpy_matrix(0, 0, yaw)))
+    _assert_seeds_reach_tool_down_targets(model, yaw, name)
+
+
+def _assert_seeds_reach_tool_down_targets(model, yaw: float, name: str) -> None:
+    """IK from tool_down_seed reaches tool-down targets 0.42 m out, 0.4 m up, at four headings round the
+    robot's base (turned by yaw)."""
+    from ssvplan.robots import tool_down_seed
+    from ssvplan.scenario import pose_matrix, tool_down
+
     base = model.base_pose
     for angle_deg in (-60, 0, 45, 90):
         a = math.radians(angle_deg)
@@ -328,9 +336,9 @@ def _renamed_copy(name: str, directory: Path) -> Path:
 def test_a_robot_without_a_listed_seed_gets_one_that_reaches_tool_down_targets(name, tmp_path):
     """`bench tasks --robots my.toml` with a robot of the user's own: the derived seed (numeric IK from
     seeded random starts, the solution furthest inside the limits) leads the IK to the same targets as
-    the listed seeds, the same seed every time, and close to the listed one."""
-    from ssvplan.robots import TOOL_DOWN_SEEDS_DEG, derived_tool_down_seed, tool_down_seed
-    from ssvplan.scenario import pose_matrix, rpy_matrix, tool_down
+    the listed seeds, and the same seed every time."""
+    from ssvplan.robots import TOOL_DOWN_SEEDS_DEG, derived_tool_down_seed
+    from ssvplan.scenario import pose_matrix, rpy_matrix
 
     yaw = 0.7
     model = ssvplan.load_robot(_renamed_copy(name, tmp_path), base_pose=pose_matrix([0.9, 0.1, 0.0],
@@ -338,14 +346,7 @@ def test_a_robot_without_a_listed_seed_gets_one_that_reaches_tool_down_targets(n
     assert model.name not in TOOL_DOWN_SEEDS_DEG
     seed = derived_tool_down_seed(model)
     assert np.all(seed >= model.lower) and np.all(seed <= model.upper)
-    base = model.base_pose
-    for angle_deg in (-60, 0, 45, 90):
-        a = math.radians(angle_deg)
-        local = np.array([0.42 * math.cos(a), 0.42 * math.sin(a), 0.4])
-        world = (base @ np.append(local, 1.0))[:3]
-        q, ok, _ = model.ik(pose_matrix(world, tool_down(yaw + a + PI)), tool_down_seed(model, local))
-        assert ok, (name, angle_deg)
-        assert model.fk(q)[2, 2] == pytest.approx(-1.0, abs=1e-9)
+    _assert_seeds_reach_tool_down_targets(model, yaw, name)
     # The same robot again, at another base: the same seed (joint space, cached by the robot, not its base).
     again = ssvplan.load_robot(_renamed_copy(name, tmp_path))
     np.testing.assert_array_equal(derived_tool_down_seed(again), seed)
@@ -380,8 +381,9 @@ def test_a_robot_whose_tool_cannot_point_down_in_front_is_named(tmp_path):
 @pytest.mark.parametrize("name", sorted(["kr6r700sixx"] + NEW_ROBOTS))
 def test_every_shipped_robot_stands_on_a_floor_plane(name):
     """A robot mounted on the floor (z = 0) with the floor as an obstacle: the capsules whose shape cannot
-    change with the joints (the base, and irb120's, ur5e's and iiwa7's first-link capsule along joint 1's
-    axis, whose end hemisphere reaches below the mounting plane) are not checked against it; every other
+    change with the joints (the base, irb120's, ur5e's and iiwa7's first-link capsule along joint 1's
+    axis, whose end hemisphere reaches below the mounting plane, and iiwa7's link_2 sphere, centred where
+    joints 1 and 2 cross) are not checked against it; every other
     capsule is, and the robot moving about keeps the guard's margin to the floor."""
     from ssvplan.robots import tool_down_seed
     from ssvplan.scenario import pose_matrix, tool_down
@@ -401,7 +403,9 @@ def test_every_shipped_robot_stands_on_a_floor_plane(name):
     assert float(np.min(log["obstacle_clearance"])) >= 0.005 - 1e-12
     # Only the robot's own capsules that never move are left out: the others come near the floor.
     names = list(model.capsule_names)
-    on_axis = ["link_1"] if name in ("irb120", "ur5e", "iiwa7") else []
+    # On joint 1's axis; iiwa7's link_2 is a sphere where joint 1's and joint 2's axes cross.
+    on_axis = {"irb120": ["link_1"], "ur5e": ["link_1"], "iiwa7": ["link_1", "link_2"]}.get(name, [])
     left_out = ["base"] if name == "kr6r700sixx" else [names[0], *on_axis]
+    assert [names[k] for k in np.nonzero(model.capsule_fixed)[0]] == left_out
     closest = {names[int(c)] for c in np.asarray(log["obstacle_pair"])[:, 0, 0]}
     assert closest and not closest & set(left_out), closest
