@@ -43,6 +43,14 @@ pyb::array_t<double> vector_array(const JointVector& v) {
   return out;
 }
 
+/// One bool per capsule of the model (link capsules, then the tool capsule when set): `flag(i)`.
+template <class Flag>
+pyb::array_t<bool> per_capsule(const RobotModel& model, Flag flag) {
+  pyb::array_t<bool> out(model.capsule_count());
+  for (int i = 0; i < model.capsule_count(); ++i) out.mutable_data()[i] = flag(i);
+  return out;
+}
+
 Eigen::Matrix4d matrix(const Eigen::Isometry3d& pose) {
   Eigen::Matrix4d m = pose.matrix();
   m.row(3) << 0.0, 0.0, 0.0, 1.0;
@@ -267,19 +275,11 @@ void bind_kinematics(pyb::module_& m) {
                              })
       .def_property_readonly(
           "capsule_checked",
-          [](const PyRobot& r) {
-            pyb::array_t<bool> out(r.model.capsule_count());
-            for (int i = 0; i < r.model.capsule_count(); ++i) out.mutable_data()[i] = r.model.capsule_checked(i);
-            return out;
-          },
+          [](const PyRobot& r) { return per_capsule(r.model, [&](int i) { return r.model.capsule_checked(i); }); },
           "True for the capsules that take part in robot-robot checks.")
       .def_property_readonly(
           "capsule_fixed",
-          [](const PyRobot& r) {
-            pyb::array_t<bool> out(r.model.capsule_count());
-            for (int i = 0; i < r.model.capsule_count(); ++i) out.mutable_data()[i] = r.model.capsule_fixed(i);
-            return out;
-          },
+          [](const PyRobot& r) { return per_capsule(r.model, [&](int i) { return r.model.capsule_fixed(i); }); },
           "True for the capsules whose shape no joint changes (the base link's, and those a joint only turns "
           "about their own axis): they stand where the robot is mounted and are not checked against obstacles.")
       .def(
