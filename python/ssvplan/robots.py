@@ -109,18 +109,25 @@ def first_joint_axis(model: RobotModel) -> "tuple[np.ndarray, np.ndarray]":
     return point, axis / np.linalg.norm(axis)
 
 
+def sampled_reach(model: RobotModel, rng: np.random.Generator, samples: int) -> float:
+    """Largest distance of the tool frame from the first joint axis over `samples` joint vectors drawn
+    from `rng` within the limits (infinite ranges cut to one turn)."""
+    point, axis = first_joint_axis(model)
+    lower, upper = np.maximum(model.lower, -np.pi), np.minimum(model.upper, np.pi)
+    reach = 0.0
+    for q in rng.uniform(lower, upper, size=(samples, model.num_joints)):
+        offset = np.asarray(model.fk(q))[:3, 3] - point
+        reach = max(reach, float(np.linalg.norm(offset - (offset @ axis) * axis)))
+    return reach
+
+
 def robot_info(name: Union[str, "os.PathLike[str]"], samples: int = 4000, seed: int = 0) -> RobotInfo:
     """Joint count, reach over seeded random samples within the limits (infinite ranges cut to one turn),
     IK kind and title of a shipped robot or a description TOML."""
     path = robot_description_path(name)
     model = load_robot(path)
-    point, axis = first_joint_axis(model)
     rng = np.random.default_rng(seed)
-    lower, upper = np.maximum(model.lower, -np.pi), np.minimum(model.upper, np.pi)
-    reach = 0.0
-    for q in rng.uniform(lower, upper, size=(samples, model.num_joints)):
-        offset = model.fk(q)[:3, 3] - point
-        reach = max(reach, float(np.linalg.norm(offset - (offset @ axis) * axis)))
+    reach = sampled_reach(model, rng, samples)
     title, datasheet = model.name, None
     for line in path.read_text().splitlines()[:12]:
         if line.startswith("# ") and "Facts:" in line:
@@ -157,12 +164,8 @@ def derived_tool_down_seed(model: RobotModel, attempts: int = 300) -> np.ndarray
     key = (model.name, tuple(np.round(lower, 12)), tuple(np.round(upper, 12)), tuple(np.round(zero_pose, 9).ravel()))
     if key in _DERIVED_SEEDS:
         return _DERIVED_SEEDS[key].copy()
-    point, axis = first_joint_axis(model)
     rng = np.random.default_rng(0)
-    reach = 0.0
-    for q in rng.uniform(lower, upper, size=(500, model.num_joints)):
-        offset = np.asarray(model.fk(q))[:3, 3] - point
-        reach = max(reach, float(np.linalg.norm(offset - (offset @ axis) * axis)))
+    reach = sampled_reach(model, rng, 500)
     half_range = np.maximum(0.5 * (upper - lower), 1e-9)
     for local in ([0.45, 0.0, 0.45], [0.6 * reach, 0.0, 0.45], [0.5 * reach, 0.0, 0.5 * reach]):
         target = base @ pose_matrix(np.asarray(local), tool_down(np.pi))
