@@ -416,10 +416,6 @@ void RobotModel::find_fixed_capsules() {
   }
 }
 
-int RobotModel::capsule_frame(int i) const noexcept {
-  return i >= link_capsule_count_ ? chain_.segment_count() - 1 : capsule_frame_[static_cast<std::size_t>(i)];
-}
-
 void RobotModel::set_tool_capsule(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double radius) {
   if (!p0.allFinite() || !p1.allFinite() || !std::isfinite(radius))
     throw std::invalid_argument("robot '" + name_ + "': tool capsule: NaN or infinite value");

@@ -145,6 +145,12 @@ inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& 
       out.linear().col(a) = c * col_a + sn * col_b;
       out.linear().col(b) = c * col_b - sn * col_a;
       out.makeAffine();  // the caller's frames need not be initialised
+    } else if (s.type == JointType::Fixed && s.origin_translation_only) {
+      // A fixed offset without rotation (flanges, tool frames): the product's translation, and the
+      // parent's rotation as it is (the product with the identity would only round it to itself).
+      out.translation() = parent->linear() * s.origin.translation() + parent->translation();
+      out.linear() = parent->linear();
+      out.makeAffine();
     } else if (s.type == JointType::Fixed) {
       out = (*parent) * s.origin;
     } else {

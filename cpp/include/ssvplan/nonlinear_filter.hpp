@@ -249,19 +249,27 @@ inline int brake_axis_cycles(double velocity_rad_s, double cycle_time_s, double 
   return static_cast<int>(std::min(full, double(kMaxBrakeCycles - 1))) + 1;
 }
 
-/// Position after n cycles of brake_axis_step from (x, v), in closed form (n beyond the stop: the rest
-/// position). Agrees with repeated brake_axis_step up to rounding (a few ulps).
+/// brake_axis_position() below for a caller that asks for many `cycles` of one state (the guard):
+/// `total` is brake_axis_cycles(velocity_rad_s, cycle_time_s, a_max_rad_s2), formed once per state; the
+/// result is the same, bit for bit.
 inline double brake_axis_position(double position_rad, double velocity_rad_s, double cycle_time_s, double a_max_rad_s2,
-                                  int cycles) noexcept {
+                                  int cycles, int total) noexcept {
   const double w = std::abs(velocity_rad_s);
   if (w == 0.0 || cycles <= 0) return position_rad;
   const double T = cycle_time_s;
   const double a = a_max_rad_s2;
-  const int total = brake_axis_cycles(velocity_rad_s, T, a);
   const int k = std::min(cycles, total - 1);  // cycles at full deceleration
   double d = k * T * w - 0.5 * a * T * T * k * k;
   if (cycles >= total) d += 0.5 * T * (w - (total - 1) * a * T);  // the last, partial cycle
   return position_rad + std::copysign(d, velocity_rad_s);
+}
+
+/// Position after n cycles of brake_axis_step from (x, v), in closed form (n beyond the stop: the rest
+/// position). Agrees with repeated brake_axis_step up to rounding (a few ulps).
+inline double brake_axis_position(double position_rad, double velocity_rad_s, double cycle_time_s, double a_max_rad_s2,
+                                  int cycles) noexcept {
+  return brake_axis_position(position_rad, velocity_rad_s, cycle_time_s, a_max_rad_s2, cycles,
+                             brake_axis_cycles(velocity_rad_s, cycle_time_s, a_max_rad_s2));
 }
 
 /// Online trajectory generator for a robot: one corrected C2 filter per joint, per-joint limits, and an

@@ -124,7 +124,9 @@ class RobotModel {
     return i >= link_capsule_count_ ? true : capsule_checked_[static_cast<std::size_t>(i)];
   }
   /// Frame a capsule is attached to: -1 = base link, else a segment index. Tool capsule: last segment.
-  int capsule_frame(int i) const noexcept;
+  int capsule_frame(int i) const noexcept {
+    return i >= link_capsule_count_ ? chain_.segment_count() - 1 : capsule_frame_[static_cast<std::size_t>(i)];
+  }
   /// True when capsule i keeps its shape in the world whatever the joints do: a capsule of the base link,
   /// or one that the joints before it only turn about its own axis (the robot library's first-link
   /// capsules along joint 1's axis), found when the model is built. Such capsules stand where the robot
@@ -227,10 +229,10 @@ struct RobotData {
   JointVector q_trial{};  ///< IK scratch
 };
 
-/// Forward kinematics: every segment frame, the tool pose and every capsule in the world frame, in one
-/// pass along the chain. Returns ErrorInvalidInput (data untouched) when q has the wrong size or is not
-/// finite, or when data was built for a different chain. noexcept, no allocation.
-inline Result forward_kinematics(const RobotModel& model, RobotData& data, const JointVector& q) noexcept {
+/// The frames of forward_kinematics() only: every segment frame and the tool pose, with the capsules
+/// left as they are (place_capsule() forms the ones a caller reads, from these frames). For a caller that
+/// reads a few capsules of many configurations (the guard's boxes). Same errors and checks.
+inline Result forward_kinematics_frames(const RobotModel& model, RobotData& data, const JointVector& q) noexcept {
   const KinematicChain& chain = model.chain();
   if (q.size() != chain.dof() || data.dof != chain.dof() || data.segment_count != chain.segment_count() ||
       !q.allFinite())
@@ -240,24 +242,38 @@ inline Result forward_kinematics(const RobotModel& model, RobotData& data, const
   data.tool_pose_world = chain.segment_count() > 0
                              ? data.segment_frames[static_cast<std::size_t>(chain.segment_count() - 1)]
                              : data.base_pose_world;
+  data.world_capsule_count = model.capsule_count();
+  return Result::Ok;
+}
+
+/// Capsule i (< model.capsule_count()) in the world frame, from data's frames: forward_kinematics()'s
+/// capsule, bit for bit, once forward_kinematics_frames() has formed them.
+inline void place_capsule(const RobotModel& model, RobotData& data, int i) noexcept {
+  const int frame = model.capsule_frame(i);
+  const Eigen::Isometry3d& f = frame < 0 ? data.base_pose_world : data.segment_frames[static_cast<std::size_t>(frame)];
+  const Capsule& local = model.capsule_local(i);
+  Capsule& world = data.world_capsules[static_cast<std::size_t>(i)];
+  world.p0 = f * local.p0;
+  world.p1 = f * local.p1;
+  world.radius = local.radius;
+}
+
+/// Forward kinematics: every segment frame, the tool pose and every capsule in the world frame, in one
+/// pass along the chain. Returns ErrorInvalidInput (data untouched) when q has the wrong size or is not
+/// finite, or when data was built for a different chain. noexcept, no allocation.
+inline Result forward_kinematics(const RobotModel& model, RobotData& data, const JointVector& q) noexcept {
+  const Result status = forward_kinematics_frames(model, data, q);
+  if (status != Result::Ok) return status;
   const int count = model.capsule_count();
   data.checked_count = 0;
   for (int i = 0; i < count; ++i) {
-    const int frame = model.capsule_frame(i);
-    const Eigen::Isometry3d& f =
-        frame < 0 ? data.base_pose_world : data.segment_frames[static_cast<std::size_t>(frame)];
-    const Capsule& local = model.capsule_local(i);
-    Capsule& world = data.world_capsules[static_cast<std::size_t>(i)];
-    world.p0 = f * local.p0;
-    world.p1 = f * local.p1;
-    world.radius = local.radius;
+    place_capsule(model, data, i);
     if (model.capsule_checked(i)) {
-      data.checked[static_cast<std::size_t>(data.checked_count)] = world;
+      data.checked[static_cast<std::size_t>(data.checked_count)] = data.world_capsules[static_cast<std::size_t>(i)];
       data.checked_index[static_cast<std::size_t>(data.checked_count)] = i;
       ++data.checked_count;
     }
   }
-  data.world_capsule_count = count;
   return Result::Ok;
 }
 

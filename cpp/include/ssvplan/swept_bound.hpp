@@ -14,9 +14,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 
 #include <Eigen/Core>
 
+#include "ssvplan/internal/lanes.hpp"
 #include "ssvplan/kinematic_chain.hpp"
 #include "ssvplan/robot_model.hpp"
 
@@ -52,34 +54,77 @@ inline double capsule_sweep_bound(const RobotModel& model, const RobotData& cent
 /// capsule_sweep_bound for the capsules k < centre.capsule_count() at once, bit for bit the same values,
 /// with every joint axis transformed once for all of them: bounds[k], for every k or, with `needed`, for
 /// the k where needed[k] is true (the other entries are left as they are). noexcept, no allocation.
+///
+/// The capsules run in packets of lanes (two to an SSE2 register), each lane with the scalar
+/// expression's IEEE operations in the same order (Eigen's cross product, and its squared norm
+/// (x^2 + y^2) + z^2), so the bounds are capsule_sweep_bound's bit for bit. A joint that does not carry
+/// a lane's capsule adds +0 to it: the bound is >= +0 (or NaN) throughout, which +0 leaves unchanged.
 inline void capsule_sweep_bounds(const RobotModel& model, const RobotData& centre, const JointVector& half,
                                  double* bounds, const bool* needed = nullptr) noexcept {
+  using internal::Lanes;
+  constexpr std::size_t kWidth = Lanes::kWidth;
+  constexpr std::size_t kRows = (kMaxCapsules + kWidth - 1) / kWidth * kWidth;
   const KinematicChain& chain = model.chain();
   const int count = centre.capsule_count();
-  for (int k = 0; k < count; ++k)
-    if (needed == nullptr || needed[k]) bounds[k] = 0.0;
+  // The capsules asked for, as structure of arrays, padded to whole packets with copies of the last.
+  alignas(16) double p0[3][kRows];
+  alignas(16) double p1[3][kRows];
+  int frame[kRows];
+  int index[kRows];
+  std::size_t m = 0;
+  for (int k = 0; k < count; ++k) {
+    if (needed != nullptr && !needed[k]) continue;
+    const Capsule& c = centre.capsules()[k];
+    for (int d = 0; d < 3; ++d) {
+      p0[d][m] = c.p0[d];
+      p1[d][m] = c.p1[d];
+    }
+    frame[m] = model.capsule_frame(k);
+    index[m] = k;
+    ++m;
+  }
+  if (m == 0) return;
+  const std::size_t rows = (m + kWidth - 1) / kWidth * kWidth;
+  for (std::size_t r = m; r < rows; ++r) {
+    for (int d = 0; d < 3; ++d) {
+      p0[d][r] = p0[d][m - 1];
+      p1[d][r] = p1[d][m - 1];
+    }
+    frame[r] = frame[m - 1];
+  }
+  alignas(16) double sum[kRows]{};
   for (int j = 0; j < model.dof(); ++j) {
     if (half[j] == 0.0) continue;
     const int segment = chain.joint_segment(j);
     const ChainSegment& s = chain.segment(segment);
-    const bool revolute = s.type == JointType::Revolute;
-    Eigen::Vector3d axis = Eigen::Vector3d::Zero();
-    Eigen::Vector3d on_axis = Eigen::Vector3d::Zero();
-    if (revolute) {
-      const Eigen::Isometry3d& f = centre.segment_frame(segment);
-      axis = f.linear() * s.axis;
-      on_axis = f * s.axis_point;
+    const Lanes half_j = Lanes::broadcast(half[j]);
+    if (s.type != JointType::Revolute) {  // prismatic: rho = 1, 1 * half = half
+      for (std::size_t r = 0; r < m; ++r)
+        if (frame[r] >= segment) sum[r] += half[j];
+      continue;
     }
-    for (int k = 0; k < count; ++k) {
-      if ((needed != nullptr && !needed[k]) || model.capsule_frame(k) < segment) continue;
-      double rho = 1.0;  // prismatic
-      if (revolute) {
-        const Capsule& c = centre.capsules()[k];
-        rho = std::sqrt(std::max(axis.cross(c.p0 - on_axis).squaredNorm(), axis.cross(c.p1 - on_axis).squaredNorm()));
-      }
-      bounds[k] += rho * half[j];
+    const Eigen::Isometry3d& f = centre.segment_frame(segment);
+    const Eigen::Vector3d axis = f.linear() * s.axis;
+    const Eigen::Vector3d on_axis = f * s.axis_point;
+    const Lanes ax = Lanes::broadcast(axis.x()), ay = Lanes::broadcast(axis.y()), az = Lanes::broadcast(axis.z());
+    const Lanes ox = Lanes::broadcast(on_axis.x()), oy = Lanes::broadcast(on_axis.y()),
+                oz = Lanes::broadcast(on_axis.z());
+    // |axis x (p - on_axis)|^2 with the operations of Eigen's cross() and squaredNorm().
+    const auto distance_squared = [&](const double (*p)[kRows], std::size_t r) {
+      const Lanes vx = Lanes::load(p[0] + r) - ox, vy = Lanes::load(p[1] + r) - oy, vz = Lanes::load(p[2] + r) - oz;
+      const Lanes cx = ay * vz - az * vy, cy = az * vx - ax * vz, cz = ax * vy - ay * vx;
+      return (cx * cx + cy * cy) + cz * cz;
+    };
+    for (std::size_t r = 0; r < rows; r += kWidth) {
+      unsigned carried = 0;
+      for (std::size_t l = 0; l < kWidth; ++l) carried |= (frame[r + l] >= segment ? 1u : 0u) << l;
+      if (carried == 0) continue;
+      // One square root: sqrt is monotone and correctly rounded, so this is the larger of the two norms.
+      const Lanes rho = sqrt(max(distance_squared(p0, r), distance_squared(p1, r)));
+      (Lanes::load(sum + r) + select_or_zero(Lanes::Mask::from_bits(carried), rho * half_j)).store(sum + r);
     }
   }
+  for (std::size_t r = 0; r < m; ++r) bounds[index[r]] = sum[r];
 }
 
 }  // namespace ssvplan

@@ -10,12 +10,28 @@
 
 namespace ssvplan {
 
-double Planner::Impl::guarded_position(int i, int j, int n) const noexcept {
+double Planner::Impl::guarded_position(int i, int j, int n) noexcept {
   // -1 before this cycle's step, 0 after it, n > 0 after n cycles of braking from the stepped state.
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   if (n < 0) return robot.before.position()[j];
+  brake_cycles(i);  // forms each joint's braking cycles once per state: a motion box asks for 2 dof positions
   return brake_axis_position(robot.filter.position()[j], robot.filter.velocity()[j], robot.filter.cycle_time_s(),
-                             robot.filter.a_max()[j], n);
+                             robot.filter.a_max()[j], n,
+                             boxes[static_cast<std::size_t>(i)].axis_braking_cycles[static_cast<std::size_t>(j)]);
+}
+
+const JointVector& Planner::Impl::braked_positions(int i, int n) noexcept {
+  GuardBox& box = boxes[static_cast<std::size_t>(i)];
+  for (int e = 0; e < GuardBox::kBrakeStates; ++e)
+    if (box.brake_state[static_cast<std::size_t>(e)] == n) return box.brake_position[static_cast<std::size_t>(e)];
+  const auto e = static_cast<std::size_t>(box.brake_next);
+  box.brake_next = (box.brake_next + 1) % GuardBox::kBrakeStates;
+  const DynamicNonlinearFilter& f = robots[static_cast<std::size_t>(i)].filter;
+  JointVector& q = box.brake_position[e];
+  q = f.position();
+  for (int j = 0; j < f.dof(); ++j) q[j] = guarded_position(i, j, n);
+  box.brake_state[e] = n;
+  return q;
 }
 
 int Planner::Impl::brake_cycles(int i) noexcept {
@@ -24,8 +40,11 @@ int Planner::Impl::brake_cycles(int i) noexcept {
   if (box.braking_cycles >= 0) return box.braking_cycles;
   const DynamicNonlinearFilter& f = robots[static_cast<std::size_t>(i)].filter;
   int cycles = 0;
-  for (int j = 0; j < f.dof(); ++j)
-    cycles = std::max(cycles, brake_axis_cycles(f.velocity()[j], f.cycle_time_s(), f.a_max()[j]));
+  for (int j = 0; j < f.dof(); ++j) {
+    const int axis = brake_axis_cycles(f.velocity()[j], f.cycle_time_s(), f.a_max()[j]);
+    box.axis_braking_cycles[static_cast<std::size_t>(j)] = axis;
+    cycles = std::max(cycles, axis);
+  }
   box.braking_cycles = cycles;
   return cycles;
 }
@@ -37,9 +56,13 @@ void Planner::Impl::motion_box(int i, int n0, int n1) noexcept {
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
   const DynamicNonlinearFilter& f = robot.filter;
+  // End points of the motion: before the step (n0 = -1), or braked states, which the robot's other
+  // intervals share (copied: the second look-up may replace the first).
+  const JointVector start = n0 < 0 ? robot.before.position() : braked_positions(i, n0);
+  const JointVector& end = n1 < 0 ? robot.before.position() : braked_positions(i, n1);
   for (int j = 0; j < f.dof(); ++j) {
-    const double x0 = guarded_position(i, j, n0);
-    const double x1 = guarded_position(i, j, n1);
+    const double x0 = start[j];
+    const double x1 = end[j];
     double lo = std::min(x0, x1);
     double hi = std::max(x0, x1);
     if (n0 < 0) {
@@ -89,7 +112,11 @@ void Planner::Impl::inflate_box(int i, const bool* needed, bool kinematics) noex
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
   box.centre = 0.5 * (box.lo + box.hi);
   box.half = 0.5 * (box.hi - box.lo);
-  if (kinematics) forward_kinematics(robot.model, box.centre_data, box.centre);
+  // The frames at the centre, and only the capsules asked for: a kept box's others are formed later,
+  // from the same frames, when a proof asks for them.
+  if (kinematics) forward_kinematics_frames(robot.model, box.centre_data, box.centre);
+  for (int k = 0; k < box.centre_data.capsule_count(); ++k)
+    if (needed == nullptr || needed[k]) place_capsule(robot.model, box.centre_data, k);
   std::array<double, kMaxCapsules> sweep{};
   capsule_sweep_bounds(robot.model, box.centre_data, box.half, sweep.data(), needed);
   for (int k = 0; k < box.centre_data.capsule_count(); ++k) {
@@ -133,9 +160,7 @@ void Planner::Impl::inflate_interval(int i, int n0, int n1, const bool* needed) 
 void Planner::Impl::state_kinematics(int i, int n) noexcept {
   // FK (into scratch) at the commanded state n of the guarded motion (see guarded_position).
   Motion& robot = robots[static_cast<std::size_t>(i)];
-  JointVector q = robot.filter.position();
-  for (int j = 0; j < robot.filter.dof(); ++j) q[j] = guarded_position(i, j, n);
-  forward_kinematics(robot.model, robot.scratch, q);
+  forward_kinematics(robot.model, robot.scratch, n < 0 ? robot.before.position() : braked_positions(i, n));
 }
 
 namespace {

@@ -94,9 +94,17 @@ struct Planner::Impl {
     JointVector tolerance{};  // per joint: the real robot may be this far from the command
     std::array<Capsule, kMaxCapsules> inflated{};
     std::array<double, kMaxCapsules> sweep{};
-    RobotData centre_data;   // FK at the centre of the box [inflated_n0, inflated_n1] (only inflate_box writes it)
+    RobotData centre_data;   // frames at the centre of the box [inflated_n0, inflated_n1], and the capsules
+                             // inflated_formed says (only inflate_box writes it)
     int swept_last{-2};      // the `last` that sweep covers from the current state; -2: none (the state changed)
     int braking_cycles{-1};  // brake_cycles() of the current state; -1: not yet formed (the state changed)
+    std::array<int, kMaxDof> axis_braking_cycles{};  // per joint, formed with braking_cycles
+    // The commanded joint positions at states n >= 0 of the guarded motion (guarded_position), for the
+    // last kBrakeStates states asked for: a proof's intervals share their end points. -1: empty.
+    static constexpr int kBrakeStates = 8;
+    std::array<int, kBrakeStates> brake_state{};
+    std::array<JointVector, kBrakeStates> brake_position{};
+    int brake_next{0};
     // The interval [n0, n1] (each at most braking_cycles: the same box) that `inflated` holds, and which of
     // its capsules are formed; inflated_n0 = -3: none.
     int inflated_n0{-3};
@@ -108,10 +116,13 @@ struct Planner::Impl {
     void state_changed() noexcept {
       swept_last = -2;
       braking_cycles = -1;
+      brake_state.fill(-1);
       inflated_n0 = -3;
     }
 
-    GuardBox(const DynamicNonlinearFilter& filter, const RobotModel& model) : candidate(filter), centre_data(model) {}
+    GuardBox(const DynamicNonlinearFilter& filter, const RobotModel& model) : candidate(filter), centre_data(model) {
+      brake_state.fill(-1);
+    }
   };
 
   /// Goal blocking: the capsules at the goal and how far they intrude into the others' paths.
@@ -327,7 +338,9 @@ struct Planner::Impl {
   void inflate_interval(int i, int n0, int n1, const bool* needed) noexcept;  // motion_box + inflate_box, kept
   void state_kinematics(int i, int n) noexcept;  // FK into scratch at the state n of the guarded motion
   int brake_cycles(int i) noexcept;
-  double guarded_position(int i, int j, int n) const noexcept;
+  double guarded_position(int i, int j, int n) noexcept;
+  /// Every joint's guarded_position at state n >= 0, kept for the robot's other intervals of this state.
+  const JointVector& braked_positions(int i, int n) noexcept;
   /// Clearance of robot i's capsules (at data) inflated by the tolerance sweep to everything else now.
   double immediate_clearance(int i) noexcept;
 
