@@ -110,7 +110,7 @@ inline void capsule_sweep_bounds(const RobotModel& model, const RobotData& centr
     const Lanes ox = Lanes::broadcast(on_axis.x()), oy = Lanes::broadcast(on_axis.y()),
                 oz = Lanes::broadcast(on_axis.z());
     // |axis x (p - on_axis)|^2 with the operations of Eigen's cross() and squaredNorm().
-    const auto distance_squared = [&](const double (*p)[kRows], std::size_t r) {
+    const auto distance_squared = [&](const double(*p)[kRows], std::size_t r) {
       const Lanes vx = Lanes::load(p[0] + r) - ox, vy = Lanes::load(p[1] + r) - oy, vz = Lanes::load(p[2] + r) - oz;
       const Lanes cx = ay * vz - az * vy, cy = az * vx - ax * vz, cz = ax * vy - ay * vx;
       return (cx * cx + cy * cy) + cz * cz;
