@@ -13,6 +13,7 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -124,8 +125,22 @@ inline Eigen::Isometry3d joint_motion(const ChainSegment& s, double q) noexcept 
 /// Forward pass: frames[i] = world pose of segment i's frame, for all segments, in one sweep.
 /// `base` is the world pose of the chain base; q holds chain.dof() coordinates; frames must hold
 /// chain.segment_count() entries. noexcept, no allocation; the caller checks sizes and finiteness.
+/// The cosine and sine of each joint's last angle in chain_forward's fast path, for a caller whose
+/// successive configurations share joint values (a joint at rest, or braked to rest): the same angle
+/// takes the same values without another std::cos and std::sin (NaN: nothing kept).
+struct JointTrigCache {
+  std::array<double, kMaxDof> angle;
+  std::array<double, kMaxDof> cos;
+  std::array<double, kMaxDof> sin;
+  JointTrigCache() noexcept {
+    angle.fill(std::numeric_limits<double>::quiet_NaN());
+    cos.fill(0.0);
+    sin.fill(0.0);
+  }
+};
+
 inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& base, const double* q,
-                          Eigen::Isometry3d* frames) noexcept {
+                          Eigen::Isometry3d* frames, JointTrigCache* trig = nullptr) noexcept {
   const Eigen::Isometry3d* parent = &base;
   for (int i = 0; i < chain.segment_count(); ++i) {
     const ChainSegment& s = chain.segment(i);
@@ -139,7 +154,20 @@ inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& 
       else
         out.linear() = parent->linear() * s.origin.linear();
       const double angle = s.unit_axis_sign * q[s.q_index];
-      const double c = std::cos(angle), sn = std::sin(angle);
+      double c = 0.0, sn = 0.0;
+      const auto j = static_cast<std::size_t>(s.q_index);
+      if (trig != nullptr && trig->angle[j] == angle) {
+        c = trig->cos[j];
+        sn = trig->sin[j];
+      } else {
+        c = std::cos(angle);
+        sn = std::sin(angle);
+        if (trig != nullptr) {
+          trig->angle[j] = angle;
+          trig->cos[j] = c;
+          trig->sin[j] = sn;
+        }
+      }
       const int a = (s.unit_axis + 1) % 3, b = (s.unit_axis + 2) % 3;
       const Eigen::Vector3d col_a = out.linear().col(a), col_b = out.linear().col(b);
       out.linear().col(a) = c * col_a + sn * col_b;

@@ -224,6 +224,7 @@ struct RobotData {
   std::array<Capsule, kMaxCapsules> checked{};
   std::array<int, kMaxCapsules> checked_index{};
   int checked_count{0};
+  JointTrigCache joint_trig{};  ///< the last configuration's cos and sin per joint (chain_forward)
   Jacobian6 jacobian{};
   JointVector q_work{};   ///< IK scratch
   JointVector q_trial{};  ///< IK scratch
@@ -238,7 +239,7 @@ inline Result forward_kinematics_frames(const RobotModel& model, RobotData& data
       !q.allFinite())
     return Result::ErrorInvalidInput;
   data.base_pose_world = model.base_pose();
-  chain_forward(chain, data.base_pose_world, q.data(), data.segment_frames.data());
+  chain_forward(chain, data.base_pose_world, q.data(), data.segment_frames.data(), &data.joint_trig);
   data.tool_pose_world = chain.segment_count() > 0
                              ? data.segment_frames[static_cast<std::size_t>(chain.segment_count() - 1)]
                              : data.base_pose_world;
