@@ -50,6 +50,8 @@ struct ChainSegment {
   // has no rotation, and a revolute axis is +-x, +-y or +-z through the joint frame's origin.
   bool origin_translation_only{false};
   int unit_axis{-1};           ///< 0, 1, 2 for an axis +-x, +-y, +-z through the origin; -1 otherwise
+  int unit_axis_next{1};       ///< (unit_axis + 1) % 3 and (unit_axis + 2) % 3: the two columns the
+  int unit_axis_after{2};      ///< rotation about that axis changes
   double unit_axis_sign{1.0};  ///< +1 or -1: the sign of that axis
 };
 
@@ -86,6 +88,8 @@ class KinematicChain {
         const int a = (k + 1) % 3, b = (k + 2) % 3;
         if (std::abs(s.axis[k]) == 1.0 && s.axis[a] == 0.0 && s.axis[b] == 0.0 && s.axis_point.isZero(0.0)) {
           s.unit_axis = k;
+          s.unit_axis_next = a;
+          s.unit_axis_after = b;
           s.unit_axis_sign = s.axis[k] > 0.0 ? 1.0 : -1.0;
         }
       }
@@ -168,7 +172,7 @@ inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& 
           trig->sin[j] = sn;
         }
       }
-      const int a = (s.unit_axis + 1) % 3, b = (s.unit_axis + 2) % 3;
+      const int a = s.unit_axis_next, b = s.unit_axis_after;
       const Eigen::Vector3d col_a = out.linear().col(a), col_b = out.linear().col(b);
       out.linear().col(a) = c * col_a + sn * col_b;
       out.linear().col(b) = c * col_b - sn * col_a;

@@ -58,6 +58,9 @@ constexpr double kPlanExtraClearanceM = 0.02;
 constexpr unsigned kPlanIterations = 2000;
 constexpr double kPlanMotionStepRad = 0.03;
 
+/// How often an idle worker looks for a request the controller's cycle made without notifying it.
+constexpr std::chrono::milliseconds kWorkerPoll{2};
+
 std::int64_t cycles_of(double seconds, double cycle_time_s) noexcept {
   return static_cast<std::int64_t>(std::ceil(seconds / cycle_time_s - 1e-9));
 }
@@ -128,10 +131,9 @@ void Planner::Impl::Worker::run() noexcept {
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(mutex);
-      // The cycle sets kRequested under try_lock and notifies; the timed wait also covers a notification
-      // it could not send.
-      while (!stop && state.load(std::memory_order_acquire) != kRequested)
-        wake.wait_for(lock, std::chrono::milliseconds(2));
+      // The cycle sets kRequested under try_lock, and notifies only in simulation (step()); the timed
+      // wait is the poll that finds a real-time request.
+      while (!stop && state.load(std::memory_order_acquire) != kRequested) wake.wait_for(lock, kWorkerPoll);
       if (stop) return;
       state.store(kWorking, std::memory_order_relaxed);
     }
@@ -810,7 +812,11 @@ void Planner::Impl::coordinate(bool simulation) noexcept {
       w->request.id = st.last_request + 1;
       w->state.store(kRequested, std::memory_order_release);
       w->mutex.unlock();
-      w->wake.notify_one();
+      // In real time the worker finds the request at its next poll (within kWorkerPoll): a notify is a
+      // futex system call while the worker waits, which the controller's cycle does not make (it took
+      // over 10 us in 46 of 300 timed request cycles on this VM). In simulation the cycle waits for the
+      // worker anyway, and the notify saves the poll's delay.
+      if (simulation) w->wake.notify_one();
       st.last_request = w->request.id;
       st.pending = true;
       ++st.requests;
