@@ -104,8 +104,12 @@ inline void capsule_sweep_bounds(const RobotModel& model, const RobotData& centr
       continue;
     }
     const Eigen::Isometry3d& f = centre.segment_frame(segment);
-    const Eigen::Vector3d axis = f.linear() * s.axis;
-    const Eigen::Vector3d on_axis = f * s.axis_point;
+    // An axis +-e_k through the frame's origin (chain_forward's fast path) is +-column k, through the
+    // frame's translation: the products with the unit vector and the zero point give these values up to
+    // the sign of zero entries, which the squared norms below do not see.
+    const Eigen::Vector3d axis =
+        s.unit_axis >= 0 ? Eigen::Vector3d(s.unit_axis_sign * f.linear().col(s.unit_axis)) : f.linear() * s.axis;
+    const Eigen::Vector3d on_axis = s.unit_axis >= 0 ? f.translation() : f * s.axis_point;
     const Lanes ax = Lanes::broadcast(axis.x()), ay = Lanes::broadcast(axis.y()), az = Lanes::broadcast(axis.z());
     const Lanes ox = Lanes::broadcast(on_axis.x()), oy = Lanes::broadcast(on_axis.y()),
                 oz = Lanes::broadcast(on_axis.z());
