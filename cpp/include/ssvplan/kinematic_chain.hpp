@@ -11,6 +11,7 @@
 // and axis_point is zero.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -143,10 +144,13 @@ struct JointTrigCache {
   }
 };
 
+/// `segments`: only the first this many frames (the others are left as they are), for a caller that reads
+/// no frame past them; -1 (or more than the chain has): all.
 inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& base, const double* q,
-                          Eigen::Isometry3d* frames, JointTrigCache* trig = nullptr) noexcept {
+                          Eigen::Isometry3d* frames, JointTrigCache* trig = nullptr, int segments = -1) noexcept {
   const Eigen::Isometry3d* parent = &base;
-  for (int i = 0; i < chain.segment_count(); ++i) {
+  const int end = segments < 0 ? chain.segment_count() : std::min(segments, chain.segment_count());
+  for (int i = 0; i < end; ++i) {
     const ChainSegment& s = chain.segment(i);
     Eigen::Isometry3d& out = frames[i];
     if (s.type == JointType::Revolute && s.unit_axis >= 0) {

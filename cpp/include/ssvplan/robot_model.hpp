@@ -233,12 +233,22 @@ struct RobotData {
 /// The frames of forward_kinematics() only: every segment frame and the tool pose, with the capsules
 /// left as they are (place_capsule() forms the ones a caller reads, from these frames). For a caller that
 /// reads a few capsules of many configurations (the guard's boxes). Same errors and checks.
-inline Result forward_kinematics_frames(const RobotModel& model, RobotData& data, const JointVector& q) noexcept {
+/// `capsule_frames_only`: only the frames up to the last one a capsule is attached to (what
+/// place_capsule() and the sweep bounds read); the later frames and the tool pose are left as they are.
+inline Result forward_kinematics_frames(const RobotModel& model, RobotData& data, const JointVector& q,
+                                        bool capsule_frames_only = false) noexcept {
   const KinematicChain& chain = model.chain();
   if (q.size() != chain.dof() || data.dof != chain.dof() || data.segment_count != chain.segment_count() ||
       !q.allFinite())
     return Result::ErrorInvalidInput;
   data.base_pose_world = model.base_pose();
+  if (capsule_frames_only) {
+    int segments = 0;
+    for (int k = 0; k < model.capsule_count(); ++k) segments = std::max(segments, model.capsule_frame(k) + 1);
+    data.world_capsule_count = model.capsule_count();
+    chain_forward(chain, data.base_pose_world, q.data(), data.segment_frames.data(), &data.joint_trig, segments);
+    return Result::Ok;
+  }
   chain_forward(chain, data.base_pose_world, q.data(), data.segment_frames.data(), &data.joint_trig);
   data.tool_pose_world = chain.segment_count() > 0
                              ? data.segment_frames[static_cast<std::size_t>(chain.segment_count() - 1)]

@@ -59,6 +59,8 @@ inline double capsule_sweep_bound(const RobotModel& model, const RobotData& cent
 /// expression's IEEE operations in the same order (Eigen's cross product, and its squared norm
 /// (x^2 + y^2) + z^2), so the bounds are capsule_sweep_bound's bit for bit. A joint that does not carry
 /// a lane's capsule adds +0 to it: the bound is >= +0 (or NaN) throughout, which +0 leaves unchanged.
+/// It reads the segment frames up to the last one a capsule asked for is attached to, so `centre` may
+/// come from forward_kinematics_frames(..., capsule_frames_only = true) and place_capsule().
 inline void capsule_sweep_bounds(const RobotModel& model, const RobotData& centre, const JointVector& half,
                                  double* bounds, const bool* needed = nullptr) noexcept {
   using internal::Lanes;
@@ -72,6 +74,7 @@ inline void capsule_sweep_bounds(const RobotModel& model, const RobotData& centr
   int frame[kRows];
   int index[kRows];
   std::size_t m = 0;
+  int last_frame = -1;  // no joint after it carries any of them, and its frame may not be formed
   for (int k = 0; k < count; ++k) {
     if (needed != nullptr && !needed[k]) continue;
     const Capsule& c = centre.capsules()[k];
@@ -80,6 +83,7 @@ inline void capsule_sweep_bounds(const RobotModel& model, const RobotData& centr
       p1[d][m] = c.p1[d];
     }
     frame[m] = model.capsule_frame(k);
+    last_frame = std::max(last_frame, frame[m]);
     index[m] = k;
     ++m;
   }
@@ -96,6 +100,7 @@ inline void capsule_sweep_bounds(const RobotModel& model, const RobotData& centr
   for (int j = 0; j < model.dof(); ++j) {
     if (half[j] == 0.0) continue;
     const int segment = chain.joint_segment(j);
+    if (segment > last_frame) break;  // joint segments rise with j
     const ChainSegment& s = chain.segment(segment);
     const Lanes half_j = Lanes::broadcast(half[j]);
     if (s.type != JointType::Revolute) {  // prismatic: rho = 1, 1 * half = half

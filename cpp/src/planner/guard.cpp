@@ -114,7 +114,7 @@ void Planner::Impl::inflate_box(int i, const bool* needed, bool kinematics) noex
   box.half = 0.5 * (box.hi - box.lo);
   // The frames at the centre, and only the capsules asked for: a kept box's others are formed later,
   // from the same frames, when a proof asks for them.
-  if (kinematics) forward_kinematics_frames(robot.model, box.centre_data, box.centre);
+  if (kinematics) forward_kinematics_frames(robot.model, box.centre_data, box.centre, true);
   for (int k = 0; k < box.centre_data.capsule_count(); ++k)
     if (needed == nullptr || needed[k]) place_capsule(robot.model, box.centre_data, k);
   std::array<double, kMaxCapsules> sweep{};
