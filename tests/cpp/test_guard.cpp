@@ -374,8 +374,10 @@ TEST(Guard, CrowdedCellsKeepTheMarginPairwise) {
 }
 
 // A random serial chain: fixed, revolute (random axis through a random point) and prismatic joints,
-// capsules on random links including the base, and a tool capsule.
-RobotModel random_chain(std::mt19937& rng, const Eigen::Isometry3d& base_pose) {
+// capsules on random links including the base, and a tool capsule. With `coordinate_axes`, every joint
+// axis is +-x, +-y or +-z through its frame's origin and half the origins have no rotation: the
+// fast paths of chain_forward and capsule_sweep_bounds (URDF chains like the KR6's).
+RobotModel random_chain(std::mt19937& rng, const Eigen::Isometry3d& base_pose, bool coordinate_axes = false) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const auto vec = [&](double scale) { return Eigen::Vector3d(scale * u(rng), scale * u(rng), scale * u(rng)); };
   ssvplan::KinematicChain chain;
@@ -391,6 +393,12 @@ RobotModel random_chain(std::mt19937& rng, const Eigen::Isometry3d& base_pose) {
                        : (type == 1 ? ssvplan::JointType::Revolute : ssvplan::JointType::Prismatic);
     s.axis = vec(1.0).normalized();
     s.axis_point = type == 1 ? vec(0.5) : Eigen::Vector3d::Zero();
+    if (coordinate_axes) {
+      const int k = std::uniform_int_distribution<int>(0, 2)(rng);
+      s.axis = Eigen::Vector3d::Unit(k) * (u(rng) < 0.0 ? -1.0 : 1.0);
+      s.axis_point.setZero();
+      if (u(rng) < 0.0) s.origin.linear().setIdentity();
+    }
     chain.add_segment(s);
     links.push_back("l" + std::to_string(i));
     if (type != 0) {
@@ -428,12 +436,79 @@ RobotModel random_chain(std::mt19937& rng, const Eigen::Isometry3d& base_pose) {
   return model;
 }
 
+TEST(Guard, BrakePositionWithItsCycleCountIsTheSameBitForBit) {
+  // The guard forms each joint's braking cycles once per state and passes them in.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> velocity(-4.0, 4.0), accel(0.5, 30.0), period(0.0005, 0.01);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const double v0 = trial % 50 == 0 ? 0.0 : velocity(rng), a = accel(rng), T = period(rng);
+    const int total = ssvplan::brake_axis_cycles(v0, T, a);
+    for (int n = -1; n <= total + 3; ++n)
+      EXPECT_EQ(ssvplan::brake_axis_position(0.7, v0, T, a, n, total), ssvplan::brake_axis_position(0.7, v0, T, a, n))
+          << "v0 = " << v0 << ", n = " << n;
+  }
+}
+
+TEST(Guard, FramesAndPlacedCapsulesAreForwardKinematicsBitForBit) {
+  // The guard's box FK: forward_kinematics_frames (all frames, or those up to the last capsule's) and
+  // place_capsule for some capsules give forward_kinematics's frames and capsules exactly, and a RobotData
+  // whose cos/sin cache holds other angles (some joints repeated) gives the same as a fresh one.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int repeated = 0;
+  for (int m = 0; m < 200; ++m) {
+    const RobotModel model = random_chain(rng, Eigen::Isometry3d::Identity(), m % 2 == 1);
+    RobotData reference(model), frames_only(model), capsule_frames(model), warm(model);
+    const int n = model.dof();
+    JointVector previous(n);
+    for (int trial = 0; trial < 20; ++trial) {
+      JointVector q(n);
+      for (int j = 0; j < n; ++j) {
+        const bool keep = trial > 0 && unit(rng) < 0.5;  // a joint at rest: the same angle as last time
+        q[j] = keep ? previous[j] : model.lower()[j] + unit(rng) * (model.upper()[j] - model.lower()[j]);
+        repeated += keep ? 1 : 0;
+      }
+      previous = q;
+      RobotData fresh(model);
+      ASSERT_EQ(ssvplan::forward_kinematics(model, fresh, q), ssvplan::Result::Ok);
+      ASSERT_EQ(ssvplan::forward_kinematics(model, warm, q), ssvplan::Result::Ok);
+      ASSERT_EQ(ssvplan::forward_kinematics_frames(model, frames_only, q), ssvplan::Result::Ok);
+      ASSERT_EQ(ssvplan::forward_kinematics_frames(model, capsule_frames, q, true), ssvplan::Result::Ok);
+      int last_frame = -1;
+      for (int k = 0; k < model.capsule_count(); ++k) {
+        last_frame = std::max(last_frame, model.capsule_frame(k));
+        ssvplan::place_capsule(model, frames_only, k);
+        if ((k + trial) % 2 == 0) ssvplan::place_capsule(model, capsule_frames, k);
+      }
+      for (int i = 0; i < model.chain().segment_count(); ++i) {
+        EXPECT_TRUE(warm.segment_frame(i).matrix() == fresh.segment_frame(i).matrix()) << "chain " << m;
+        EXPECT_TRUE(frames_only.segment_frame(i).matrix() == fresh.segment_frame(i).matrix()) << "chain " << m;
+        if (i <= last_frame) {
+          EXPECT_TRUE(capsule_frames.segment_frame(i).matrix() == fresh.segment_frame(i).matrix()) << "chain " << m;
+        }
+      }
+      EXPECT_TRUE(frames_only.tool_pose().matrix() == fresh.tool_pose().matrix());
+      EXPECT_EQ(capsule_frames.capsule_count(), fresh.capsule_count());
+      for (int k = 0; k < model.capsule_count(); ++k) {
+        const ssvplan::Capsule& expected = fresh.capsules()[k];
+        for (const RobotData* d : {&warm, &frames_only, &capsule_frames}) {
+          if (d == &capsule_frames && (k + trial) % 2 != 0) continue;
+          EXPECT_TRUE(d->capsules()[k].p0 == expected.p0 && d->capsules()[k].p1 == expected.p1 &&
+                      d->capsules()[k].radius == expected.radius)
+              << "chain " << m << ", capsule " << k;
+        }
+      }
+    }
+  }
+  EXPECT_GT(repeated, 1000);  // the cache was hit
+}
+
 TEST(Guard, SweepBoundCoversRandomChains) {
   std::mt19937 rng(123);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   double tightest = 0.0;
   for (int m = 0; m < 200; ++m) {
-    const RobotModel model = random_chain(rng, Eigen::Isometry3d::Identity());
+    const RobotModel model = random_chain(rng, Eigen::Isometry3d::Identity(), m % 2 == 1);
     RobotData centre_data(model), data(model), reference_data(model);
     const int n = model.dof();
     for (int trial = 0; trial < 100; ++trial) {
