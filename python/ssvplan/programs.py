@@ -44,7 +44,7 @@ CELL_STATES = ("moving", "dwelling", "waiting_for_zone", "done", "no_program", "
 
 def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
     """[[zones]] tables -> Obstacle.box shapes (and the tables, JSON-ready)."""
-    from .scenario import ScenarioError, _known_keys, _vector, named_tables, rpy_matrix
+    from .scenario import MAX_ANGLE_DEG, ScenarioError, _check_angles, _known_keys, _vector, named_tables, rpy_matrix
 
     out: List[Any] = []
     raw: List[Dict[str, Any]] = []
@@ -58,6 +58,7 @@ def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
         if np.any(size <= 0):
             raise ScenarioError(f"{where}.size_m: every edge length must be > 0, got {size.tolist()}")
         rpy = _vector(table.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg", 3)
+        _check_angles(rpy, f"{where}.rpy_deg", MAX_ANGLE_DEG, "deg")
         out.append(_core.Obstacle.box(center, size, rpy_matrix(*np.radians(rpy)), name=name))
         raw.append({"name": name, "type": "box", "center_m": center.tolist(), "size_m": size.tolist(),
                     "rpy_deg": rpy.tolist()})

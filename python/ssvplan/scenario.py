@@ -212,6 +212,26 @@ def _vector(value: Any, where: str, length: Optional[int] = None) -> np.ndarray:
     return array
 
 
+# An angle this large keeps no precision in its orientation (its spacing passes 1e-12 rad near 6e3 rad).
+MAX_ANGLE_DEG = 360000.0
+
+
+def _angles_deg(value: Any, where: str, length: Optional[int] = None) -> np.ndarray:
+    """Angles given in degrees, returned in radians; each within +-MAX_ANGLE_DEG (1000 turns)."""
+    degrees = _vector(value, where, length)
+    _check_angles(degrees, where, MAX_ANGLE_DEG, "deg")
+    return np.radians(degrees)
+
+
+def _check_angles(values: np.ndarray, where: str, bound: float, unit: str) -> None:
+    big = np.nonzero(np.abs(values) > bound)[0]
+    if big.size:
+        raise ScenarioError(
+            f"{where}: angle {float(values[int(big[0])]):g} {unit} is beyond +-{bound:g} {unit} (1000 turns), where an "
+            "orientation keeps no precision"
+        )
+
+
 def _limits(value: Any, where: str, n: int, fallback: np.ndarray) -> np.ndarray:
     if value is None:
         return np.asarray(fallback, dtype=float)
@@ -232,17 +252,20 @@ def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -
         raise ScenarioError(f"{where}: give one of joints_deg, joints_rad or position_m")
     n = model.num_joints
     if "joints_deg" in spec:
-        q = np.radians(_vector(spec["joints_deg"], f"{where}.joints_deg", n))
+        q = _angles_deg(spec["joints_deg"], f"{where}.joints_deg", n)
     elif "joints_rad" in spec:
         q = _vector(spec["joints_rad"], f"{where}.joints_rad", n)
+        _check_angles(q, f"{where}.joints_rad", math.radians(MAX_ANGLE_DEG), "rad")
     elif "position_m" in spec:
         position = _vector(spec["position_m"], f"{where}.position_m", 3)
         tool = spec.get("tool", "down")
         if not isinstance(tool, str) or tool != "down":
             raise ScenarioError(f"{where}.tool: only 'down' is supported, got {tool!r}")
-        yaw = math.radians(_number(spec.get("yaw_deg", 0.0), f"{where}.yaw_deg"))
+        yaw_deg = _number(spec.get("yaw_deg", 0.0), f"{where}.yaw_deg")
+        _check_angles(np.array([yaw_deg]), f"{where}.yaw_deg", MAX_ANGLE_DEG, "deg")
+        yaw = math.radians(yaw_deg)
         if "seed_deg" in spec:
-            seed = np.radians(_vector(spec["seed_deg"], f"{where}.seed_deg", n))
+            seed = _angles_deg(spec["seed_deg"], f"{where}.seed_deg", n)
         else:
             seed = seed_default
         target = pose_matrix(position, tool_down(yaw))
@@ -343,7 +366,7 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
         where = f"robots[{index}] ('{robot_name}')"
         model_name = _string(_require(table, "model", where), f"{where}.model")
         position = _vector(table.get("base_position_m", [0, 0, 0]), f"{where}.base_position_m", 3)
-        rpy = np.radians(_vector(table.get("base_rpy_deg", [0, 0, 0]), f"{where}.base_rpy_deg", 3))
+        rpy = _angles_deg(table.get("base_rpy_deg", [0, 0, 0]), f"{where}.base_rpy_deg", 3)
         base_pose = pose_matrix(position, rpy_matrix(*rpy))
         model_path = model_name
         if path is not None and ("/" in model_name or model_name.endswith(".toml")):
@@ -464,6 +487,7 @@ def _obstacles(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
                 if np.any(size <= 0):
                     raise ScenarioError(f"{where}.size_m: every edge length must be > 0, got {size.tolist()}")
                 rpy = _vector(table.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg", 3)
+                _check_angles(rpy, f"{where}.rpy_deg", MAX_ANGLE_DEG, "deg")
                 out.append(_core.Obstacle.box(center, size, rpy_matrix(*np.radians(rpy)), name=name))
                 entry.update(center_m=center.tolist(), size_m=size.tolist(), rpy_deg=rpy.tolist())
         except ValueError as error:
