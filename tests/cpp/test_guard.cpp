@@ -321,6 +321,75 @@ TEST(Guard, RobotsSentStraightAtEachOtherKeepTheMargin) {
   EXPECT_GE(stats.finished, static_cast<int>(tasks.size()) - collide_unguarded);
 }
 
+// The escape commands some steps the proof at guard_margin_m + guard_escape_m refuses (those that keep
+// guard_margin_m and move apart): the margin must hold all the same, over the motion and the braking.
+TEST(Guard, TheEscapeKeepsTheMargin) {
+  const std::vector<Task> tasks = sample_tasks(60, 3);
+  PlannerSettings settings;
+  settings.guard = true;
+  settings.guard_margin_m = 0.01;
+  settings.guard_escape_m = 0.002;
+  settings.activation_margin_m = 0.05;
+  settings.lookahead_s = 0.2;
+  RunStats stats;
+  int index = 0;
+  for (const Task& task : tasks) {
+    std::vector<RobotModel> models;
+    for (const PlannerRobot& r : task_robots(task)) models.push_back(r.model);
+    World world(models);
+    settings.mode = index++ % 2 == 0 ? PlannerMode::None : PlannerMode::Ssv;
+    run_and_check(world, task_robots(task), settings, 400, 4, stats);
+  }
+  EXPECT_GE(stats.min_committed, settings.guard_margin_m - 1e-9);
+  EXPECT_GE(stats.min_braking, settings.guard_margin_m - 1e-9);
+  EXPECT_GE(stats.braked_tasks, 10);  // not vacuous
+}
+
+// Two robots sent straight at each other (mode none) are braked by the guard; then each is sent back to
+// its start, straight away from the other. Without the escape most stay where they were braked, at the
+// margin, for ever (no braking proof from a state at the margin succeeds): 4 of the 16 here, the others
+// were braked with room to spare. With it every one returns, and the margin holds on the way (checked at
+// every cycle).
+TEST(Guard, TheEscapeFreesRobotsBrakedAtTheMargin) {
+  const std::vector<Task> tasks = sample_tasks(60, 3);
+  int braked = 0;
+  int returned[2] = {0, 0};
+  double closest = std::numeric_limits<double>::infinity();
+  for (const Task& task : tasks) {
+    for (int with_escape = 0; with_escape < 2; ++with_escape) {
+      PlannerSettings settings;
+      settings.mode = PlannerMode::None;
+      settings.guard = true;
+      settings.guard_margin_m = 0.005;
+      settings.guard_escape_m = with_escape ? 0.001 : 0.0;
+      std::vector<RobotModel> models;
+      for (const PlannerRobot& r : task_robots(task)) models.push_back(r.model);
+      World world(models);
+      Planner planner(task_robots(task), settings);
+      bool any_braked = false;
+      PlannerStatus first = PlannerStatus::Ok;
+      for (int k = 0; k < 500 && first != PlannerStatus::Finished; ++k) {
+        first = planner.step();
+        any_braked = any_braked || planner.diagnostics().robots[0].braking || planner.diagnostics().robots[1].braking;
+      }
+      if (!any_braked || first == PlannerStatus::Finished) break;  // no conflict: not this test's case
+      braked += with_escape;
+      for (int i = 0; i < 2; ++i) ASSERT_EQ(planner.set_goal(i, task.start[i]), PlannerStatus::Ok);
+      PlannerStatus status = PlannerStatus::Ok;
+      for (int k = 0; k < 1000 && status != PlannerStatus::Finished; ++k) {
+        status = planner.step();
+        ASSERT_NE(status, PlannerStatus::ErrorInvalidInput);
+        closest = std::min(closest, world.clearance({planner.position(0), planner.position(1)}));
+      }
+      returned[with_escape] += status == PlannerStatus::Finished;
+    }
+  }
+  EXPECT_GE(braked, 10);
+  EXPECT_EQ(returned[1], braked);
+  EXPECT_LE(returned[0], braked - 3);
+  EXPECT_GE(closest, 0.005 - 1e-9);
+}
+
 // n robots around a circle, facing its centre.
 std::vector<RobotModel> circle_cell(int n, double radius) {
   std::vector<RobotModel> models;
@@ -365,6 +434,7 @@ TEST(Guard, CrowdedCellsKeepTheMarginPairwise) {
     settings.guard = true;
     settings.guard_margin_m = 0.002;
     settings.guard_max_evaluations = tasks % 4 == 0 ? 1 : 12;
+    settings.guard_escape_m = tasks % 5 < 2 ? 0.001 : 0.0;
     run_and_check(world, cell_robots(world.models, start, goal), settings, 300, 3, stats);
   }
   EXPECT_EQ(tasks, 60);
@@ -628,6 +698,21 @@ TEST(Guard, InvalidSettingsAreRefused) {
   PlannerSettings evaluations;
   evaluations.guard_max_evaluations = 0;
   EXPECT_THROW(Planner(task_robots(tasks[0]), evaluations), std::invalid_argument);
+  for (const double escape :
+       {-1e-4, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    PlannerSettings bad;
+    bad.guard_escape_m = escape;
+    EXPECT_THROW(Planner(task_robots(tasks[0]), bad), std::invalid_argument);
+  }
+  // The escape raises the margin robots brake at: it too must stay below d_act.
+  PlannerSettings raised = PlannerSettings::preset("recommended");
+  raised.guard_escape_m = raised.activation_margin_m;
+  try {
+    Planner planner(task_robots(tasks[0]), raised);
+    ADD_FAILURE() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("guard_margin_m + guard_escape_m"), std::string::npos) << error.what();
+  }
   // The paper's d_act = 0 with the guard on: the guard would stop the robots before ssv reacts.
   PlannerSettings late;
   late.guard = true;

@@ -242,7 +242,7 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, Int
 
 }  // namespace
 
-bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held) noexcept {
+bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held, double margin) noexcept {
   // Whether robots a and b, each in its current filter state (stepped or braking), can both brake to rest
   // from it without coming closer than guard_margin_m, this cycle's step included. Depth-first over time
   // intervals: an interval whose inflated clearance is too small is split, down to single cycles.
@@ -271,8 +271,7 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held) noe
       }
       return m;
     };
-    if (diagnostics.pairs[pair].clearance_m - largest(ba.sweep, count_a) - largest(bb.sweep, count_b) >=
-        settings.guard_margin_m)
+    if (diagnostics.pairs[pair].clearance_m - largest(ba.sweep, count_a) - largest(bb.sweep, count_b) >= margin)
       return true;
   }
   const double* matrix = pair_matrix(pair);
@@ -286,7 +285,7 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held) noe
   for (int k = 0; k < count_a; ++k)
     for (int l = 0; l < count_b; ++l) {
       if (matrix[k * count_b + l] - ba.sweep[static_cast<std::size_t>(k)] - bb.sweep[static_cast<std::size_t>(l)] >=
-          settings.guard_margin_m)
+          margin)
         continue;
       open[static_cast<std::size_t>(open_count++)] = static_cast<std::uint8_t>(k * kMaxCapsules + l);
       needed_a[static_cast<std::size_t>(k)] = true;
@@ -300,8 +299,7 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held) noe
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
       if (!(capsule_clearance_value(ba.inflated[static_cast<std::size_t>(e / kMaxCapsules)],
-                                    bb.inflated[static_cast<std::size_t>(e % kMaxCapsules)]) >=
-            settings.guard_margin_m))
+                                    bb.inflated[static_cast<std::size_t>(e % kMaxCapsules)]) >= margin))
         return false;
     }
     return true;
@@ -312,7 +310,7 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held) noe
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
       if (capsule_clearance_value(ra.scratch.capsules()[e / kMaxCapsules], rb.scratch.capsules()[e % kMaxCapsules]) <
-          settings.guard_margin_m - kStateCloseSlack_m)
+          margin - kStateCloseSlack_m)
         return true;
     }
     return false;
@@ -323,7 +321,7 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held) noe
                          state_close);
 }
 
-bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held) noexcept {
+bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, double margin) noexcept {
   // The same proof for one robot against the static obstacles.
   if (obstacles.empty()) return true;
   const Motion& robot = robots[static_cast<std::size_t>(i)];
@@ -344,7 +342,7 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held) noexcept 
     const double sweep = box.sweep[static_cast<std::size_t>(k)];
     for (int o = 0; o < obstacle_count(); ++o) {
       const std::size_t e = cache_entry(k, o);
-      if (cache.now[e] - sweep >= settings.guard_margin_m) continue;
+      if (cache.now[e] - sweep >= margin) continue;
       if (!cache.exact[e]) {
         const double c =
             capsule_obstacle_clearance(robot.data.capsules()[k], obstacles[static_cast<std::size_t>(o)].shape)
@@ -353,7 +351,7 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held) noexcept 
         cache.now[e] = c;
         cache.exact[e] = true;
         cache.anchored[e] = c + cache.travelled[static_cast<std::size_t>(k)];
-        if (c - sweep >= settings.guard_margin_m) continue;
+        if (c - sweep >= margin) continue;
       }
       open[static_cast<std::size_t>(open_count++)] = static_cast<std::uint16_t>(e);
       needed[static_cast<std::size_t>(k)] = true;
@@ -366,9 +364,9 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held) noexcept 
       const int e = open[static_cast<std::size_t>(m)];
       const Obstacle& shape = obstacles[static_cast<std::size_t>(e % kMaxObstacles)].shape;
       const Capsule& c = box.inflated[static_cast<std::size_t>(e / kMaxObstacles)];
-      if (capsule_obstacle_lower_bound(c, shape) >= settings.guard_margin_m) continue;
+      if (capsule_obstacle_lower_bound(c, shape) >= margin) continue;
       ++diagnostics.obstacle_queries;
-      if (!(capsule_obstacle_clearance(c, shape).clearance >= settings.guard_margin_m)) return false;
+      if (!(capsule_obstacle_clearance(c, shape).clearance >= margin)) return false;
     }
     return true;
   };
@@ -379,13 +377,69 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held) noexcept 
       ++diagnostics.obstacle_queries;
       if (capsule_obstacle_clearance(robot.scratch.capsules()[e / kMaxObstacles],
                                      obstacles[static_cast<std::size_t>(e % kMaxObstacles)].shape)
-              .clearance < settings.guard_margin_m - kStateCloseSlack_m)
+              .clearance < margin - kStateCloseSlack_m)
         return true;
     }
     return false;
   };
   return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, true}, interval_clear,
                          state_close);
+}
+
+// The escape (guard_escape_m > 0). The sweep bound is isotropic: a box that holds a state at clearance c
+// is bounded below c by any motion, even straight away. So from rest at the margin no proof can succeed,
+// and two robots the guard braked there (or a robot at an obstacle) would stay for ever. With the escape,
+// a command must keep guard_margin_m + guard_escape_m; one that does not is still commanded if it keeps
+// guard_margin_m and its step does not bring the pair (or the robot and the obstacles) closer. Robots
+// then brake to rest at least guard_escape_m above the margin, which leaves a proof at the margin room
+// to move them apart. Every command keeps guard_margin_m either way.
+
+bool Planner::Impl::pair_guarded(std::size_t pair, int& evaluations, bool held) noexcept {
+  const double escape = settings.guard_escape_m;
+  if (pair_safe(pair, evaluations, held, settings.guard_margin_m + escape)) return true;
+  return escape > 0.0 && pair_moves_away(pair) && pair_safe(pair, evaluations, held, settings.guard_margin_m);
+}
+
+bool Planner::Impl::obstacles_guarded(int i, int& evaluations, bool held) noexcept {
+  const double escape = settings.guard_escape_m;
+  if (obstacles_safe(i, evaluations, held, settings.guard_margin_m + escape)) return true;
+  return escape > 0.0 && obstacles_move_away(i) && obstacles_safe(i, evaluations, held, settings.guard_margin_m);
+}
+
+bool Planner::Impl::pair_moves_away(std::size_t pair) noexcept {
+  // The pair's exact clearance after this cycle's step (state 0 of the guarded motion) against before it
+  // (data: FK of the current command). Non-finite values fail.
+  const auto [a, b] = pairs[pair];
+  Motion& ra = robots[static_cast<std::size_t>(a)];
+  Motion& rb = robots[static_cast<std::size_t>(b)];
+  const auto count_a = static_cast<std::size_t>(ra.data.capsule_count());
+  const auto count_b = static_cast<std::size_t>(rb.data.capsule_count());
+  double now = 0.0;
+  if (min_clearance_value(ra.data.capsules(), count_a, rb.data.capsules(), count_b, now) != Result::Ok) return false;
+  state_kinematics(a, 0);
+  state_kinematics(b, 0);
+  double next = 0.0;
+  if (min_clearance_value(ra.scratch.capsules(), count_a, rb.scratch.capsules(), count_b, next) != Result::Ok)
+    return false;
+  return next >= now;
+}
+
+bool Planner::Impl::obstacles_move_away(int i) noexcept {
+  // The same for the robot's moving capsules against every obstacle.
+  Motion& robot = robots[static_cast<std::size_t>(i)];
+  state_kinematics(i, 0);
+  double now = std::numeric_limits<double>::infinity();
+  double next = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < robot.data.capsule_count(); ++k) {
+    if (!robot.capsule_moves(k)) continue;
+    for (int o = 0; o < obstacle_count(); ++o) {
+      const Obstacle& shape = obstacles[static_cast<std::size_t>(o)].shape;
+      ++diagnostics.obstacle_queries;
+      now = std::min(now, capsule_obstacle_clearance(robot.data.capsules()[k], shape).clearance);
+      next = std::min(next, capsule_obstacle_clearance(robot.scratch.capsules()[k], shape).clearance);
+    }
+  }
+  return next >= now;  // NaN fails
 }
 
 void Planner::Impl::brake(int i, std::array<bool, kMaxRobots>& braking) noexcept {
@@ -418,13 +472,13 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
       held = false;
       continue;
     }
-    held = !obstacles_safe(i, evaluations, held);
+    held = !obstacles_guarded(i, evaluations, held);
     if (held) brake(i, braking);
   }
   const std::array<bool, kMaxRobotPairs> held_before = pair_held;
   pair_held.fill(false);
   const auto prove_pair = [&](std::size_t p) {
-    const bool safe = pair_safe(p, evaluations, held_before[p]);
+    const bool safe = pair_guarded(p, evaluations, held_before[p]);
     pair_held[p] = pair_held[p] || !safe;
     return safe;
   };

@@ -328,8 +328,14 @@ struct Planner::Impl {
 
   // guard.cpp
   void guard(std::array<bool, kMaxRobots>& braking) noexcept;
-  bool pair_safe(std::size_t pair, int& evaluations, bool held) noexcept;  // held: its proof failed last cycle
-  bool obstacles_safe(int i, int& evaluations, bool held) noexcept;
+  // The braking proofs at a margin (held: the proof failed last cycle), and the guard's two-level check
+  // of each: guard_margin_m + guard_escape_m, else the escape (see guard.cpp).
+  bool pair_safe(std::size_t pair, int& evaluations, bool held, double margin) noexcept;
+  bool obstacles_safe(int i, int& evaluations, bool held, double margin) noexcept;
+  bool pair_guarded(std::size_t pair, int& evaluations, bool held) noexcept;
+  bool obstacles_guarded(int i, int& evaluations, bool held) noexcept;
+  bool pair_moves_away(std::size_t pair) noexcept;
+  bool obstacles_move_away(int i) noexcept;
   void brake(int i, std::array<bool, kMaxRobots>& braking) noexcept;
   void motion_box(int i, int n0, int n1) noexcept;
   void sweep_from_current(int i) noexcept;

@@ -125,9 +125,12 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
     throw std::invalid_argument("planner: slide_length_m must be finite and >= 0, got " + fmt(settings.slide_length_m));
   if (!(std::isfinite(settings.guard_margin_m) && settings.guard_margin_m >= 0.0))
     throw std::invalid_argument("planner: guard_margin_m must be finite and >= 0, got " + fmt(settings.guard_margin_m));
+  if (!(std::isfinite(settings.guard_escape_m) && settings.guard_escape_m >= 0.0))
+    throw std::invalid_argument("planner: guard_escape_m must be finite and >= 0, got " + fmt(settings.guard_escape_m));
   if (settings.guard && (settings.mode == PlannerMode::Ssv || settings.mode == PlannerMode::StopAndWait) &&
-      !(settings.guard_margin_m < settings.activation_margin_m))
-    throw std::invalid_argument("planner: with the guard, guard_margin_m (" + fmt(settings.guard_margin_m) +
+      !(settings.guard_margin_m + settings.guard_escape_m < settings.activation_margin_m))
+    throw std::invalid_argument("planner: with the guard, guard_margin_m + guard_escape_m (" +
+                                fmt(settings.guard_margin_m + settings.guard_escape_m) +
                                 ") must be below activation_margin_m (" + fmt(settings.activation_margin_m) +
                                 "): else the guard stops the robots before mode " + to_string(settings.mode) +
                                 " reacts, and they wait for ever");
