@@ -313,8 +313,8 @@ const std::vector<SettingField>& setting_fields() {
       SSVPLAN_BOOL(guard, "guaranteed separation: command only states every robot can brake from"),
       SSVPLAN_NUMBER(guard_margin_m, "clearance the guard keeps (m)"),
       SSVPLAN_NUMBER(guard_escape_m,
-                     "the guard's escape (m): commands keep guard_margin_m + this, or guard_margin_m while moving "
-                     "apart; 0 = off"),
+                     "the guard's escape (m): commands keep guard_margin_m + this, or guard_margin_m with a rest state "
+                     "no closer than now; 0 = off"),
       SSVPLAN_INT(guard_max_evaluations, "interval evaluations per guard check"),
       SettingField{
           "tracking_tolerance_rad", "how far a real joint may be from its command (rad): one number, or one per joint",

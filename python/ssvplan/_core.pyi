@@ -588,7 +588,7 @@ class PlannerSettings:
     @property
     def guard_escape_m(self) -> float:
         """
-        the guard's escape (m): commands keep guard_margin_m + this, or guard_margin_m while moving apart; 0 = off
+        the guard's escape (m): commands keep guard_margin_m + this, or guard_margin_m with a rest state no closer than now; 0 = off
         """
     @guard_escape_m.setter
     def guard_escape_m(self, arg1: float) -> None:

@@ -322,7 +322,8 @@ TEST(Guard, RobotsSentStraightAtEachOtherKeepTheMargin) {
 }
 
 // The escape commands some steps the proof at guard_margin_m + guard_escape_m refuses (those that keep
-// guard_margin_m and move apart): the margin must hold all the same, over the motion and the braking.
+// guard_margin_m and brake to rest no closer than now): the margin must hold all the same, over the motion and
+// the braking.
 TEST(Guard, TheEscapeKeepsTheMargin) {
   const std::vector<Task> tasks = sample_tasks(60, 3);
   PlannerSettings settings;

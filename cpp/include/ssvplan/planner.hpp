@@ -173,12 +173,13 @@ struct PlannerSettings {
   /// Off = the paper.
   bool guard{false};
   double guard_margin_m{0.005};  ///< clearance the guard keeps (m), >= 0
-  /// Beyond the paper: the guard's escape (m, >= 0; 0 = off). A command must keep guard_margin_m +
-  /// guard_escape_m; one that does not is still commanded if it keeps guard_margin_m and its step brings
-  /// no robot pair it checks (or robot and the obstacles) closer. Without it, robots the guard brakes to
-  /// rest at the margin can never move again: from a state at the margin no braking proof succeeds, not
-  /// even for a motion straight away (the sweep bound does not know the direction). Every command keeps
-  /// guard_margin_m either way.
+  /// Beyond the paper: the guard's escape (m, >= 0; 0 = off, the paper preset; 0.001 in recommended). A
+  /// command must keep guard_margin_m + guard_escape_m; one that does not is still commanded if it keeps
+  /// guard_margin_m and the state it would brake to rest at is no closer, for each robot pair it checks
+  /// (and for the robot and the obstacles), than now. Without it, robots the guard brakes to rest at the
+  /// margin can never move again: from a state at the margin no braking proof succeeds, not even for a
+  /// motion straight away (the sweep bound does not know the direction). It helps when it exceeds what
+  /// one cycle of full acceleration from rest sweeps. Every command keeps guard_margin_m either way.
   double guard_escape_m{0.0};
   /// Interval evaluations per check (1..kMaxGuardEvaluations) before the check gives up and counts as
   /// failed (the robot brakes): bounds the guard's cost per cycle.

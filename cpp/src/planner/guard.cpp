@@ -390,9 +390,11 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, double ma
 // is bounded below c by any motion, even straight away. So from rest at the margin no proof can succeed,
 // and two robots the guard braked there (or a robot at an obstacle) would stay for ever. With the escape,
 // a command must keep guard_margin_m + guard_escape_m; one that does not is still commanded if it keeps
-// guard_margin_m and its step does not bring the pair (or the robot and the obstacles) closer. Robots
-// then brake to rest at least guard_escape_m above the margin, which leaves a proof at the margin room
-// to move them apart. Every command keeps guard_margin_m either way.
+// guard_margin_m and the state it would brake to rest at is no closer than the current one. Robots then
+// come to rest at least guard_escape_m above the margin, or no closer than where they were at rest,
+// which leaves a proof at the margin room to move them apart. Every command keeps guard_margin_m either
+// way. (Asking the same of the state after the step instead of the rest state let braking tails drift
+// down to the margin: an LR Mate pair came to rest 0.999 mm above it and stayed.)
 
 bool Planner::Impl::pair_guarded(std::size_t pair, int& evaluations, bool held) noexcept {
   const double escape = settings.guard_escape_m;
@@ -407,8 +409,8 @@ bool Planner::Impl::obstacles_guarded(int i, int& evaluations, bool held) noexce
 }
 
 bool Planner::Impl::pair_moves_away(std::size_t pair) noexcept {
-  // The pair's exact clearance after this cycle's step (state 0 of the guarded motion) against before it
-  // (data: FK of the current command). Non-finite values fail.
+  // The pair's exact clearance at the rest state of the guarded motion (`last`, as in pair_safe) against
+  // now (data: FK of the current command). Non-finite values fail.
   const auto [a, b] = pairs[pair];
   Motion& ra = robots[static_cast<std::size_t>(a)];
   Motion& rb = robots[static_cast<std::size_t>(b)];
@@ -416,8 +418,9 @@ bool Planner::Impl::pair_moves_away(std::size_t pair) noexcept {
   const auto count_b = static_cast<std::size_t>(rb.data.capsule_count());
   double now = 0.0;
   if (min_clearance_value(ra.data.capsules(), count_a, rb.data.capsules(), count_b, now) != Result::Ok) return false;
-  state_kinematics(a, 0);
-  state_kinematics(b, 0);
+  const int last = std::max({brake_cycles(a), brake_cycles(b), 0});
+  state_kinematics(a, last);
+  state_kinematics(b, last);
   double next = 0.0;
   if (min_clearance_value(ra.scratch.capsules(), count_a, rb.scratch.capsules(), count_b, next) != Result::Ok)
     return false;
@@ -427,7 +430,7 @@ bool Planner::Impl::pair_moves_away(std::size_t pair) noexcept {
 bool Planner::Impl::obstacles_move_away(int i) noexcept {
   // The same for the robot's moving capsules against every obstacle.
   Motion& robot = robots[static_cast<std::size_t>(i)];
-  state_kinematics(i, 0);
+  state_kinematics(i, std::max(brake_cycles(i), 0));
   double now = std::numeric_limits<double>::infinity();
   double next = std::numeric_limits<double>::infinity();
   for (int k = 0; k < robot.data.capsule_count(); ++k) {

@@ -66,6 +66,7 @@ PlannerSettings PlannerSettings::preset(const std::string& name) {
     s.priority_rule = PriorityRule::TaskThenGoalBlockingThenGoalDistance;
     s.guard = true;
     s.guard_margin_m = 0.005;
+    s.guard_escape_m = 0.001;
     s.coordination = true;
     s.coordination_on_goal = true;
     s.program_target_clearance_m = 0.05;
