@@ -414,6 +414,67 @@ std::vector<PlannerRobot> cell_robots(const std::vector<RobotModel>& models, con
   return robots;
 }
 
+// The same for a robot and an obstacle: one robot driven (mode none) at a sphere on the way from its start
+// to its goal is braked by the guard, then sent back to its start. Here 26 of 37 return without the escape
+// and 32 with it. Of the other 5, two have a way back that comes closer than the margin (mode none cannot
+// go round), and three a way back whose first steps come closer (each joint at its own pace leaves the
+// straight line), which the escape refuses: it lets a robot leave only towards a rest no closer.
+TEST(Guard, TheEscapeFreesARobotBrakedAtAnObstacle) {
+  const std::vector<Task> tasks = sample_tasks(80, 5);
+  int braked = 0;
+  int returned[2] = {0, 0};
+  double closest = std::numeric_limits<double>::infinity();
+  for (const Task& task : tasks) {
+    const RobotModel model = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+    RobotData data(model);
+    ssvplan::forward_kinematics(model, data, task.start[0]);
+    const Eigen::Vector3d from = data.tool_pose().translation();
+    ssvplan::forward_kinematics(model, data, task.goal[0]);
+    const Eigen::Vector3d to = data.tool_pose().translation();
+    const ssvplan::Obstacle sphere = ssvplan::Obstacle::sphere(0.5 * (from + to), 0.04);
+    if ((to - from).norm() < 0.3) continue;
+    const auto clear_at = [&](const JointVector& q) {
+      ssvplan::forward_kinematics(model, data, q);
+      double c = std::numeric_limits<double>::infinity();
+      for (int k = 0; k < data.capsule_count(); ++k)
+        c = std::min(c, ssvplan::capsule_obstacle_clearance(data.capsules()[k], sphere).clearance);
+      return c;
+    };
+    if (clear_at(task.start[0]) < 0.02 || clear_at(task.goal[0]) < 0.02) continue;
+    for (int with_escape = 0; with_escape < 2; ++with_escape) {
+      PlannerSettings settings;
+      settings.mode = PlannerMode::None;
+      settings.guard = true;
+      settings.guard_margin_m = 0.005;
+      settings.guard_escape_m = with_escape ? 0.001 : 0.0;
+      std::vector<PlannerRobot> robots = task_robots(task);
+      robots.pop_back();
+      Planner planner(std::move(robots), settings, {ssvplan::NamedObstacle{"sphere", sphere}});
+      bool any_braked = false;
+      PlannerStatus first = PlannerStatus::Ok;
+      for (int k = 0; k < 500 && first != PlannerStatus::Finished; ++k) {
+        first = planner.step();
+        any_braked = any_braked || planner.diagnostics().robots[0].braking;
+      }
+      if (!any_braked || first == PlannerStatus::Finished) break;  // not on the way: not this test's case
+      braked += with_escape;
+      ASSERT_EQ(planner.set_goal(0, task.start[0]), PlannerStatus::Ok);
+      PlannerStatus status = PlannerStatus::Ok;
+      for (int k = 0; k < 1000 && status != PlannerStatus::Finished; ++k) {
+        status = planner.step();
+        ASSERT_NE(status, PlannerStatus::ErrorInvalidInput);
+        closest = std::min(closest, clear_at(planner.position(0)));
+      }
+      returned[with_escape] += status == PlannerStatus::Finished;
+    }
+  }
+  std::printf("braked %d, returned without / with the escape: %d / %d\n", braked, returned[0], returned[1]);
+  EXPECT_GE(braked, 10);
+  EXPECT_GE(returned[1], returned[0] + 4);
+  EXPECT_GE(5 * returned[1], 4 * braked);
+  EXPECT_GE(closest, 0.005 - 1e-9);
+}
+
 // Three and four robots crowded around a circle (every robot in two or three pairs, so braking for one
 // pair is checked again against the others), mode none and ssv, with the full and a one-evaluation budget.
 TEST(Guard, CrowdedCellsKeepTheMarginPairwise) {

@@ -437,12 +437,15 @@ bool Planner::Impl::obstacles_move_away(int i) noexcept {
     if (!robot.capsule_moves(k)) continue;
     for (int o = 0; o < obstacle_count(); ++o) {
       const Obstacle& shape = obstacles[static_cast<std::size_t>(o)].shape;
-      ++diagnostics.obstacle_queries;
-      now = std::min(now, capsule_obstacle_clearance(robot.data.capsules()[k], shape).clearance);
-      next = std::min(next, capsule_obstacle_clearance(robot.scratch.capsules()[k], shape).clearance);
+      diagnostics.obstacle_queries += 2;
+      const double c_now = capsule_obstacle_clearance(robot.data.capsules()[k], shape).clearance;
+      const double c_next = capsule_obstacle_clearance(robot.scratch.capsules()[k], shape).clearance;
+      if (std::isnan(c_now) || std::isnan(c_next)) return false;
+      now = std::min(now, c_now);
+      next = std::min(next, c_next);
     }
   }
-  return next >= now;  // NaN fails
+  return next >= now;
 }
 
 void Planner::Impl::brake(int i, std::array<bool, kMaxRobots>& braking) noexcept {
