@@ -56,7 +56,10 @@ def best_timing(models: Sequence, paths: Sequence[np.ndarray], margin: float, sa
     free = {}
     for a, b in itertools.combinations(range(count), 2):
         free[a, b] = np.array(
-            [[_core.min_clearance(x[0], x[1], y[0], y[1]).clearance >= margin for y in capsules[b]] for x in capsules[a]]
+            [
+                [_core.min_clearance(x[0], x[1], y[0], y[1]).clearance >= margin for y in capsules[b]]
+                for x in capsules[a]
+            ]
         )
     sizes = [len(s) for s in samples]
 
@@ -108,7 +111,8 @@ def main() -> None:
         else:
             ratios.append(ratio)
     print(f"{args.layout} seed {args.seed}: {args.count} tasks, {conflicting} conflicting")
-    print(f"  no timing of none's paths keeps {1000 * args.margin:g} mm: {blocked} ({100 * blocked / max(1, conflicting):.1f} %)")
+    share = 100 * blocked / max(1, conflicting)
+    print(f"  no timing of none's paths keeps {1000 * args.margin:g} mm: {blocked} ({share:.1f} %)")
     if ratios:
         r = np.array(ratios)
         print(

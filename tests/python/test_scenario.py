@@ -129,8 +129,10 @@ BASE = PAPER.read_text()
         # Finite but meaningless angles: at 1e300 deg the orientation keeps no precision.
         (lambda s: s.replace("base_rpy_deg = [0.0, 0.0, 180.0]", "base_rpy_deg = [0.0, 0.0, 1e300]"),
          r"robots\[1\] \('B'\)\.base_rpy_deg: angle 1e\+300 deg is beyond \+-360000 deg"),
-        (lambda s: s.replace("yaw_deg = 90.0", "yaw_deg = -4e5"), r"robots\[0\] \('A'\)\.goal\.yaw_deg: angle -400000 deg"),
-        (lambda s: s.replace("seed_deg = [90, -75,", "seed_deg = [9e20, -75,"), r"robots\[0\] \('A'\)\.goal\.seed_deg: angle 9e\+20 deg"),
+        (lambda s: s.replace("yaw_deg = 90.0", "yaw_deg = -4e5"),
+         r"robots\[0\] \('A'\)\.goal\.yaw_deg: angle -400000 deg"),
+        (lambda s: s.replace("seed_deg = [90, -75,", "seed_deg = [9e20, -75,"),
+         r"robots\[0\] \('A'\)\.goal\.seed_deg: angle 9e\+20 deg"),
     ],
 )
 def test_bad_scenarios_name_file_and_field(tmp_path, edit, message):
