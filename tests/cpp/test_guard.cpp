@@ -346,6 +346,32 @@ TEST(Guard, TheEscapeKeepsTheMargin) {
   EXPECT_GE(stats.braked_tasks, 10);  // not vacuous
 }
 
+enum class SentBack { NoConflict, Returned, Stayed, Error };
+
+// Steps `planner` (mode none) up to 500 cycles towards its goals. If the guard braked a robot on the way
+// and the goals were not reached, sends every robot back to `starts` and steps up to 1000 cycles, with
+// `clearance()` (of the planner's positions) lowering `closest` at each.
+template <class Clearance>
+SentBack brake_then_send_back(Planner& planner, const JointVector* starts, Clearance clearance, double& closest) {
+  bool braked = false;
+  PlannerStatus status = PlannerStatus::Ok;
+  for (int k = 0; k < 500 && status != PlannerStatus::Finished; ++k) {
+    status = planner.step();
+    for (int i = 0; i < planner.robot_count(); ++i)
+      braked = braked || planner.diagnostics().robots[static_cast<std::size_t>(i)].braking;
+  }
+  if (!braked || status == PlannerStatus::Finished) return SentBack::NoConflict;
+  for (int i = 0; i < planner.robot_count(); ++i)
+    if (planner.set_goal(i, starts[i]) != PlannerStatus::Ok) return SentBack::Error;
+  status = PlannerStatus::Ok;
+  for (int k = 0; k < 1000 && status != PlannerStatus::Finished; ++k) {
+    status = planner.step();
+    if (status == PlannerStatus::ErrorInvalidInput) return SentBack::Error;
+    closest = std::min(closest, clearance());
+  }
+  return status == PlannerStatus::Finished ? SentBack::Returned : SentBack::Stayed;
+}
+
 // Two robots sent straight at each other (mode none) are braked by the guard; then each is sent back to
 // its start, straight away from the other. Without the escape most stay where they were braked, at the
 // margin, for ever (no braking proof from a state at the margin succeeds): 4 of the 16 here, the others
@@ -367,22 +393,16 @@ TEST(Guard, TheEscapeFreesRobotsBrakedAtTheMargin) {
       for (const PlannerRobot& r : task_robots(task)) models.push_back(r.model);
       World world(models);
       Planner planner(task_robots(task), settings);
-      bool any_braked = false;
-      PlannerStatus first = PlannerStatus::Ok;
-      for (int k = 0; k < 500 && first != PlannerStatus::Finished; ++k) {
-        first = planner.step();
-        any_braked = any_braked || planner.diagnostics().robots[0].braking || planner.diagnostics().robots[1].braking;
-      }
-      if (!any_braked || first == PlannerStatus::Finished) break;  // no conflict: not this test's case
+      const SentBack outcome = brake_then_send_back(
+          planner, task.start,
+          [&] {
+            return world.clearance({planner.position(0), planner.position(1)});
+          },
+          closest);
+      ASSERT_NE(outcome, SentBack::Error);
+      if (outcome == SentBack::NoConflict) break;  // not this test's case
       braked += with_escape;
-      for (int i = 0; i < 2; ++i) ASSERT_EQ(planner.set_goal(i, task.start[i]), PlannerStatus::Ok);
-      PlannerStatus status = PlannerStatus::Ok;
-      for (int k = 0; k < 1000 && status != PlannerStatus::Finished; ++k) {
-        status = planner.step();
-        ASSERT_NE(status, PlannerStatus::ErrorInvalidInput);
-        closest = std::min(closest, world.clearance({planner.position(0), planner.position(1)}));
-      }
-      returned[with_escape] += status == PlannerStatus::Finished;
+      returned[with_escape] += outcome == SentBack::Returned;
     }
   }
   EXPECT_GE(braked, 10);
@@ -450,22 +470,12 @@ TEST(Guard, TheEscapeFreesARobotBrakedAtAnObstacle) {
       std::vector<PlannerRobot> robots = task_robots(task);
       robots.pop_back();
       Planner planner(std::move(robots), settings, {ssvplan::NamedObstacle{"sphere", sphere}});
-      bool any_braked = false;
-      PlannerStatus first = PlannerStatus::Ok;
-      for (int k = 0; k < 500 && first != PlannerStatus::Finished; ++k) {
-        first = planner.step();
-        any_braked = any_braked || planner.diagnostics().robots[0].braking;
-      }
-      if (!any_braked || first == PlannerStatus::Finished) break;  // not on the way: not this test's case
+      const SentBack outcome = brake_then_send_back(
+          planner, task.start, [&] { return clear_at(planner.position(0)); }, closest);
+      ASSERT_NE(outcome, SentBack::Error);
+      if (outcome == SentBack::NoConflict) break;  // not on the way: not this test's case
       braked += with_escape;
-      ASSERT_EQ(planner.set_goal(0, task.start[0]), PlannerStatus::Ok);
-      PlannerStatus status = PlannerStatus::Ok;
-      for (int k = 0; k < 1000 && status != PlannerStatus::Finished; ++k) {
-        status = planner.step();
-        ASSERT_NE(status, PlannerStatus::ErrorInvalidInput);
-        closest = std::min(closest, clear_at(planner.position(0)));
-      }
-      returned[with_escape] += status == PlannerStatus::Finished;
+      returned[with_escape] += outcome == SentBack::Returned;
     }
   }
   std::printf("braked %d, returned without / with the escape: %d / %d\n", braked, returned[0], returned[1]);
