@@ -348,6 +348,16 @@ TEST(Guard, TheEscapeKeepsTheMargin) {
 
 enum class SentBack { NoConflict, Returned, Stayed, Error };
 
+// Mode none with the guard at 5 mm, with or without a 1 mm escape.
+PlannerSettings guarded_none(bool escape) {
+  PlannerSettings settings;
+  settings.mode = PlannerMode::None;
+  settings.guard = true;
+  settings.guard_margin_m = 0.005;
+  settings.guard_escape_m = escape ? 0.001 : 0.0;
+  return settings;
+}
+
 // Steps `planner` (mode none) up to 500 cycles towards its goals. If the guard braked a robot on the way
 // and the goals were not reached, sends every robot back to `starts` and steps up to 1000 cycles, with
 // `clearance()` (of the planner's positions) lowering `closest` at each.
@@ -384,11 +394,7 @@ TEST(Guard, TheEscapeFreesRobotsBrakedAtTheMargin) {
   double closest = std::numeric_limits<double>::infinity();
   for (const Task& task : tasks) {
     for (int with_escape = 0; with_escape < 2; ++with_escape) {
-      PlannerSettings settings;
-      settings.mode = PlannerMode::None;
-      settings.guard = true;
-      settings.guard_margin_m = 0.005;
-      settings.guard_escape_m = with_escape ? 0.001 : 0.0;
+      const PlannerSettings settings = guarded_none(with_escape != 0);
       std::vector<RobotModel> models;
       for (const PlannerRobot& r : task_robots(task)) models.push_back(r.model);
       World world(models);
@@ -462,11 +468,7 @@ TEST(Guard, TheEscapeFreesARobotBrakedAtAnObstacle) {
     };
     if (clear_at(task.start[0]) < 0.02 || clear_at(task.goal[0]) < 0.02) continue;
     for (int with_escape = 0; with_escape < 2; ++with_escape) {
-      PlannerSettings settings;
-      settings.mode = PlannerMode::None;
-      settings.guard = true;
-      settings.guard_margin_m = 0.005;
-      settings.guard_escape_m = with_escape ? 0.001 : 0.0;
+      const PlannerSettings settings = guarded_none(with_escape != 0);
       std::vector<PlannerRobot> robots = task_robots(task);
       robots.pop_back();
       Planner planner(std::move(robots), settings, {ssvplan::NamedObstacle{"sphere", sphere}});
