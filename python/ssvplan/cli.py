@@ -195,7 +195,7 @@ def _add_fit_capsules(sub: "argparse._SubParsersAction") -> None:
     fit.add_argument("urdf", help="URDF file")
     fit.add_argument("--out", required=True, help="description TOML to write, e.g. myrobot.toml")
     fit.add_argument("--base-link", help="first link of the chain (default: the URDF's root link)")
-    fit.add_argument("--tip-link", help="tool frame link (default: the only leaf below the base link)")
+    fit.add_argument("--tip-link", help="tool frame link (default: the leaf below the most movable joints)")
     fit.add_argument("--max-per-link", type=int, choices=[1, 2], default=1,
                      help="2 allows two capsules for a link (L-shaped links) when that lowers the volume "
                      "by more than 20 %% (default 1)")

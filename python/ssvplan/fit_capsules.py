@@ -317,6 +317,7 @@ class UrdfLinks:
     geometry: Dict[str, LinkGeometry]
     skipped: List[str]  # links of the chain without geometry
     off_chain: List[str] = field(default_factory=list)  # links with geometry outside the chain (ignored)
+    tip_note: str = ""  # how the tip link was chosen among several leaves (empty: given, or the only leaf)
 
 
 def _floats(text: Optional[str], count: int, where: str, default: Sequence[float]) -> np.ndarray:
@@ -484,8 +485,9 @@ def read_urdf_links(
 ) -> UrdfLinks:
     """Reads the chain base_link -> tip_link of a URDF file and the geometry of its links.
 
-    base_link defaults to the root link, tip_link to the only leaf of the tree. Raises ValueError naming
-    the file and the field at fault.
+    base_link defaults to the root link, tip_link to the leaf below the most movable joints (the only
+    leaf, or, beside frames hung on fixed joints such as ROS-Industrial's `base`, the arm's tip); a tie
+    is an error. Raises ValueError naming the file and the field at fault.
     """
     urdf = Path(os.fspath(urdf))
     paths = {name: Path(os.fspath(p)) for name, p in (package_paths or {}).items()}
@@ -511,6 +513,7 @@ def read_urdf_links(
         raise ValueError(f"{urdf}: no <link> elements")
     parent_of: Dict[str, str] = {}
     children: Dict[str, List[str]] = {name: [] for name in links}
+    joint_type: Dict[str, str] = {}  # type of the joint above each child link
     for joint in root.findall("joint"):
         jname = joint.get("name", "?")
         parent, child = joint.find("parent"), joint.find("child")
@@ -523,6 +526,7 @@ def read_urdf_links(
         if c in parent_of:
             raise ValueError(f"{urdf}: joint '{jname}'.child: link '{c}' has two parent joints")
         parent_of[c] = p
+        joint_type[c] = joint.get("type", "")
         children[p].append(c)
     roots = [name for name in links if name not in parent_of]
     if base_link is None:
@@ -531,19 +535,30 @@ def read_urdf_links(
         base_link = roots[0]
     elif base_link not in links:
         raise ValueError(f"{urdf}: base link '{base_link}' not found (links: {', '.join(links)})")
+    tip_note = ""
     if tip_link is None:
-        leaves, stack = [], [base_link]
+        # Each leaf with the number of movable joints above it: frames hung on fixed joints (ROS-Industrial's
+        # `base` beside `base_link`, a camera or a flange frame) are leaves too, below fewer movable joints.
+        leaves: List[Tuple[str, int]] = []
+        stack = [(base_link, 0)]
         while stack:
-            link = stack.pop()
+            link, movable = stack.pop()
             if children[link]:
-                stack.extend(children[link])
+                stack.extend((c, movable + (joint_type[c] != "fixed")) for c in children[link])
             else:
-                leaves.append(link)
-        if len(leaves) != 1:
-            raise ValueError(
-                f"{urdf}: {len(leaves)} leaf links below '{base_link}' ({', '.join(leaves)}): give --tip-link"
+                leaves.append((link, movable))
+        most = max(movable for _, movable in leaves)
+        deepest = [link for link, movable in leaves if movable == most]
+        if len(deepest) != 1:
+            names = ", ".join(f"{link} ({movable} movable joints)" for link, movable in sorted(leaves))
+            raise ValueError(f"{urdf}: {len(leaves)} leaf links below '{base_link}' ({names}): give --tip-link")
+        tip_link = deepest[0]
+        if len(leaves) > 1:
+            others = ", ".join(sorted(link for link, _ in leaves if link != tip_link))
+            tip_note = (
+                f"tip link '{tip_link}': the leaf below the most movable joints ({most}); "
+                f"other leaves: {others} (--tip-link picks another)"
             )
-        tip_link = leaves[0]
     elif tip_link not in links:
         raise ValueError(f"{urdf}: tip link '{tip_link}' not found (links: {', '.join(links)})")
     chain = [tip_link]
@@ -570,7 +585,9 @@ def read_urdf_links(
         for name, element in links.items()
         if name not in seen and (element.find("collision") is not None or element.find("visual") is not None)
     ]
-    return UrdfLinks(urdf, root.get("name", urdf.stem), base_link, tip_link, chain, geometry, skipped, off_chain)
+    return UrdfLinks(
+        urdf, root.get("name", urdf.stem), base_link, tip_link, chain, geometry, skipped, off_chain, tip_note
+    )
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -697,6 +714,8 @@ def format_table(fit: RobotFit) -> str:
                 f"{name:<18} {f.geometry.link:<14} {ratio if k == 0 else '':>8} {1000 * c.radius:9.1f} "
                 f"{1000 * c.length:9.1f}  {verdict if k == 0 else ''}"
             )
+    if fit.links.tip_note:
+        lines.append(fit.links.tip_note)
     lines.append(f"skipped (no geometry): {', '.join(fit.links.skipped) or '-'}")
     if fit.links.off_chain:
         lines.append(

@@ -312,3 +312,31 @@ def test_cli_reports_bad_input_without_a_traceback(robot_dir, capsys):
     err = capsys.readouterr().err
     assert code != 0
     assert err.startswith("ssvplan: error:") and "package-path" in err and "Traceback" not in err
+
+
+def test_frames_on_fixed_joints_do_not_hide_the_arms_tip(robot_dir, capsys):
+    """ROS-Industrial URDFs hang a `base` frame on base_link by a fixed joint: a second leaf. The tip is
+    the leaf below the most movable joints, and the table says so; a tie stays an error."""
+    urdf = robot_dir / "robot.urdf"
+    frame = (
+        '  <link name="base"/>\n'
+        '  <joint name="base_link-base" type="fixed"><parent link="base_link"/><child link="base"/></joint>\n'
+        "</robot>"
+    )
+    urdf.write_text(URDF.replace("</robot>", frame))
+    fit = fit_urdf(urdf, package_paths={"testbot": robot_dir / "pkg"})
+    assert fit.links.tip_link == "tool0" and fit.links.chain_links[-1] == "tool0"
+    from ssvplan.fit_capsules import format_table
+
+    assert "tip link 'tool0': the leaf below the most movable joints (3); other leaves: base" in format_table(fit)
+    # A second leaf below as many movable joints (a finger beside tool0): no guess.
+    finger = (
+        '  <link name="finger"/>\n'
+        '  <joint name="jf" type="prismatic"><parent link="link_2"/><child link="finger"/>\n'
+        '    <axis xyz="1 0 0"/><limit lower="0" upper="0.04" effort="0" velocity="1"/></joint>\n'
+        "</robot>"
+    )
+    urdf.write_text(URDF.replace("</robot>", finger))
+    with pytest.raises(ValueError, match=r"2 leaf links below 'base_link' \(finger \(3 movable joints\), tool0 \(3"):
+        read_urdf_links(urdf, package_paths={"testbot": robot_dir / "pkg"})
+    assert read_urdf_links(urdf, tip_link="tool0", package_paths={"testbot": robot_dir / "pkg"}).tip_note == ""
