@@ -227,18 +227,17 @@ def _solve(
     model: Any, base: np.ndarray, position: np.ndarray, yaw_offset: float, tool_away: bool = False
 ) -> Optional[np.ndarray]:
     """IK for the tool at `position` (world) pointing at the robot's own mounting plane (down for a floor
-    robot), or away from it (down for a ceiling robot; KR6 only), from an elbow-up seed that faces the
-    point (robots.tool_down_seed)."""
-    from .robots import tool_down_seed
+    robot), or away from it (down for a ceiling robot), from a seed that faces the point
+    (robots.tool_down_seed, robots.tool_away_seed; the KR6's ceiling seed was chosen by hand)."""
+    from .robots import tool_away_seed, tool_down_seed
 
     local = np.linalg.inv(base) @ np.append(position, 1.0)
     heading = math.atan2(local[1], local[0])
     if tool_away:
-        if model.name != "kr6r700sixx":
-            raise ValueError(
-                f"robot '{model.name}': the layout mounts it on the ceiling, which has an IK seed for kr6r700sixx only"
-            )
-        seed = np.radians([-math.degrees(heading), -90.0, 90.0, 0.0, 90.0, -math.degrees(yaw_offset)])
+        if model.name == "kr6r700sixx":
+            seed = np.radians([-math.degrees(heading), -90.0, 90.0, 0.0, 90.0, -math.degrees(yaw_offset)])
+        else:
+            seed = tool_away_seed(model, local[:3])
         rotation = rpy_matrix(0.0, 0.0, heading + yaw_offset)
     else:
         seed = tool_down_seed(model, local[:3])
@@ -294,10 +293,14 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
     bases = [base_pose(*b) for b in layout.bases]
     tasks: List[Dict[str, Any]] = []
     attempts = 0
+    tried = {(key, i): 0 for key in ("start", "goal") for i in range(len(models))}  # IK calls, for the error
+    solved = dict(tried)  # IK successes
     while len(tasks) < count:
         attempts += 1
         if attempts > 200 * count + 1000:
-            raise RuntimeError(f"layout {layout.name}: could not sample {count} feasible tasks")
+            never = [f"robot {i} ({models[i].name}) {key}s" for (key, i), n in solved.items() if n == 0 < tried[key, i]]
+            why = f": no IK solution for any sampled {', '.join(never)} (out of reach in this layout)" if never else ""
+            raise RuntimeError(f"layout {layout.name}: could not sample {count} feasible tasks{why}")
         qs: Dict[str, List[np.ndarray]] = {"start": [], "goal": []}
         ok = True
         for key in ("start", "goal"):
@@ -308,6 +311,7 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
                 elif key == "start":
                     lo, hi = _start_box(layout, i, lo, hi)
                 away = bool(layout.tool_away[i]) if layout.tool_away else False
+                tried[key, i] += 1
                 for _ in range(layout.ik_tries):
                     q = _solve(model, bases[i], rng.uniform(lo, hi), math.radians(rng.uniform(-60.0, 60.0)), away)
                     if q is not None:
@@ -315,6 +319,7 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
                 if q is None:
                     ok = False
                     break
+                solved[key, i] += 1
                 qs[key].append(q)
             if not ok or _endpoint_clearance(models, qs[key]) < ENDPOINT_CLEARANCE_M:
                 ok = False

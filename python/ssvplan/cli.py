@@ -208,12 +208,12 @@ def _add_fit_capsules(sub: "argparse._SubParsersAction") -> None:
 def _robots(args: argparse.Namespace) -> int:
     from .robots import available_robots, robot_info
 
-    names = args.names or available_robots()
-    print(f"{'robot':<14} {'joints':>6} {'reach mm':>9} {'datasheet':>9} {'IK':<8} {'capsules':>8}  description")
-    for name in names:
-        info = robot_info(name, samples=args.samples)
+    infos = [robot_info(name, samples=args.samples) for name in args.names or available_robots()]
+    width = max([14] + [len(info.name) for info in infos])  # a brought robot's name can be longer
+    print(f"{'robot':<{width}} {'joints':>6} {'reach mm':>9} {'datasheet':>9} {'IK':<8} {'capsules':>8}  description")
+    for info in infos:
         sheet = f"{1000 * info.datasheet_reach_m:9.0f}" if info.datasheet_reach_m else f"{'-':>9}"
-        print(f"{info.name:<14} {info.joints:>6} {1000 * info.reach_m:9.0f} {sheet} {info.ik_kind:<8} "
+        print(f"{info.name:<{width}} {info.joints:>6} {1000 * info.reach_m:9.0f} {sheet} {info.ik_kind:<8} "
               f"{info.capsules:>8}  {info.title}")
     print("reach: largest distance of the tool frame from the first joint axis over random joint samples; "
           "datasheet: the vendor's figure (wrist centre for most arms)")

@@ -499,6 +499,12 @@ def read_urdf_links(
         raise ValueError(f"{urdf}: malformed URDF: {error}") from None
     except (OSError, UnicodeDecodeError, ValueError) as error:
         raise ValueError(f"{urdf}: cannot read the URDF: {error}") from None
+    if any(element.tag.startswith("{http://www.ros.org/wiki/xacro}") or element.tag.startswith("{http://wiki.ros.org/xacro}")
+           for element in root.iter()):
+        raise ValueError(
+            f"{urdf}: a xacro file (it has xacro: elements): expand it to a URDF first, e.g. "
+            f"'xacro {urdf.name} -o {urdf.stem}.urdf' in a ROS environment"
+        )
     if root.tag != "robot":
         raise ValueError(f"{urdf}: root element is <{root.tag}>, expected <robot>")
     links = {}

@@ -21,11 +21,13 @@ __all__ = [
     "TOOL_DOWN_SEEDS_DEG",
     "RobotInfo",
     "available_robots",
+    "derived_tool_away_seed",
     "derived_tool_down_seed",
     "load_robot",
     "robot_data_dir",
     "robot_description_path",
     "robot_info",
+    "tool_away_seed",
     "tool_down_seed",
 ]
 
@@ -154,21 +156,48 @@ def derived_tool_down_seed(model: RobotModel, attempts: int = 300) -> np.ndarray
     (least sum of squared offsets from the middle of each range, in half ranges) is kept. Deterministic:
     the same robot gives the same seed. Raises ValueError naming the robot if no start reaches a target.
     """
-    from .poses import pose_matrix, tool_down
+    return _derived_seed(model, away=False, attempts=attempts)
+
+
+def derived_tool_away_seed(model: RobotModel, attempts: int = 300) -> np.ndarray:
+    """A seed (rad) for targets with the tool pointing away from the robot's mounting plane (up in its base
+    frame: down in the world for a robot mounted on the ceiling), as derived_tool_down_seed() finds a
+    tool-down one: the numeric IK for the tool pointing up at a point in front of and above the base
+    (0.2, 0, 0.8) times the robot's reach, or lower when that is out of reach), the solution furthest
+    inside the joint limits. Deterministic; raises ValueError naming the robot if no start reaches a target.
+    """
+    return _derived_seed(model, away=True, attempts=attempts)
+
+
+def _derived_seed(model: RobotModel, away: bool, attempts: int) -> np.ndarray:
+    from .poses import pose_matrix, rpy_matrix, tool_down
 
     base = np.asarray(model.base_pose)
     lower = np.maximum(np.asarray(model.lower, dtype=float), -np.pi)
     upper = np.minimum(np.asarray(model.upper, dtype=float), np.pi)
     middle = 0.5 * (lower + upper)
     zero_pose = np.linalg.inv(base) @ np.asarray(model.fk(np.clip(np.zeros(model.num_joints), lower, upper)))
-    key = (model.name, tuple(np.round(lower, 12)), tuple(np.round(upper, 12)), tuple(np.round(zero_pose, 9).ravel()))
+    key = (
+        model.name,
+        away,
+        tuple(np.round(lower, 12)),
+        tuple(np.round(upper, 12)),
+        tuple(np.round(zero_pose, 9).ravel()),
+    )
     if key in _DERIVED_SEEDS:
         return _DERIVED_SEEDS[key].copy()
     rng = np.random.default_rng(0)
     reach = sampled_reach(model, rng, 500)
     half_range = np.maximum(0.5 * (upper - lower), 1e-9)
-    for local in ([0.45, 0.0, 0.45], [0.6 * reach, 0.0, 0.45], [0.5 * reach, 0.0, 0.5 * reach]):
-        target = base @ pose_matrix(np.asarray(local), tool_down(np.pi))
+    if away:
+        # Up in the base frame, the tool's x axis along the base's (the sampler's rpy(0, 0, heading)).
+        rotation = rpy_matrix(0.0, 0.0, 0.0)
+        candidates = ([0.2 * reach, 0.0, 0.8 * reach], [0.3 * reach, 0.0, 0.6 * reach], [0.5 * reach, 0.0, 0.4 * reach])
+    else:
+        rotation = tool_down(np.pi)
+        candidates = ([0.45, 0.0, 0.45], [0.6 * reach, 0.0, 0.45], [0.5 * reach, 0.0, 0.5 * reach])
+    for local in candidates:
+        target = base @ pose_matrix(np.asarray(local), rotation)
         best, best_score = None, np.inf
         for start in rng.uniform(lower, upper, size=(attempts, model.num_joints)):
             q, ok, _ = model.ik(target, start)
@@ -181,10 +210,31 @@ def derived_tool_down_seed(model: RobotModel, attempts: int = 300) -> np.ndarray
         if best is not None:
             _DERIVED_SEEDS[key] = best
             return best.copy()
+    if away:
+        raise ValueError(
+            f"robot '{model.name}': no pose with the tool pointing away from the mounting plane found above the "
+            f"base for a seed (tried points at {reach:.2f} m reach); the layout cannot mount it on the ceiling"
+        )
     raise ValueError(
         f"robot '{model.name}': no tool-down pose found in front of the base for a seed (tried (0.45, 0, 0.45) m "
         f"and points at {reach:.2f} m reach); add a seed to ssvplan.robots.TOOL_DOWN_SEEDS_DEG[{model.name!r}]"
     )
+
+
+def _turned_towards(model: RobotModel, seed: np.ndarray, local_position: npt.ArrayLike) -> np.ndarray:
+    """`seed` with joint 1 turned towards local_position (m, in the base frame), clipped to the limits."""
+    _, axis_world = first_joint_axis(model)
+    axis = np.asarray(model.base_pose)[:3, :3].T @ axis_world
+    local = np.asarray(local_position, dtype=float)
+    seed = np.array(seed, dtype=float)
+    seed[0] += np.sign(axis[2]) * np.arctan2(local[1], local[0])
+    return np.clip(seed, model.lower, model.upper)
+
+
+def tool_away_seed(model: RobotModel, local_position: npt.ArrayLike) -> np.ndarray:
+    """IK seed for a target with the tool pointing away from the mounting plane at local_position (m, in
+    the robot's base frame): derived_tool_away_seed() with joint 1 turned towards the target."""
+    return _turned_towards(model, derived_tool_away_seed(model), local_position)
 
 
 def tool_down_seed(model: RobotModel, local_position: npt.ArrayLike) -> np.ndarray:
@@ -195,8 +245,4 @@ def tool_down_seed(model: RobotModel, local_position: npt.ArrayLike) -> np.ndarr
         seed = np.radians(np.asarray(TOOL_DOWN_SEEDS_DEG[model.name], dtype=float))
     else:
         seed = derived_tool_down_seed(model)
-    _, axis_world = first_joint_axis(model)
-    axis = np.asarray(model.base_pose)[:3, :3].T @ axis_world
-    local = np.asarray(local_position, dtype=float)
-    seed[0] += np.sign(axis[2]) * np.arctan2(local[1], local[0])
-    return np.clip(seed, model.lower, model.upper)
+    return _turned_towards(model, seed, local_position)

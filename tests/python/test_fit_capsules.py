@@ -267,6 +267,14 @@ def test_cli_prints_the_table_and_the_check(robot_dir, capsys):
             "unknown link 'nope'",
         ),
         (lambda d: (d / "robot.urdf").write_text(URDF[:300]), "malformed URDF"),
+        (
+            lambda d: (d / "robot.urdf").write_text(
+                URDF.replace("<robot ", '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" ', 1).replace(
+                    "</robot>", '<xacro:property name="r" value="0.1"/></robot>'
+                )
+            ),
+            "a xacro file .* expand it to a URDF first",
+        ),
     ],
 )
 def test_bad_input_is_a_value_error_naming_the_file_and_field(robot_dir, change, expected):

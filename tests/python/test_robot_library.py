@@ -409,3 +409,31 @@ def test_every_shipped_robot_stands_on_a_floor_plane(name):
     assert [names[k] for k in np.nonzero(model.capsule_fixed)[0]] == left_out
     closest = {names[int(c)] for c in np.asarray(log["obstacle_pair"])[:, 0, 0]}
     assert closest and not closest & set(left_out), closest
+
+
+@pytest.mark.parametrize("name", ["ur5e", "gp7"])
+def test_the_ceiling_layout_mounts_any_robot_that_reaches_its_boxes(name):
+    """The ceiling layout with a robot other than the KR6 (its ceiling seed is derived, not listed): the
+    ceiling robot's tool points down in the world at every start and goal, the floor robot's too, and the
+    positions lie in the layout's boxes."""
+    from ssvplan.bench import LAYOUTS, base_pose, sample_tasks
+
+    layout = LAYOUTS["ceiling"]
+    tasks = sample_tasks(name, layout, count=4, seed=2)
+    models = [ssvplan.load_robot(name, base_pose=base_pose(*b)) for b in layout.bases]
+    for task in tasks:
+        for key in ("start", "goal"):
+            for i, (model, q) in enumerate(zip(models, task[key])):
+                tool = np.asarray(model.fk(q))
+                assert tool[:3, 2] @ [0.0, 0.0, -1.0] > 1.0 - 1e-6, (name, key, i)
+                boxes = layout.start_boxes if key == "start" else layout.boxes
+                lo, hi = (np.asarray(v) for v in boxes[i])
+                assert np.all(tool[:3, 3] >= lo - 1e-6) and np.all(tool[:3, 3] <= hi + 1e-6), (name, key, i)
+
+
+def test_a_robot_that_cannot_reach_the_ceiling_layouts_boxes_is_named():
+    from ssvplan.bench import LAYOUTS, sample_tasks
+
+    # The IRB 120 (580 mm) hung 1.7 m up does not reach the goals 0.95-1.2 m below its base.
+    with pytest.raises(RuntimeError, match=r"no IK solution for any sampled robot 1 \(irb120\) goals"):
+        sample_tasks("irb120", LAYOUTS["ceiling"], count=2, seed=1)
