@@ -365,6 +365,113 @@ TEST(TargetClearance, OverlappingTargetsTakeTurns) {
   }
 }
 
+// Two KR6 facing each other 1 m apart, tools down at 0.45 m: `out` (tool at y = +0.25 m for A, -0.25 m for
+// B), `across` (tool 0.14 m short of where the other robot's tool is at `out`: its wrist overlaps the other
+// robot resting at `out`, while the two `across` poses keep 61 mm) and `near` (0.19 m short: 20 mm clear of
+// the other at `out`). The same joint vectors serve both robots, as they face each other.
+struct AcrossCell {
+  JointVector out = deg({-26.5651, -53.2677, 78.2542, 0.0, 65.0135, 153.4349});
+  JointVector across = deg({12.4074, -61.3898, 90.4229, 0.0, 60.9669, 192.4074});
+  JointVector near = deg({6.8428, -62.7856, 92.4325, 0.0, 60.3532, 186.8428});
+
+  Planner planner() const {
+    RobotModel a = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+    RobotModel b = RobotModel::from_description_file(kRobotFile, base(1.0, 180.0));
+    for (RobotModel* m : {&a, &b}) m->set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.10), 0.04);
+    const PlannerSettings s = PlannerSettings::preset("recommended");  // program_target_clearance_m 0.05
+    const JointVector v = JointVector::Constant(6, 3.0), acc = JointVector::Constant(6, 15.0);
+    return Planner({PlannerRobot{"A", a, out, out, v, acc, 0}, PlannerRobot{"B", b, out, out, v, acc, 0}}, s);
+  }
+
+  RobotProgram there_and_back(const JointVector& there_joints) const {
+    RobotProgram program;
+    ProgramTarget there, back;
+    there.joints = there_joints;
+    there.dwell_s = 0.1;
+    back.joints = out;
+    program.targets = {there, back};
+    return program;
+  }
+};
+
+// With tools (the cell's target clearance counts them; moving_clearance() above counts link capsules).
+double clearance_with_tools(const Planner& planner, const JointVector& qa, const JointVector& qb) {
+  RobotData a(planner.model(0)), b(planner.model(1));
+  ssvplan::forward_kinematics(planner.model(0), a, qa);
+  ssvplan::forward_kinematics(planner.model(1), b, qb);
+  double low = std::numeric_limits<double>::infinity();
+  for (int x = 0; x < a.capsule_count(); ++x)
+    for (int y = 0; y < b.capsule_count(); ++y)
+      low = std::min(low, ssvplan::capsule_clearance(a.capsules()[x], b.capsules()[y]).clearance);
+  return low;
+}
+
+TEST(TargetClearance, WaitsThatCannotEndAreBroken) {
+  const AcrossCell setup;
+  const Planner reference = setup.planner();
+  const double needed = reference.settings().program_target_clearance_m;
+  const auto run_to_end = [](Cell& cell, int max_cycles) {
+    long allocations = 0;
+    double low = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < max_cycles && !cell.finished(); ++k) {
+      const long before = g_allocations.load();
+      cell.step();
+      allocations += g_allocations.load() - before;
+      low = std::min(low, cell.planner().diagnostics().min_clearance_m);
+    }
+    EXPECT_EQ(allocations, 0);
+    EXPECT_GE(low, cell.planner().settings().guard_margin_m - 1e-9);
+  };
+  {
+    // Each robot's first target overlaps the other's resting place, and the two targets keep the
+    // clearance: each would wait for the other to leave, for ever. The one whose target keeps more
+    // clearance (equal here: the first) starts; the other follows once the first one's goal has moved.
+    ASSERT_LT(clearance_with_tools(reference, setup.across, setup.out), 0.0);
+    ASSERT_GT(clearance_with_tools(reference, setup.across, setup.across), needed);
+    Cell cell(setup.planner(), {setup.there_and_back(setup.across), setup.there_and_back(setup.across)});
+    EXPECT_EQ(cell.state(0), CellRobotState::Moving);
+    EXPECT_EQ(cell.state(1), CellRobotState::WaitingForTarget);
+    cell.step();
+    EXPECT_EQ(cell.state(1), CellRobotState::Moving);
+    run_to_end(cell, 3000);
+    EXPECT_TRUE(cell.program_completed(0));
+    EXPECT_TRUE(cell.program_completed(1));
+  }
+  {
+    // B's target comes within the clearance of A, which has no program and stays where it is: B goes.
+    const double clearance = clearance_with_tools(reference, setup.out, setup.near);
+    ASSERT_GT(clearance, reference.settings().guard_margin_m);
+    ASSERT_LT(clearance, needed);
+    Cell cell(setup.planner(), {RobotProgram{}, setup.there_and_back(setup.near)});
+    EXPECT_EQ(cell.state(0), CellRobotState::NoProgram);
+    EXPECT_EQ(cell.state(1), CellRobotState::Moving);
+    run_to_end(cell, 3000);
+    EXPECT_TRUE(cell.program_completed(1));
+  }
+  {
+    // A's program ends at `near`, where B's target `near` is too close to it: B waits while A is on its
+    // way, and goes once A is done there.
+    RobotProgram a_program;
+    ProgramTarget stay;
+    stay.joints = setup.near;
+    a_program.targets = {stay};
+    ASSERT_LT(clearance_with_tools(reference, setup.near, setup.near), needed);
+    Cell cell(setup.planner(), {a_program, setup.there_and_back(setup.near)});
+    EXPECT_EQ(cell.state(1), CellRobotState::WaitingForTarget);
+    bool waited_while_a_moved = false;
+    for (int k = 0; k < 3000 && cell.state(0) != CellRobotState::Done; ++k) {
+      waited_while_a_moved |= cell.state(1) == CellRobotState::WaitingForTarget;
+      cell.step();
+    }
+    EXPECT_TRUE(waited_while_a_moved);
+    EXPECT_EQ(cell.state(0), CellRobotState::Done);
+    cell.step();
+    EXPECT_EQ(cell.state(1), CellRobotState::Moving);
+    run_to_end(cell, 3000);
+    EXPECT_TRUE(cell.program_completed(0));
+  }
+}
+
 TEST(Program, SetupErrorsNameRobotEntryAndField) {
   std::vector<JointVector> start = {deg({90, -90, 100, 0, 60, 0}), deg({90, -90, 100, 0, 60, 0})};
   const auto message = [&](RobotProgram p, std::vector<InterferenceZone> zones = {}) {

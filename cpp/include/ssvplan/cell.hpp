@@ -15,7 +15,9 @@
 // PlannerSettings::program_target_clearance_m > 0, a robot ready for its next motion first waits at its
 // current target until that target keeps the clearance to every other robot's goal (ready robots are
 // taken by task priority, then index, so that of two robots whose next targets overlap the first starts
-// and the second waits for it).
+// and the second waits for it). Waits that cannot end (each waiting robot blocked only by other waiting
+// robots, or by robots that are done or have no program) are broken: the one of them whose target keeps
+// the most clearance starts.
 //
 // The interlock is sound only for motions that go straight in joint space (PlannerMode::None, no guard,
 // no via points): with avoidance a robot may leave the motion the check covered. Cell refuses the

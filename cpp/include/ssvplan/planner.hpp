@@ -244,8 +244,10 @@ struct PlannerSettings {
   /// least this clearance (m) to every moving capsule of each other robot at that robot's goal (the
   /// target it heads for or rests at); until then it waits at its current target. Robots whose targets
   /// overlap (a place on a shared fixture and the other robot's approach right above it) take turns
-  /// instead of each blocking the other's goal. With the interlock (CellSettings::interlock) the zones
-  /// alone sequence the robots and this is ignored. 0 = off (the paper), >= 0.
+  /// instead of each blocking the other's goal. A wait that cannot end (robots waiting for each other's
+  /// resting places, or for a robot that is done or has no program) is not kept: one of those robots, the
+  /// one whose target keeps the most clearance, starts anyway. With the interlock (CellSettings::interlock)
+  /// the zones alone sequence the robots and this is ignored. 0 = off (the paper), >= 0.
   double program_target_clearance_m{0.0};
 
   /// The shipped settings by name: "paper" (the source paper's method, the defaults) and "recommended"

@@ -70,9 +70,18 @@ struct Cell::Impl {
   void dispatch() noexcept;
 
   // ---- target_clearance.cpp
-  /// Whether the robot's current target keeps PlannerSettings::program_target_clearance_m to every other
-  /// robot's goal (true when the setting is 0).
-  bool target_clear(int robot) noexcept;
+  /// The robots whose goal the robot's current target comes closer to than
+  /// PlannerSettings::program_target_clearance_m (bit j for robot j; 0: clear, and always 0 when the
+  /// setting is 0), and in `closest` the smallest of those clearances over every other robot (+inf when
+  /// the setting is 0).
+  std::uint32_t target_blockers(int robot, double& closest) noexcept;
 };
+
+/// Of the `waiting` robots (bits), those whose wait cannot end: each is blocked (blockers[i], from
+/// Cell::Impl::target_blockers) only by other such robots or by `fixed` ones, whose goals no program will
+/// change (done, or without a program). Two robots each waiting for the other's resting place to clear
+/// are such a set; so is one waiting for a robot that has finished where it stands.
+std::uint32_t endless_waits(const std::array<std::uint32_t, kMaxRobots>& blockers, std::uint32_t waiting,
+                            std::uint32_t fixed) noexcept;
 
 }  // namespace ssvplan

@@ -40,7 +40,8 @@ void Cell::Impl::dispatch() noexcept {
   const int n = static_cast<int>(runs.size());
   if (!settings.interlock) {
     // Ready robots by task priority (higher first), then index: of two whose next targets overlap, the
-    // first starts and the second then waits for its goal (target_clearance.cpp).
+    // first starts and the second then waits for its goal (target_clearance.cpp), unless that wait could
+    // never end.
     std::array<int, kMaxRobots> order{};
     int count = 0;
     for (int i = 0; i < n && count < kMaxRobots; ++i) {
@@ -53,13 +54,39 @@ void Cell::Impl::dispatch() noexcept {
       }
       order[static_cast<std::size_t>(at)] = i;
     }
+    std::array<std::uint32_t, kMaxRobots> blockers{};
+    std::array<double, kMaxRobots> closest{};
+    std::uint32_t waiting = 0;
     for (int k = 0; k < count; ++k) {
       const int i = order[static_cast<std::size_t>(k)];
-      if (target_clear(i))
+      blockers[static_cast<std::size_t>(i)] = target_blockers(i, closest[static_cast<std::size_t>(i)]);
+      if (blockers[static_cast<std::size_t>(i)] == 0) {
         start_motion(i);
-      else
+      } else {
         runs[static_cast<std::size_t>(i)].state = CellRobotState::WaitingForTarget;
+        waiting |= std::uint32_t{1} << i;
+      }
     }
+    if (waiting == 0) return;
+    // Waits that cannot end (robots waiting for each other's resting places, or for a robot that stays
+    // where it is): one of them starts anyway, the one whose target keeps the most clearance to the
+    // others' goals (the first in the order above of equals), so that it does not head for a place
+    // another robot stands on. The clearance only sequences targets; the ssv rule and the guard keep the
+    // robots apart on the way, as without it.
+    std::uint32_t fixed = 0;
+    for (int j = 0; j < n; ++j) {
+      const CellRobotState state = runs[static_cast<std::size_t>(j)].state;
+      if (state == CellRobotState::Done || state == CellRobotState::NoProgram) fixed |= std::uint32_t{1} << j;
+    }
+    const std::uint32_t stuck = endless_waits(blockers, waiting, fixed);
+    int chosen = -1;
+    for (int k = 0; k < count && stuck != 0; ++k) {
+      const int i = order[static_cast<std::size_t>(k)];
+      if ((stuck >> i & 1u) &&
+          (chosen < 0 || closest[static_cast<std::size_t>(i)] > closest[static_cast<std::size_t>(chosen)]))
+        chosen = i;
+    }
+    if (chosen >= 0) start_motion(chosen);
     return;
   }
   for (int i = 0; i < n; ++i) {
