@@ -21,7 +21,9 @@ Writes ``cells.csv`` (one row per cell and mode), ``report.md`` (the table per m
 from __future__ import annotations
 
 import csv
+import functools
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -81,9 +83,99 @@ def _target(position: Sequence[float], yaw: float, **extra: Any) -> Dict[str, An
     return {"position_m": [float(v) for v in position], "tool": "down", "yaw_deg": float(yaw), **extra}
 
 
-def sample_layout(kind: str, rng: np.random.Generator) -> Dict[str, Any]:
-    """A scenario table (as tomllib would read it) of one random cell of a kind, zones not yet derived."""
+#: The robot the cells were drawn for; other robots get them scaled by their reach (reach_scale()).
+CELL_ROBOT = "kr6r700sixx"
+#: The seed of the KR6's home pose (the suite's cells as measured before other robots were allowed).
+KR6_HOME_SEED_DEG = [0, -75, 100, 0, 65, 0]
+
+
+#: Height (m) of the working reach that scales a cell: about the approach height over the fixtures.
+REACH_HEIGHT_M = 0.6
+
+
+@functools.lru_cache(maxsize=None)
+def working_reach(robot: str) -> float:
+    """How far in front of its base (m) `robot` reaches with the tool pointing down at REACH_HEIGHT_M:
+    numeric IK from robots.tool_down_seed() along the base's x axis, a 25 mm scan from 0.25 m out, then
+    bisection to 1 mm."""
+    from .poses import pose_matrix, tool_down
+    from .robots import load_robot, tool_down_seed
+
+    model = load_robot(robot)
+
+    def reaches(x: float) -> bool:
+        local = np.array([x, 0.0, REACH_HEIGHT_M])
+        return bool(model.ik(pose_matrix(local, tool_down(math.pi)), tool_down_seed(model, local))[1])
+
+    # A scan first (some arms do not reach the nearest points from their seed), then bisection beyond the
+    # furthest point reached.
+    steps = np.arange(0.25, 3.0, 0.025)
+    reached = [x for x in steps if reaches(float(x))]
+    if not reached:
+        raise ValueError(f"robot {robot}: cannot point its tool down anywhere 0.25-3 m in front of its base at "
+                         f"{REACH_HEIGHT_M} m height; the cells need that")
+    lo, hi = float(reached[-1]), float(reached[-1]) + 0.025
+    while hi - lo > 1e-3:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if reaches(mid) else (lo, mid)
+    return lo
+
+
+@functools.lru_cache(maxsize=None)
+def reach_scale(robot: str) -> float:
+    """Horizontal scale of a cell for `robot` (a shipped name or a description's absolute path): its
+    working_reach() over the KR6 R700's; 1 for the KR6."""
+    if robot == CELL_ROBOT:
+        return 1.0
+    return working_reach(robot) / working_reach(CELL_ROBOT)
+
+
+def _home(robot: str, base: Dict[str, Any], x: float, y: float, heading: float, pick_z: float,
+          scale: float) -> Tuple[np.ndarray, List[float]]:
+    """A robot's home (0.30 m, scaled, in front of its base and 0.30 m over the pick height) and the IK seed
+    (deg) of it: the KR6's listed one; for another robot robots.tool_down_seed(), and the home lowered in
+    50 mm steps to the approach height where it is out of that robot's reach (a low shoulder)."""
+    reach = 0.30 * scale
+    home = np.array([x + reach * math.cos(heading), y + reach * math.sin(heading), pick_z + 0.30])
+    if robot == CELL_ROBOT:
+        return home, list(KR6_HOME_SEED_DEG)
+    from .poses import pose_matrix, rpy_matrix, tool_down
+    from .robots import load_robot, tool_down_seed
+
+    pose = pose_matrix(base["base_position_m"], rpy_matrix(*np.radians(base["base_rpy_deg"])))
+    model = load_robot(robot, base_pose=pose)
+    for lift in (0.30, 0.25, 0.20, APPROACH_M):
+        home[2] = pick_z + lift
+        local = (np.linalg.inv(pose) @ np.append(home, 1.0))[:3]
+        seed = tool_down_seed(model, local)
+        if model.ik(pose_matrix(home, tool_down(heading)), seed)[1]:
+            break
+    return home, [float(v) for v in np.degrees(seed)]
+
+
+def _scaled(obstacle: Dict[str, Any], scale: float) -> Dict[str, Any]:
+    """An obstacle with its horizontal position (and a table's or fence's horizontal extent) scaled."""
+    out = dict(obstacle)
+    if "center_m" in out:
+        c = out["center_m"]
+        out["center_m"] = [scale * c[0], scale * c[1], c[2]]
+    if out["name"] in ("table", "fence"):
+        size = out["size_m"]
+        # A fence's thickness (its smaller horizontal side) stays; fixtures keep their size.
+        thin = 0 if size[0] < size[1] else 1
+        out["size_m"] = [size[0] if (out["name"] == "fence" and thin == 0) else scale * size[0],
+                         size[1] if (out["name"] == "fence" and thin == 1) else scale * size[1], size[2]]
+    return out
+
+
+def sample_layout(kind: str, rng: np.random.Generator, robot: str = CELL_ROBOT) -> Dict[str, Any]:
+    """A scenario table (as tomllib would read it) of one random cell of a kind, zones not yet derived.
+
+    Drawn for the KR6 R700; for another `robot` (a shipped name or a description's absolute path) every
+    horizontal distance (bases, fixtures, table, fence, homes) is scaled by reach_scale(robot), heights
+    and part sizes stay. The random draws are the same for every robot."""
     k = CELL_KINDS[kind]
+    scale = reach_scale(robot)
     top = float(rng.uniform(*TABLE_TOP_RANGE_M))
     bases: List[Tuple[float, float, float]] = []
     own: List[np.ndarray] = []
@@ -123,11 +215,17 @@ def sample_layout(kind: str, rng: np.random.Generator) -> Dict[str, Any]:
     else:
         obstacles.append({"name": "fence", "type": "box", "center_m": [-0.55, (k.robots - 1) * s / 2, 0.8],
                           "size_m": [0.04, width + 0.5, 1.6], "rpy_deg": [0, 0, 0]})
+    if scale != 1.0:  # everything above was drawn for the KR6
+        obstacles = [obstacles[0], *(_scaled(o, scale) for o in obstacles[1:])]
+        bases = [(scale * x, scale * y, yaw) for x, y, yaw in bases]
+        own = [np.array([scale * p[0], scale * p[1], p[2]]) for p in own]
+        shared = [np.array([scale * p[0], scale * p[1], p[2]]) for p in shared]
     pick_z = top + FIXTURE_HEIGHT_M + PICK_CLEARANCE_M + WORKPIECE["p1_m"][2] + WORKPIECE["radius_m"]
     robots = []
     for i, (x, y, yaw) in enumerate(bases):
         heading = math.radians(yaw)
-        home = np.array([x + 0.30 * math.cos(heading), y + 0.30 * math.sin(heading), pick_z + 0.30])
+        base = _base(x, y, yaw)
+        home, home_seed_deg = _home(robot, base, x, y, heading, pick_z, scale)
 
         def yaw_to(p: np.ndarray, x: float = x, y: float = y) -> float:
             return math.degrees(math.atan2(p[1] - y, p[0] - x))
@@ -147,9 +245,9 @@ def sample_layout(kind: str, rng: np.random.Generator) -> Dict[str, Any]:
             _target(place_at + at + up, yaw_to(place_at)),
             _target(home, yaw),
         ]
-        robots.append({"name": "ABC"[i], "model": "kr6r700sixx", **_base(x, y, yaw), "v_max_rad_s": V_MAX,
+        robots.append({"name": "ABC"[i], "model": robot, **base, "v_max_rad_s": V_MAX,
                        "a_max_rad_s2": A_MAX, "tool_capsule": TOOL,
-                       "start": _target(home, yaw, seed_deg=[0, -75, 100, 0, 65, 0]), "cycles": CYCLES,
+                       "start": _target(home, yaw, seed_deg=home_seed_deg), "cycles": CYCLES,
                        "program": program})
     return {
         "name": kind,
@@ -225,14 +323,18 @@ def _home_in_zone(scenario: Any) -> bool:
     return False
 
 
-def sample_cell(kind: str, rng: np.random.Generator, attempts: int = 200) -> Tuple[Dict[str, Any], Any, int]:
+def sample_cell(kind: str, rng: np.random.Generator, attempts: int = 200,
+                robot: str = CELL_ROBOT) -> Tuple[Dict[str, Any], Any, int]:
     """(scenario table with zones, Scenario, rejected samples): targets reachable and not in contact with an
     obstacle, starts apart, no robot's home inside a derived zone."""
+    import collections
+
     from .scenario import ScenarioError, scenario_from_dict
 
     rejected = 0
+    reasons: "collections.Counter[str]" = collections.Counter()
     for _ in range(attempts):
-        table = sample_layout(kind, rng)
+        table = sample_layout(kind, rng, robot)
         try:
             scenario = scenario_from_dict(table)
             table["zones"] = derive_zones(scenario)
@@ -246,11 +348,24 @@ def sample_cell(kind: str, rng: np.random.Generator, attempts: int = 200) -> Tup
                 raise ScenarioError("a home lies in a zone")
             from .programs import build_cell
 
-            build_cell(scenario, "none")  # the C++ checks (starts apart, targets clear)
+            # The C++ checks (starts apart, targets clear), with the guard's margin too: a start closer to
+            # an obstacle than guard_margin_m passes without the guard and is refused with it.
+            build_cell(scenario, "none")
+            build_cell(scenario, "ssv")
             return table, scenario, rejected
-        except (ScenarioError, ValueError):
+        except (ScenarioError, ValueError) as error:
             rejected += 1
-    raise RuntimeError(f"{kind}: no valid cell in {attempts} samples")
+            reasons[_reason(str(error))] += 1
+    robot_text = "" if robot == CELL_ROBOT else f" for robot {robot}"
+    common = "; ".join(f"{n} x {reason}" for reason, n in reasons.most_common(2))
+    raise RuntimeError(f"{kind}: no valid cell in {attempts} samples{robot_text} (most often: {common})")
+
+
+def _reason(message: str) -> str:
+    """A rejection message without its numbers, so that alike rejections count together."""
+    import re
+
+    return re.sub(r"\[[^\]]*\]|-?\d+(\.\d+)?(e-?\d+)?", "#", message)[:160]
 
 
 def _metrics(scenario: Any, mode: str) -> Dict[str, Any]:
@@ -282,14 +397,14 @@ def _metrics(scenario: Any, mode: str) -> Dict[str, Any]:
     }
 
 
-def _run_cell(args: Tuple[str, int, int, Sequence[str]]) -> List[Dict[str, Any]]:
-    kind, seed, index, modes = args
+def _run_cell(args: Tuple[str, int, int, Sequence[str], str]) -> List[Dict[str, Any]]:
+    kind, seed, index, modes, robot = args
     rng = np.random.default_rng([seed, index])
-    _, scenario, rejected = sample_cell(kind, rng)
+    _, scenario, rejected = sample_cell(kind, rng, robot=robot)
     rows = []
     for mode in modes:
         row = {"cell": index, "kind": kind, "seed": seed, "robots": len(scenario.robots), "zones": len(scenario.zones),
-               "rejected": rejected}
+               "rejected": rejected, "robot": scenario.robots[0].model.name}
         row.update(_metrics(scenario, mode))
         rows.append(row)
     return rows
@@ -297,7 +412,7 @@ def _run_cell(args: Tuple[str, int, int, Sequence[str]]) -> List[Dict[str, Any]]
 
 CSV_FIELDS = ["cell", "kind", "seed", "robots", "zones", "rejected", "mode", "throughput_per_hour", "collision",
               "obstacle_collision", "min_clearance_m", "min_obstacle_clearance_m", "programs_completed", "programs",
-              "cycles_completed", "waiting_s", "zone_waiting_s", "sim_time_s", "wall_s"]
+              "cycles_completed", "waiting_s", "zone_waiting_s", "sim_time_s", "wall_s", "robot"]
 
 
 def summarize_rows(rows: List[Dict[str, Any]], modes: Sequence[str]) -> Dict[str, Dict[str, Any]]:
@@ -331,10 +446,12 @@ def _bar(show: bool, done: int, total: int, started: float) -> None:
 
 
 def write_report(table: Dict[str, Dict[str, Any]], kind: str, count: int, seed: int, out: Path,
-                 elapsed_s: float, figures: bool = True) -> str:
+                 elapsed_s: float, figures: bool = True, robot: str = CELL_ROBOT) -> str:
+    robots = "" if robot == CELL_ROBOT else f" --robots {robot}"
+    scale = "" if robot == CELL_ROBOT else f", horizontal distances scaled by the reach ({reach_scale(robot):.3f})"
     lines = [f"# Cell suite: {kind} ({CELL_KINDS[kind].description})", "",
-             f"`ssvplan bench cells --cell {kind} --count {count} --seed {seed}`: {count} cells, "
-             f"{CYCLES} program cycles per robot, every mode on the same cells ({elapsed_s:.0f} s).", "",
+             f"`ssvplan bench cells --cell {kind} --count {count} --seed {seed}{robots}`: {count} cells, "
+             f"{CYCLES} program cycles per robot, every mode on the same cells{scale} ({elapsed_s:.0f} s).", "",
              "| mode | cells | robot-robot collisions | robot-obstacle collisions | programs completed | "
              "median throughput (cycles/h) | median waiting per robot (s) | min clearance (mm) | "
              "min obstacle clearance (mm) |",
@@ -359,13 +476,13 @@ def write_report(table: Dict[str, Dict[str, Any]], kind: str, count: int, seed: 
     return text
 
 
-def gantt_cell(kind: str, seed: int, modes: Sequence[str], out: Path) -> None:
+def gantt_cell(kind: str, seed: int, modes: Sequence[str], out: Path, robot: str = CELL_ROBOT) -> None:
     """gantt.png: cell 0 of the suite in every mode, one panel per mode."""
     from .cell_plots import gantt_axes
     from .plots import _figure
     from .programs import simulate_cell
 
-    _, scenario, _ = sample_cell(kind, np.random.default_rng([seed, 0]))
+    _, scenario, _ = sample_cell(kind, np.random.default_rng([seed, 0]), robot=robot)
     runs = []
     for mode in modes:
         base, overrides = MODE_VARIANTS.get(mode, (mode, {}))
@@ -384,11 +501,23 @@ def gantt_cell(kind: str, seed: int, modes: Sequence[str], out: Path) -> None:
     fig.savefig(out / "gantt.png", dpi=110)
 
 
-def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] = None,
-              modes: Sequence[str] = CELL_MODES, progress: bool = True, figures: bool = True) -> Dict[str, Any]:
-    """The suite: COUNT cells of a kind, every mode on each; writes cells.csv, report.md and the figures."""
-    import os
+def cell_robot(robot: "str | os.PathLike[str]") -> str:
+    """The robot argument of the suite as its workers read it: a shipped name, or a description's absolute
+    path. Raises ValueError naming it when it is neither."""
+    from .robots import available_robots, robot_description_path
 
+    name = os.fspath(robot)
+    if name in available_robots():
+        return name
+    return str(robot_description_path(name).resolve())
+
+
+def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] = None,
+              modes: Sequence[str] = CELL_MODES, progress: bool = True, figures: bool = True,
+              robot: "str | os.PathLike[str]" = CELL_ROBOT) -> Dict[str, Any]:
+    """The suite: COUNT cells of a kind, every mode on each; writes cells.csv, report.md and the figures.
+    `robot` (a shipped name or a description TOML) runs every robot of the cells; see sample_layout()."""
+    robot = cell_robot(robot)
     if kind not in CELL_KINDS:
         raise ValueError(f"cell: expected one of {', '.join(CELL_KINDS)}, got '{kind}'")
     for mode in modes:
@@ -400,7 +529,7 @@ def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] =
     jobs = jobs or os.cpu_count() or 1
     started = time.perf_counter()
     rows: List[Dict[str, Any]] = []
-    work = [(kind, seed, i, tuple(modes)) for i in range(count)]
+    work = [(kind, seed, i, tuple(modes), robot) for i in range(count)]
     with open(out / "cells.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
         writer.writeheader()
@@ -423,6 +552,6 @@ def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] =
         from .cell_plots import suite_figures
 
         suite_figures(rows, modes, out)
-        gantt_cell(kind, seed, modes, out)
-    report = write_report(table, kind, count, seed, out, elapsed, figures)
+        gantt_cell(kind, seed, modes, out, robot)
+    report = write_report(table, kind, count, seed, out, elapsed, figures, robot)
     return {"table": table, "elapsed_s": elapsed, "cells": count, "report": report}

@@ -123,7 +123,8 @@ def _bench_cells(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=args.modes.split(","),
-                       progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures)
+                       progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,
+                       robot=args.robots)
     if not args.quiet:
         print(f"{args.cell}: {result['cells']} cells in {result['elapsed_s']:.1f} s -> {out / 'report.md'}")
         print(result["report"])
@@ -142,6 +143,9 @@ def _add_bench_cells(bench_sub: "argparse._SubParsersAction") -> None:
         "into --out.",
     )
     cells.add_argument("--cell", default="facing2", choices=list(CELL_KINDS), help="cell kind (default facing2)")
+    cells.add_argument("--robots", default="kr6r700sixx",
+                       help="shipped robot name or description TOML for every robot of the cells; cells drawn for "
+                       "the KR6 R700 are scaled by its reach (default kr6r700sixx)")
     cells.add_argument("--count", type=int, default=20, help="number of cells (default 20)")
     cells.add_argument("--seed", type=_seed, default=1, help="random seed (default 1)")
     cells.add_argument("--out", required=True, help="output directory")

@@ -178,3 +178,32 @@ def test_program_target_clearance_is_a_setting_of_preset_recommended():
     robots = [ssvplan.PlannerRobot(model, q, q, a_max=15.0, name="A")]
     with pytest.raises(ValueError, match="program_target_clearance_m"):
         ssvplan.Planner(robots, ssvplan.PlannerSettings("paper", program_target_clearance_m=-1.0))
+
+
+def test_bench_cells_runs_another_robot_in_cells_scaled_to_its_reach(tmp_path):
+    """`bench cells --robots NAME`: the KR6's cells, every horizontal distance scaled by the robot's
+    working reach (the same random draws), each robot of the cells that robot; the KR6's cells unchanged."""
+    from ssvplan import cells
+
+    kr6 = cells.sample_layout("side2", np.random.default_rng([1, 3]))
+    irb = cells.sample_layout("side2", np.random.default_rng([1, 3]), "irb120")
+    scale = cells.reach_scale("irb120")
+    assert 0.5 < scale < 0.9  # the IRB 120 reaches 580 mm, the KR6 706 mm
+    assert cells.reach_scale("kr6r700sixx") == 1.0
+    assert {r["model"] for r in irb["robots"]} == {"irb120"}
+    for a, b in zip(kr6["robots"], irb["robots"]):
+        np.testing.assert_allclose(b["base_position_m"], np.array(a["base_position_m"]) * [scale, scale, 1.0])
+    for a, b in zip(kr6["obstacles"], irb["obstacles"]):
+        if "center_m" in a:
+            np.testing.assert_allclose(b["center_m"], np.array(a["center_m"]) * [scale, scale, 1.0])
+            assert b["size_m"][2] == a["size_m"][2]
+    out = tmp_path / "cells"
+    assert main(["bench", "cells", "--robots", "irb120", "--cell", "side2", "--count", "2", "--seed", "1", "--jobs",
+                 "1", "--out", str(out), "--quiet", "--no-figures", "--modes", "ssv,none"]) == 0
+    import csv
+
+    rows = list(csv.DictReader((out / "cells.csv").read_text().splitlines()))
+    assert len(rows) == 4 and {r["robot"] for r in rows} == {"irb120"}
+    assert all(r["collision"] == "False" for r in rows if r["mode"] == "ssv")
+    assert "--robots irb120" in (out / "report.md").read_text()
+    assert main(["bench", "cells", "--robots", "nosuchbot", "--count", "1", "--out", str(out), "--quiet"]) == 2
