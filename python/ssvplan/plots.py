@@ -114,7 +114,16 @@ def distance(run: "Run", path: Path, links=("L4", "L5")) -> None:
     fig = _figure((10, 6.5))
     axes = fig.subplots(2, 2, sharex=True)
     d_act = 1000 * float(run.settings.get("activation_margin_m", 0.0))
-    link_pairs = [(links[0], links[0]), (links[0], links[1]), (links[1], links[0]), (links[1], links[1])]
+    names_a, names_b = list(links), list(links)
+    if not all(name in list(caps_a) and name in list(caps_b) for name in links):
+        # Another robot than the paper's: the two capsules of each robot that come closest in the run.
+        lowest = np.nanmin(matrix, axis=0)
+        order = np.dstack(np.unravel_index(np.argsort(np.nan_to_num(lowest, nan=np.inf), axis=None), lowest.shape))[0]
+        names_a = list(dict.fromkeys(str(caps_a[i]) for i, _ in order))[:2]
+        names_b = list(dict.fromkeys(str(caps_b[j]) for _, j in order))[:2]
+        names_a += names_a[:1] * (2 - len(names_a))
+        names_b += names_b[:1] * (2 - len(names_b))
+    link_pairs = [(a, b) for a in names_a for b in names_b]
     for ax, (la, lb) in zip(axes.flat, link_pairs):
         ia, ib = _capsule_index(list(caps_a), la), _capsule_index(list(caps_b), lb)
         if ia is None or ib is None:
@@ -132,7 +141,10 @@ def distance(run: "Run", path: Path, links=("L4", "L5")) -> None:
         ax.grid(alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("time (s)")
-    axes[0, 0].legend(fontsize=8)
+    # The first panel with curves (a pair named for the KR6 may not be in another robot's model).
+    labelled = [ax for ax in axes.flat if ax.get_legend_handles_labels()[0]]
+    if labelled:
+        labelled[0].legend(fontsize=8)
     fig.suptitle(f"{run.scenario.name} [{run.mode}]: capsule clearances")
     fig.tight_layout()
     fig.savefig(path, dpi=120)

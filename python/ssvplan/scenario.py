@@ -270,10 +270,28 @@ def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -
             seed = seed_default
         target = pose_matrix(position, tool_down(yaw))
         q, ok, residual = model.ik(target, seed)
+        if not ok and "seed_deg" not in spec:
+            # The default seed (zeros, or the previous target) failed: the robot's elbow-up tool-down seed
+            # turned towards the point, which any robot has (robots.tool_down_seed), before giving up.
+            from .robots import tool_down_seed
+
+            local = np.linalg.inv(np.asarray(model.base_pose)) @ np.append(position, 1.0)
+            try:
+                retry = tool_down_seed(model, local[:3])
+            except ValueError:
+                retry = None
+            if retry is not None:
+                q, ok, residual = model.ik(target, retry)
         if not ok:
+            hint = (
+                f" from seed_deg {np.round(np.degrees(seed), 1).tolist()} (without seed_deg the robot's tool-down "
+                "seed is tried too)"
+                if "seed_deg" in spec
+                else ""
+            )
             raise ScenarioError(
                 f"{where}: goal out of reach: IK of position {position.tolist()} m (tool down, yaw "
-                f"{math.degrees(yaw):.1f} deg) did not converge (residual {residual})"
+                f"{math.degrees(yaw):.1f} deg) did not converge{hint} (residual {residual})"
             )
     else:
         raise ScenarioError(f"{where}: expected joints_deg, joints_rad or position_m")

@@ -157,3 +157,26 @@ def test_python_example_runs(capsys):
 
     runpy.run_path(str(ROOT / "examples" / "python_planner.py"), run_name="__main__")
     assert "closest approach" in capsys.readouterr().out
+
+
+def test_a_position_target_without_seed_falls_back_to_the_robots_tool_down_seed():
+    """A start given as a tool pose without seed_deg: the IK from zeros does not converge for the KR6 (its
+    zero pose points the arm forward, far from elbow up), so the robot's tool-down seed is tried before the
+    target is refused; an explicit seed_deg that fails is named in the error."""
+    import math
+    import tomllib
+
+    from ssvplan.scenario import ScenarioError, pose_matrix, scenario_from_dict, tool_down
+
+    table = tomllib.loads(PAPER.read_text())
+    robot = table["robots"][0]
+    del robot["start"]["seed_deg"]
+    model = ssvplan.load_robot("kr6r700sixx")
+    target = pose_matrix(robot["start"]["position_m"], tool_down(math.radians(robot["start"]["yaw_deg"])))
+    assert not model.ik(target, np.zeros(6))[1]
+    scenario = scenario_from_dict(table)
+    start = scenario.robots[0].start
+    np.testing.assert_allclose(np.asarray(scenario.robots[0].model.fk(start)), target, atol=1e-6)
+    robot["start"]["seed_deg"] = [0, 0, 0, 0, 0, 0]
+    with pytest.raises(ScenarioError, match=r"start: goal out of reach.*from seed_deg \[0.0, 0.0"):
+        scenario_from_dict(table)
