@@ -486,6 +486,57 @@ TEST(Cell, TheLookaheadDoesNotExtrapolateARobotPastItsGoalIntoAFixture) {
   EXPECT_LE(with_lookahead, straight + 2);
 }
 
+// The KR6's L1 capsule (the column on link 1, 25 mm off joint 1's axis at its top) is moved only by
+// joint 1: a via point for the tool cannot move it away from an obstacle. Turning from +y to -y past a
+// shelf beside the column would bring L1 within 2 mm of it (the motion comes closer than the guard's
+// margin, so the rule's activation is min(d_act, the goal's clearance)). The ssv rule leaves L1 to the
+// guard (no via point for it; such pushes failed their IK for ever with a fitted column off its axis),
+// and the guard keeps the margin. The same shelf at the wrist's height is still avoided by the rule.
+TEST(Cell, TheSsvRuleLeavesCapsulesOnlyTheFirstJointMovesToTheGuard) {
+  RobotModel model = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+  const JointVector start = deg({-90, -90, 90, 0, 90, 0});
+  const JointVector goal = deg({90, -90, 90, 0, 90, 0});
+  const JointVector v = JointVector::Constant(6, 3.0), acc = JointVector::Constant(6, 15.0);
+  const int l1 = 1;
+  ASSERT_EQ(model.capsule_name(l1), "L1");
+  ASSERT_FALSE(model.capsule_fixed(l1));
+  const auto shelf_at = [](double x, double z) {
+    return std::vector<NamedObstacle>{
+        {"shelf", Obstacle::box(Eigen::Vector3d(x + 0.15, 0.0, z), Eigen::Vector3d(0.3, 0.2, 0.05))}};
+  };
+  {
+    const std::vector<NamedObstacle> shelf = shelf_at(0.182, 0.325);
+    RobotData at(model);
+    ssvplan::forward_kinematics(model, at, deg({0, -90, 90, 0, 90, 0}));
+    const double passing = ssvplan::capsule_obstacle_clearance(at.capsules()[l1], shelf[0].shape).clearance;
+    ASSERT_LT(passing, 0.004);  // on the way, L1 passes the shelf closer than the margin
+    Planner planner({PlannerRobot{"A", model, start, goal, v, acc, 0}}, recommended(), shelf);
+    int below = 0;
+    for (int k = 0; k < 1500; ++k) {
+      planner.step();
+      const auto& rd = planner.diagnostics().robots[0];
+      EXPECT_GE(rd.obstacle_clearance_m, planner.settings().guard_margin_m - 1e-9) << "cycle " << k;
+      if (rd.obstacle_capsule == l1 && rd.obstacle_clearance_m < planner.settings().activation_margin_m) {
+        ++below;
+        EXPECT_FALSE(rd.obstacle_conflict) << "cycle " << k;
+      }
+    }
+    EXPECT_GT(below, 0);
+  }
+  {
+    // A shelf the wrist passes over instead (L1 far from it): the rule pushes.
+    Planner planner({PlannerRobot{"A", model, start, goal, v, acc, 0}}, recommended(), shelf_at(0.30, 0.60));
+    bool pushed = false;
+    for (int k = 0; k < 1500; ++k) {
+      planner.step();
+      const auto& rd = planner.diagnostics().robots[0];
+      EXPECT_GE(rd.obstacle_clearance_m, planner.settings().guard_margin_m - 1e-9) << "cycle " << k;
+      pushed = pushed || (rd.obstacle_conflict && rd.obstacle_capsule != l1);
+    }
+    EXPECT_TRUE(pushed);
+  }
+}
+
 // Sensing answers most capsule-obstacle queries with a lower bound (the last exact clearance minus how far
 // the capsule can have moved since, or the midpoint bound) and queries exactly only where the answer can
 // matter. The reported clearances must stay exact below obstacle_clearance_exact_below(d_act) and never
