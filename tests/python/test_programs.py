@@ -207,3 +207,24 @@ def test_bench_cells_runs_another_robot_in_cells_scaled_to_its_reach(tmp_path):
     assert all(r["collision"] == "False" for r in rows if r["mode"] == "ssv")
     assert "--robots irb120" in (out / "report.md").read_text()
     assert main(["bench", "cells", "--robots", "nosuchbot", "--count", "1", "--out", str(out), "--quiet"]) == 2
+
+
+def test_a_wait_for_a_robot_that_cannot_arrive_ends_gp7_side2_cell_4():
+    """gp7 side2 cell 4 of seed 1 (`bench cells --robots gp7`): B circles next to an obstacle, 570 mm from
+    A, and never arrives at its target; A waited at its own target for B's goal to clear, for the whole
+    40 s. A robot on its way that comes no closer to its target for 1 s now counts as staying where it
+    is, so A's wait is broken: both programs complete, with the margins kept."""
+    import math
+
+    from ssvplan import cells
+    from ssvplan.programs import build_cell, cell_result, run_cell
+
+    _, scenario, _ = cells.sample_cell("side2", np.random.default_rng([1, 4]), robot="gp7")
+    steps = int(math.ceil(scenario.duration_s / scenario.cycle_time_s))
+    cell = build_cell(scenario, "ssv")
+    log = run_cell(cell, steps, pair_clearances=False)
+    result = cell_result(cell, log, scenario.duration_s)
+    assert all(result["program_completed"])
+    assert np.nanmin(log["min_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
+    assert np.min(log["obstacle_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
+    assert max(result["waiting_s"]) > 1.0  # the wait was broken, not avoided

@@ -34,7 +34,16 @@ struct Cell::Impl {
     double waiting_s{0.0};
     double zone_waiting_s{0.0};
     std::vector<double> cycle_end_s{};  // reserved at setup: program.cycles entries
+    // On its way to a target: the closest its tool came to the target, and for how long it came no closer.
+    double best_goal_distance_m{0.0};
+    double no_progress_s{0.0};
   };
+
+  /// A moving robot that came no closer to its target for this long (1 mm) is taken as staying where it
+  /// is by the target clearance's wait-breaking (dispatch()): a robot waiting for it to arrive and leave
+  /// again may wait for ever when its own resting place is what keeps it from arriving.
+  static constexpr double kStuckMovingS = 1.0;
+  static constexpr double kProgressM = 1e-3;
 
   /// The interlock's state of one robot: zone masks of every motion (computed at setup) and a scratch FK.
   struct Interlock {

@@ -69,14 +69,17 @@ void Cell::Impl::dispatch() noexcept {
     }
     if (waiting == 0) return;
     // Waits that cannot end (robots waiting for each other's resting places, or for a robot that stays
-    // where it is): one of them starts anyway, the one whose target keeps the most clearance to the
+    // where it is: done, without a program, or on its way but no closer to its target for
+    // kStuckMovingS): one of them starts anyway, the one whose target keeps the most clearance to the
     // others' goals (the first in the order above of equals), so that it does not head for a place
     // another robot stands on. The clearance only sequences targets; the ssv rule and the guard keep the
     // robots apart on the way, as without it.
     std::uint32_t fixed = 0;
     for (int j = 0; j < n; ++j) {
-      const CellRobotState state = runs[static_cast<std::size_t>(j)].state;
-      if (state == CellRobotState::Done || state == CellRobotState::NoProgram) fixed |= std::uint32_t{1} << j;
+      const Run& other = runs[static_cast<std::size_t>(j)];
+      const bool stuck_moving = other.state == CellRobotState::Moving && other.no_progress_s >= kStuckMovingS;
+      if (other.state == CellRobotState::Done || other.state == CellRobotState::NoProgram || stuck_moving)
+        fixed |= std::uint32_t{1} << j;
     }
     const std::uint32_t stuck = endless_waits(blockers, waiting, fixed);
     int chosen = -1;

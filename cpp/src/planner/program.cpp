@@ -1,6 +1,8 @@
 // The program runner: a robot arriving at its target dwells, then applies the target's detach/attach
 // (the workpiece takes the tool capsule's slot) and task priority, and moves on to the next target;
 // after the last target of the list one cycle of the program is complete.
+#include <limits>
+
 #include "cell_internal.hpp"
 
 namespace ssvplan {
@@ -12,6 +14,8 @@ void Cell::Impl::start_motion(int robot) noexcept {
   planner.set_goal(robot, t.joints);
   run.ready = false;
   run.state = CellRobotState::Moving;
+  run.best_goal_distance_m = std::numeric_limits<double>::infinity();
+  run.no_progress_s = 0.0;
 }
 
 std::uint32_t Cell::Impl::motion_mask(int robot) const noexcept {
@@ -38,6 +42,12 @@ void Cell::Impl::advance_program(int robot, double dt) noexcept {
   if (run.state == CellRobotState::Moving) {
     if (!rd.at_goal) {
       if (rd.waiting || rd.braking) run.waiting_s += dt;
+      if (rd.goal_distance_m < run.best_goal_distance_m - kProgressM) {
+        run.best_goal_distance_m = rd.goal_distance_m;
+        run.no_progress_s = 0.0;
+      } else {
+        run.no_progress_s += dt;
+      }
       return;
     }
     const ProgramTarget& t = run.program.targets[static_cast<std::size_t>(run.target)];
