@@ -8,7 +8,9 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <chrono>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "ssvplan/cell.hpp"
@@ -470,6 +472,34 @@ TEST(TargetClearance, WaitsThatCannotEndAreBroken) {
     run_to_end(cell, 3000);
     EXPECT_TRUE(cell.program_completed(0));
   }
+}
+
+TEST(Cell, ASimulatedRunIsTheSameHoweverFastTheCallerSteps) {
+  // Cell::step() is the planner's simulated cycle: the coordination layer's results (priority orders on
+  // every new target, with a fixed latency) fall on the same cycle whether the caller steps flat out or
+  // slowly, as for a Planner alone. (Stepping through update() with ideal measurements applied a result
+  // whenever the worker happened to be done.)
+  const AcrossCell setup;
+  Cell fast(setup.planner(), {setup.there_and_back(setup.across), setup.there_and_back(setup.across)});
+  Cell slow(setup.planner(), {setup.there_and_back(setup.across), setup.there_and_back(setup.across)});
+  ASSERT_TRUE(fast.planner().settings().coordination && fast.planner().settings().coordination_on_goal);
+  int k = 0;
+  for (; k < 3000 && !fast.finished(); ++k) {
+    const ssvplan::PlannerStatus a = fast.step();
+    std::this_thread::sleep_for(std::chrono::microseconds(300));
+    const ssvplan::PlannerStatus b = slow.step();
+    ASSERT_EQ(a, b) << "cycle " << k;
+    for (int i = 0; i < 2; ++i) {
+      ASSERT_TRUE(fast.planner().position(i) == slow.planner().position(i)) << "cycle " << k << " robot " << i;
+      ASSERT_EQ(fast.state(i), slow.state(i)) << "cycle " << k << " robot " << i;
+    }
+    const ssvplan::CoordinationStats& x = fast.planner().coordination_stats();
+    const ssvplan::CoordinationStats& y = slow.planner().coordination_stats();
+    ASSERT_TRUE(x.requests == y.requests && x.applied == y.applied && x.unchanged == y.unchanged)
+        << "cycle " << k << ": requests " << x.requests << " / " << y.requests;
+  }
+  EXPECT_TRUE(fast.finished() && slow.finished());
+  EXPECT_GE(fast.planner().coordination_stats().goal_requests, 2);
 }
 
 TEST(Program, SetupErrorsNameRobotEntryAndField) {

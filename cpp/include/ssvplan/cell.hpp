@@ -112,7 +112,8 @@ class Cell {
 
   /// The controller's cycle: the planner's update, then the programs and the interlock. noexcept.
   PlannerStatus update(const CycleInput& input, CycleOutput& output) noexcept;
-  /// One cycle with ideal tracking. noexcept, no allocation.
+  /// One simulated cycle with ideal tracking (Planner::step(): reproducible, the coordination layer's
+  /// results take effect on the same cycle in every run). noexcept, no allocation.
   PlannerStatus step() noexcept;
 
   Planner& planner() noexcept;

@@ -4,21 +4,25 @@
 
 namespace ssvplan {
 
-PlannerStatus Cell::update(const CycleInput& input, CycleOutput& output) noexcept {
-  Impl& impl = *impl_;
-  const PlannerStatus status = impl.planner.update(input, output);
+PlannerStatus Cell::Impl::after_planner_cycle(PlannerStatus status) noexcept {
   if (status == PlannerStatus::ErrorInvalidInput) return status;
-  ++impl.cycle;
-  const double dt = impl.planner.settings().cycle_time_s;
-  const int n = static_cast<int>(impl.runs.size());
-  for (int i = 0; i < n; ++i) impl.advance_program(i, dt);
-  for (int i = 0; i < n; ++i) impl.release_zones(i);
-  impl.dispatch();
+  ++cycle;
+  const double dt = planner.settings().cycle_time_s;
+  const int n = static_cast<int>(runs.size());
+  for (int i = 0; i < n; ++i) advance_program(i, dt);
+  for (int i = 0; i < n; ++i) release_zones(i);
+  dispatch();
   return status;
 }
 
+PlannerStatus Cell::update(const CycleInput& input, CycleOutput& output) noexcept {
+  return impl_->after_planner_cycle(impl_->planner.update(input, output));
+}
+
 PlannerStatus Cell::step() noexcept {
-  return update(impl_->ideal, impl_->output);  // no measurements: ideal tracking
+  // The planner's simulated cycle (Planner::step()), not update() with ideal measurements: the
+  // coordination layer's results then fall on the same cycle in every run, as for a Planner alone.
+  return impl_->after_planner_cycle(impl_->planner.step());
 }
 
 }  // namespace ssvplan

@@ -62,8 +62,6 @@ struct Cell::Impl {
   std::vector<Interlock> interlocks{};
   std::vector<RobotData> goal_data{};  // target_clearance.cpp: FK of each robot's target or goal
   std::int64_t cycle{0};
-  CycleInput ideal{};  // step(): no measurements
-  CycleOutput output{};
 
   // ---- program.cpp
   /// After the planner's cycle: arrival, dwell, the target's attach/detach/priority, the next target.
@@ -77,6 +75,8 @@ struct Cell::Impl {
   void release_zones(int robot) noexcept;
   /// Requests, grants and starts the next motions of every ready robot.
   void dispatch() noexcept;
+  /// The cell's part of a cycle after the planner's (update() or step()): programs, releases, dispatch.
+  PlannerStatus after_planner_cycle(PlannerStatus status) noexcept;
 
   // ---- target_clearance.cpp
   /// The robots whose goal the robot's current target comes closer to than
