@@ -307,15 +307,21 @@ double moving_clearance(const Planner& planner, std::vector<RobotData>& data, co
   return low;
 }
 
+// A program of two targets: `there` (with a 0.1 s dwell), then `back`.
+RobotProgram there_and_back(const JointVector& there_joints, const JointVector& back_joints) {
+  RobotProgram program;
+  ProgramTarget there, back;
+  there.joints = there_joints;
+  there.dwell_s = 0.1;
+  back.joints = back_joints;
+  program.targets = {there, back};
+  return program;
+}
+
 TEST(TargetClearance, OverlappingTargetsTakeTurns) {
   const JointVector middle = deg({0, -60, 110, 0, 40, 0});
   const JointVector home = deg({90, -90, 100, 0, 60, 0});
-  RobotProgram program;
-  ProgramTarget there, back;
-  there.joints = middle;
-  there.dwell_s = 0.1;
-  back.joints = home;
-  program.targets = {there, back};
+  RobotProgram program = there_and_back(middle, home);
   program.cycles = 2;
   const int max_cycles = 4000;  // 16 s; one program cycle alone takes about 1.5 s
   {
@@ -385,15 +391,7 @@ struct AcrossCell {
     return Planner({PlannerRobot{"A", a, out, out, v, acc, 0}, PlannerRobot{"B", b, out, out, v, acc, 0}}, s);
   }
 
-  RobotProgram there_and_back(const JointVector& there_joints) const {
-    RobotProgram program;
-    ProgramTarget there, back;
-    there.joints = there_joints;
-    there.dwell_s = 0.1;
-    back.joints = out;
-    program.targets = {there, back};
-    return program;
-  }
+  RobotProgram there_and_back(const JointVector& there_joints) const { return ::there_and_back(there_joints, out); }
 };
 
 // With tools (the cell's target clearance counts them; moving_clearance() above counts link capsules).
