@@ -295,11 +295,21 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
     attempts = 0
     tried = {(key, i): 0 for key in ("start", "goal") for i in range(len(models))}  # IK calls, for the error
     solved = dict(tried)  # IK successes
+    too_close = {"start": 0, "goal": 0}  # samples whose robots came closer than ENDPOINT_CLEARANCE_M
+    in_zone = 0  # samples with more than one robot starting in the zone of zone_blocking
     while len(tasks) < count:
         attempts += 1
         if attempts > 200 * count + 1000:
             never = [f"robot {i} ({models[i].name}) {key}s" for (key, i), n in solved.items() if n == 0 < tried[key, i]]
-            why = f": no IK solution for any sampled {', '.join(never)} (out of reach in this layout)" if never else ""
+            if never:
+                why = f": no IK solution for any sampled {', '.join(never)} (out of reach in this layout)"
+            else:
+                failed = sum(tried.values()) - sum(solved.values())
+                why = (
+                    f": of {attempts - 1} samples, {failed} had a target out of the robot's reach (IK), "
+                    f"{too_close['start']} starts and {too_close['goal']} goals put two robots closer than "
+                    f"{1000 * ENDPOINT_CLEARANCE_M:.0f} mm, and {in_zone} started two robots in the shared zone"
+                )
             raise RuntimeError(f"layout {layout.name}: could not sample {count} feasible tasks{why}")
         qs: Dict[str, List[np.ndarray]] = {"start": [], "goal": []}
         ok = True
@@ -321,11 +331,15 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
                     break
                 solved[key, i] += 1
                 qs[key].append(q)
-            if not ok or _endpoint_clearance(models, qs[key]) < ENDPOINT_CLEARANCE_M:
+            if not ok:
+                break
+            if _endpoint_clearance(models, qs[key]) < ENDPOINT_CLEARANCE_M:
+                too_close[key] += 1
                 ok = False
                 break
         # Zone blocking is only defined when at most one robot starts inside the shared zone.
         if ok and sum(_in_zone(m, q, layout.zone) for m, q in zip(models, qs["start"])) > 1:
+            in_zone += 1
             ok = False
         if ok:
             tasks.append({"index": len(tasks), "start": qs["start"], "goal": qs["goal"]})

@@ -437,3 +437,16 @@ def test_a_robot_that_cannot_reach_the_ceiling_layouts_boxes_is_named():
     # The IRB 120 (580 mm) hung 1.7 m up does not reach the goals 0.95-1.2 m below its base.
     with pytest.raises(RuntimeError, match=r"no IK solution for any sampled robot 1 \(irb120\) goals"):
         sample_tasks("irb120", LAYOUTS["ceiling"], count=2, seed=1)
+
+
+def test_a_layout_whose_tasks_never_fit_says_why():
+    """Every goal of both robots in one small box between them: each robot reaches it, but never both
+    50 mm apart. The error counts the samples by what failed instead of only saying it could not sample."""
+    import dataclasses
+
+    from ssvplan.bench import LAYOUTS, sample_tasks
+
+    box = ((0.44, -0.01, 0.40), (0.46, 0.01, 0.42))
+    layout = dataclasses.replace(LAYOUTS["paper"], boxes=(box, box))
+    with pytest.raises(RuntimeError, match=r"of 1200 samples, .* goals put two robots closer than 50 mm"):
+        sample_tasks("kr6r700sixx", layout, count=1, seed=1)
