@@ -136,11 +136,12 @@ def test_cell_binding_rejects_bad_programs():
 def test_bench_cells_cli_tiny(tmp_path, capsys):
     out = tmp_path / "cells"
     assert main(["bench", "cells", "--cell", "facing2", "--count", "2", "--seed", "3", "--jobs", "1", "--out",
-                 str(out), "--quiet", "--no-figures", "--modes", "ssv,interference_zones"]) == 0
+                 str(out), "--quiet", "--no-figures", "--modes", "ssv,interference_zones,ssv_synchronized"]) == 0
     rows = (out / "cells.csv").read_text().splitlines()
-    assert len(rows) == 1 + 2 * 2
+    assert len(rows) == 1 + 2 * 3
     assert "throughput_per_hour" in rows[0]
-    assert (out / "report.md").read_text().count("| ssv |") == 1
+    report = (out / "report.md").read_text()
+    assert report.count("| ssv |") == 1 and report.count("| ssv_synchronized |") == 1
     assert main(["bench", "cells", "--count", "0", "--out", str(out), "--quiet"]) == 2
 
 
