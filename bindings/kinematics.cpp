@@ -238,6 +238,17 @@ void bind_kinematics(pyb::module_& m) {
       .def_property_readonly("name", [](const PyRobot& r) { return r.model.name(); })
       .def_property_readonly("num_joints", [](const PyRobot& r) { return r.model.dof(); })
       .def_property_readonly("joint_names", [](const PyRobot& r) { return r.model.joint_names(); })
+      .def_property_readonly(
+          "joint_types",
+          [](const PyRobot& r) {
+            std::vector<std::string> types;
+            const KinematicChain& chain = r.model.chain();
+            for (int i = 0; i < chain.segment_count(); ++i)
+              if (chain.segment(i).q_index >= 0) types.emplace_back(to_string(chain.segment(i).type));
+            return types;
+          },
+          "'revolute' or 'prismatic' for each joint, in q order (a prismatic joint's q is in m, its limits in m/s "
+          "and m/s^2).")
       .def_property_readonly("base_link", [](const PyRobot& r) { return r.model.base_link(); })
       .def_property_readonly("tip_link", [](const PyRobot& r) { return r.model.tip_link(); })
       .def_property_readonly(

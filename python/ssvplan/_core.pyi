@@ -248,6 +248,11 @@ class RobotModel:
     def joint_names(self) -> list[str]:
         ...
     @property
+    def joint_types(self) -> list[str]:
+        """
+        'revolute' or 'prismatic' for each joint, in q order (a prismatic joint's q is in m, its limits in m/s and m/s^2).
+        """
+    @property
     def link_names(self) -> list[str]:
         """
         Frame of every chain segment (the child link of each joint, moving or fixed).

@@ -376,7 +376,8 @@ def _settings(mode: str, layout: Layout, overrides: Dict[str, Any]) -> Any:
 _WORKER_MODELS: Dict[Tuple[str, str], List[Any]] = {}
 
 
-def _metrics(log: Dict[str, Any], goals: List[np.ndarray], duration_s: float) -> Dict[str, Any]:
+def _metrics(log: Dict[str, Any], goals: List[np.ndarray], duration_s: float,
+             v_max: Optional[np.ndarray] = None, a_max: Optional[np.ndarray] = None) -> Dict[str, Any]:
     t = log["t"]
     at_goal = log["at_goal"]
     R = at_goal.shape[1]
@@ -411,8 +412,9 @@ def _metrics(log: Dict[str, Any], goals: List[np.ndarray], duration_s: float) ->
         "step_us_mean": float(np.mean(steps)) if steps.size else math.nan,
         "step_us_p99": float(np.percentile(steps, 99)) if steps.size else math.nan,
         "step_us_max": float(np.max(steps)) if steps.size else math.nan,
-        "max_velocity_ratio": float(np.max(np.abs(log["qd"])) / V_MAX),
-        "max_acceleration_ratio": float(np.max(np.abs(log["qdd"])) / A_MAX),
+        # Against each joint's limit (v_max, a_max: (R, n), padded as the log): V_MAX and A_MAX without them.
+        "max_velocity_ratio": float(np.max(np.abs(log["qd"]) / (V_MAX if v_max is None else v_max))),
+        "max_acceleration_ratio": float(np.max(np.abs(log["qdd"]) / (A_MAX if a_max is None else a_max))),
         "avoiding_cycles": int(np.sum(np.any(log["modified"] | log["waiting"], axis=1))),
     }
 
@@ -440,17 +442,23 @@ def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any
         _WORKER_MODELS[key] = _models(robot, layout)
     models = _WORKER_MODELS[key]
     rows = []
+    from .robots import joint_limits
+    from .scenario import padded_limits
+
+    # V_MAX and A_MAX for the revolute joints; a prismatic joint (a track) keeps the robot's own limits.
+    v_max = [joint_limits(m, V_MAX, m.v_max, f"robot {m.name}: v_max") for m in models]
+    a_max = [joint_limits(m, A_MAX, m.a_max, f"robot {m.name}: a_max") for m in models]
     for mode in modes:
         robots = [
             _core.PlannerRobot(
-                m, task["start"][i], task["goal"][i], v_max=V_MAX, a_max=A_MAX, task_priority=0, name=f"R{i}"
+                m, task["start"][i], task["goal"][i], v_max=v_max[i], a_max=a_max[i], task_priority=0, name=f"R{i}"
             )
             for i, m in enumerate(models)
         ]
         planner = _core.Planner(robots, _settings(mode, layout, overrides))
         log = planner.run(int(DURATION_S / CYCLE_TIME_S), stop_when_finished=True)
         row = {"task": task["index"], "mode": mode}
-        row.update(_metrics(log, task["goal"], DURATION_S))
+        row.update(_metrics(log, task["goal"], DURATION_S, padded_limits(v_max)[None], padded_limits(a_max)[None]))
         row.update(_coordination_metrics(planner.coordination_stats()))
         rows.append(row)
     none_rows = [r for r in rows if r["mode"] == "none"]

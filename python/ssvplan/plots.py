@@ -153,15 +153,16 @@ def distance(run: "Run", path: Path, links=("L4", "L5")) -> None:
 def profiles(run: "Run", path: Path) -> None:
     """Joint velocities and accelerations vs time with their limits (paper Fig. 10)."""
     names = _names(run)
-    R, _, n = run.q.shape
+    R = run.q.shape[0]
     fig = _figure((6 * R, 6.5))
     axes = fig.subplots(2, R, sharex=True, squeeze=False)
     for i in range(R):
-        for j in range(n):
+        joints = run.scenario.robots[i].model.num_joints  # q is padded to the most joints of any robot
+        for j in range(joints):
             axes[0, i].plot(run.t, run.qd[i, :, j], lw=1.2, label=f"joint {j + 1}")
             axes[1, i].plot(run.t, run.qdd[i, :, j], lw=1.0)
         for row, limit, unit in ((0, run.v_max[i], "rad/s"), (1, run.a_max[i], "rad/s²")):
-            top = float(np.max(limit))
+            top = float(np.max(limit[:joints]))
             axes[row, i].axhline(top, color="k", ls="--", lw=0.8)
             axes[row, i].axhline(-top, color="k", ls="--", lw=0.8)
             axes[row, i].set_ylabel(("velocity" if row == 0 else "acceleration") + f" ({unit})")

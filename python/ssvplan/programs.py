@@ -258,7 +258,7 @@ def simulate_cell(scenario: Any, mode: Optional[str] = None, progress: Optional[
                   snapshot_count: int = 6) -> Any:
     """simulate() for a scenario with programs or zones: the same Run, with `cell` holding the programs'
     outcome and the per-state cell log (cell_state, target, task_priority, zone_holder)."""
-    from .scenario import Run
+    from .scenario import Run, padded_limits
 
     mode = mode or scenario.settings()["mode"]
     values = dict(scenario.settings(mode))
@@ -320,8 +320,8 @@ def simulate_cell(scenario: Any, mode: Optional[str] = None, progress: Optional[
         events=events,
         step_time_s=log["step_time_s"],
         snapshots=snapshots,
-        v_max=np.asarray([planner.v_max(i) for i in range(R)]),
-        a_max=np.asarray([planner.a_max(i) for i in range(R)]),
+        v_max=padded_limits([planner.v_max(i) for i in range(R)]),
+        a_max=padded_limits([planner.a_max(i) for i in range(R)]),
         cell=result,
     )
 

@@ -81,6 +81,28 @@ def load_robot(
     return RobotModel.from_description(str(robot_description_path(name)), base_pose)
 
 
+def joint_limits(model: RobotModel, value: Union[float, npt.ArrayLike], own: npt.ArrayLike, where: str) -> np.ndarray:
+    """Per-joint limits from a scenario's or suite's `value`: a list gives every joint in its own unit; a
+    number is in rad/s (rad/s^2) and applies to the revolute joints, while a prismatic joint (a linear track)
+    keeps the robot's `own` limit (model.v_max from the URDF, model.a_max from the description) in m/s
+    (m/s^2). Raises ValueError naming `where` and the joint when a prismatic joint has no limit of its own."""
+    n = model.num_joints
+    if np.ndim(value) != 0:
+        return np.asarray(value, dtype=float)
+    limits = np.full(n, float(value))
+    own_limits = np.full(n, np.inf) if own is None else np.asarray(own, dtype=float)
+    for j, kind in enumerate(model.joint_types):
+        if kind != "prismatic":
+            continue
+        if not np.isfinite(own_limits[j]):
+            name = model.joint_names[j]
+            raise ValueError(f"{where}: joint '{name}' is prismatic (m/s, m/s^2) and a single number is for the "
+                             "revolute joints: give a list with a value for every joint, or give the joint a limit "
+                             f"of its own (its URDF velocity limit, [joints.{name}] a_max in the description)")
+        limits[j] = own_limits[j]
+    return limits
+
+
 @dataclass
 class RobotInfo:
     """What ``ssvplan robots`` lists about a robot."""

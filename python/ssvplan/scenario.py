@@ -33,8 +33,9 @@ A scenario file (see ``scenarios/paper_kr6r700.toml``)::
     model = "kr6r700sixx"       # a shipped robot, or a path to a robot description TOML
     base_position_m = [0, 0, 0]
     base_rpy_deg = [0, 0, 0]
-    v_max_rad_s = 3.0           # a number for every joint or a list; default: the model's
-    a_max_rad_s2 = 15.0
+    v_max_rad_s = 3.0           # a number for the revolute joints (a prismatic joint, e.g. a track, keeps
+    a_max_rad_s2 = 15.0         # its own limits, in m/s and m/s^2) or a list for every joint;
+                                # default: the model's (URDF velocity, description a_max)
     task_priority = 1
     tool_capsule = { p0_m = [0, 0, 0], p1_m = [0, 0, 0.1], radius_m = 0.04 }   # tool frame
     start = { joints_deg = [...] }   # or { joints_rad = [...] } or a pose:
@@ -232,11 +233,19 @@ def _check_angles(values: np.ndarray, where: str, bound: float, unit: str) -> No
         )
 
 
-def _limits(value: Any, where: str, n: int, fallback: np.ndarray) -> np.ndarray:
+def _limits(value: Any, where: str, model: Any, own: Any, fallback: np.ndarray) -> np.ndarray:
+    """A robot's v_max_rad_s or a_max_rad_s2: the fallback when not given; a number for the revolute joints
+    (a prismatic joint keeps the model's `own` limit, see robots.joint_limits); a list for every joint."""
+    n = model.num_joints
     if value is None:
         return np.asarray(fallback, dtype=float)
     if _is_number(value):
-        return np.full(n, _number(value, where, positive=True))
+        from .robots import joint_limits
+
+        try:
+            return joint_limits(model, _number(value, where, positive=True), own, where)
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
     array = _vector(value, where, n)
     if np.any(array <= 0):
         raise ScenarioError(f"{where}: every value must be > 0")
@@ -404,9 +413,9 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
                              non_negative=True)
             model.set_tool_capsule(p0, p1, radius)
         n = model.num_joints
-        v_max = _limits(table.get("v_max_rad_s"), f"{where}.v_max_rad_s", n, model.v_max)
-        a_fallback = np.full(n, np.inf)
-        a_max = _limits(table.get("a_max_rad_s2"), f"{where}.a_max_rad_s2", n, a_fallback)
+        v_max = _limits(table.get("v_max_rad_s"), f"{where}.v_max_rad_s", model, model.v_max, model.v_max)
+        a_fallback = np.full(n, np.inf) if model.a_max is None else model.a_max
+        a_max = _limits(table.get("a_max_rad_s2"), f"{where}.a_max_rad_s2", model, model.a_max, a_fallback)
         if not np.all(np.isfinite(a_max)):
             raise ScenarioError(f"{where}.a_max_rad_s2: required (the URDF has no acceleration limits)")
         seed = np.zeros(n)
@@ -661,9 +670,19 @@ def simulate(scenario: Scenario, mode: Optional[str] = None, progress: Optional[
         events=events,
         step_time_s=cat("step_time_s"),
         snapshots=snapshots,
-        v_max=np.asarray([planner.v_max(i) for i in range(R)]),
-        a_max=np.asarray([planner.a_max(i) for i in range(R)]),
+        v_max=padded_limits([planner.v_max(i) for i in range(R)]),
+        a_max=padded_limits([planner.a_max(i) for i in range(R)]),
     )
+
+
+def padded_limits(limits: Sequence[Any]) -> np.ndarray:
+    """Per-robot joint limits as one (R, n) array, n the most joints of any robot (as the run's q): a robot
+    with fewer joints is padded with inf (its padded joints rest at 0, and 0 / inf is 0 in the limit ratios)."""
+    n = max(len(v) for v in limits)
+    out = np.full((len(limits), n), np.inf)
+    for i, v in enumerate(limits):
+        out[i, : len(v)] = v
+    return out
 
 
 _FINISHED = _core.PlannerStatus.finished

@@ -180,3 +180,88 @@ def test_a_position_target_without_seed_falls_back_to_the_robots_tool_down_seed(
     robot["start"]["seed_deg"] = [0, 0, 0, 0, 0, 0]
     with pytest.raises(ScenarioError, match=r"start: goal out of reach.*from seed_deg \[0.0, 0.0"):
         scenario_from_dict(table)
+
+
+def _without_seeds(robot: dict) -> None:
+    for key in ("start", "goal"):
+        robot[key].pop("seed_deg", None)
+
+
+def test_robots_with_different_joint_counts_run_and_write_every_output(tmp_path):
+    """A six-axis KR6 beside a seven-axis iiwa7: the run's q is padded to seven joints, the limits with
+    them (the padded joint rests at 0 against an infinite limit), and every figure draws each robot's own
+    joints. This failed when the limits were gathered into one array."""
+    import tomllib
+
+    from ssvplan.scenario import run_scenario, scenario_from_dict, simulate
+
+    table = tomllib.loads(PAPER.read_text())
+    table["robots"][1]["model"] = "iiwa7"
+    table["robots"][1]["base_position_m"] = [1.1, 0.0, 0.0]  # the larger arm, further away: the starts apart
+    _without_seeds(table["robots"][1])
+    scenario = scenario_from_dict(table, PAPER)
+    assert [r.model.num_joints for r in scenario.robots] == [6, 7]
+    run = simulate(scenario, "ssv")
+    assert run.q.shape[0] == 2 and run.q.shape[2] == 7
+    assert run.v_max.shape == (2, 7) and np.isinf(run.v_max[0, 6]) and run.v_max[1, 6] == 3.0
+    assert np.all(run.q[0, :, 6] == 0.0)
+    path = tmp_path / "mixed.toml"
+    path.write_text(PAPER.read_text().replace('model = "kr6r700sixx"\nbase_position_m = [0.9',
+                                              'model = "iiwa7"\nbase_position_m = [1.1', 1))
+    text = path.read_text()
+    b = text.index('name = "B"')
+    import re
+
+    path.write_text(text[:b] + re.sub(r", seed_deg = \[[^\]]*\]", "", text[b:]))
+    summary = run_scenario(path, tmp_path / "out", mode="ssv")
+    assert summary["collision"] is False and all(summary["goal_reached"])
+    for name in ("summary.json", "trajectory.npz", "profiles.png", "distance.png", "snapshots.png"):
+        assert (tmp_path / "out" / name).is_file(), name
+
+
+def _track_robot(tmp_path: Path, a_max_rail: "float | None") -> Path:
+    """The KR6 on a 1.2 m linear track (a prismatic first joint, 1 m/s in the URDF) 0.25 m up."""
+    data = Path(ssvplan.__file__).parent / "data" / "robots"
+    urdf = (data / "kr6r700sixx.urdf").read_text()
+    urdf = urdf.replace('<link name="base_link"/>', '<link name="rail_link"/>\n  <link name="base_link"/>', 1)
+    rail = ('  <joint name="rail" type="prismatic">\n    <parent link="rail_link"/>\n    <child link="base_link"/>\n'
+            '    <origin xyz="0 0 0.25" rpy="0 0 0"/>\n    <axis xyz="0 1 0"/>\n'
+            '    <limit lower="-0.6" upper="0.6" effort="1000" velocity="1.0"/>\n  </joint>\n')
+    at = urdf.index('  <joint name="joint_a1"')
+    (tmp_path / "track.urdf").write_text(urdf[:at] + rail + urdf[at:])
+    description = (data / "kr6r700sixx.toml").read_text()
+    for old, new in (('name = "kr6r700sixx"', 'name = "kr6_track"'),
+                     ('urdf = "kr6r700sixx.urdf"', 'urdf = "track.urdf"'),
+                     ('base_link = "base_link"', 'base_link = "rail_link"')):
+        description = description.replace(old, new)
+    if a_max_rail is not None:
+        description += f"\n[joints.rail]\na_max = {a_max_rail}\n"
+    (tmp_path / "track.toml").write_text(description)
+    return tmp_path / "track.toml"
+
+
+def test_a_number_for_v_max_and_a_max_leaves_a_prismatic_joint_at_its_own_limits(tmp_path):
+    """v_max_rad_s = 3 is 3 rad/s for the arm's joints, not 3 m/s for the track it rides on: a prismatic
+    joint keeps its URDF velocity limit and its description's a_max, and without an a_max of its own the
+    scenario is refused, naming the field and the joint."""
+    import tomllib
+
+    from ssvplan.scenario import ScenarioError, scenario_from_dict, simulate
+
+    model = ssvplan.load_robot(_track_robot(tmp_path, None))
+    assert model.joint_types == ["prismatic"] + ["revolute"] * 6
+    table = tomllib.loads(PAPER.read_text())
+    table["robots"][0]["model"] = str(tmp_path / "track.toml")
+    _without_seeds(table["robots"][0])
+    with pytest.raises(ScenarioError, match=r"robots\[0\] \('A'\)\.a_max_rad_s2: joint 'rail' is prismatic"):
+        scenario_from_dict(table)
+    _track_robot(tmp_path, 4.0)
+    scenario = scenario_from_dict(table)
+    np.testing.assert_array_equal(scenario.robots[0].v_max, [1.0] + [3.0] * 6)
+    np.testing.assert_array_equal(scenario.robots[0].a_max, [4.0] + [15.0] * 6)
+    run = simulate(scenario, "ssv")
+    assert np.max(np.abs(run.qd[0, :, 0])) <= 1.0 * (1 + 1e-9)
+    assert np.max(np.abs(run.qd[0, :, 1:7])) <= 3.0 * (1 + 1e-9)
+    # A list gives every joint in its own unit.
+    table["robots"][0]["v_max_rad_s"] = [0.5] + [2.0] * 6
+    np.testing.assert_array_equal(scenario_from_dict(table).robots[0].v_max, [0.5] + [2.0] * 6)
