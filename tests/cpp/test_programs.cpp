@@ -525,4 +525,55 @@ TEST(Program, SetupErrorsNameRobotEntryAndField) {
       std::string::npos);
 }
 
+// With the guard, a robot comes to rest no closer to an obstacle than guard_margin_m + guard_escape_m, so a
+// program target closer than that would be waited for for ever: it is refused at setup, naming robot,
+// entry, capsule and obstacle; without the guard only contact is refused.
+TEST(Program, ATargetTheGuardCannotReachIsRefused) {
+  const std::vector<JointVector> start = {deg({90, -90, 100, 0, 60, 0}), deg({90, -90, 100, 0, 60, 0})};
+  ProgramTarget t;
+  t.joints = deg({0, -80, 100, 0, 70, 0});
+  // A sphere `gap` below the end of B's tool capsule at the target (B's model with its tool, as the cell has).
+  RobotModel b = RobotModel::from_description_file(kRobotFile, base(0.9, 180.0));
+  b.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.08), 0.035);
+  RobotData data(b);
+  ssvplan::forward_kinematics(b, data, t.joints);
+  const ssvplan::Capsule tool = data.capsules()[b.link_capsule_count()];
+  const Eigen::Vector3d low = tool.p0.z() < tool.p1.z() ? tool.p0 : tool.p1;
+  // program: B runs a program with the one target; otherwise the target is B's goal (the planner alone).
+  const auto message = [&](PlannerMode mode, bool guard, double gap, bool program = true) {
+    RobotModel a = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+    a.set_tool_capsule(Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.08), 0.035);
+    PlannerSettings s = PlannerSettings::preset("recommended");
+    s.mode = mode;
+    s.guard = guard;
+    const double r = 0.02;
+    const Obstacle sphere = Obstacle::sphere(low - Eigen::Vector3d(0, 0, tool.radius + gap + r), r);
+    const JointVector v = JointVector::Constant(6, 3.0), acc = JointVector::Constant(6, 15.0);
+    try {
+      Planner planner({PlannerRobot{"A", a, start[0], start[0], v, acc, 0},
+                       PlannerRobot{"B", b, start[1], program ? start[1] : t.joints, v, acc, 0}},
+                      s, {{"post", sphere}});
+      if (program) Cell cell(std::move(planner), {RobotProgram{}, RobotProgram{{t}, 1}});
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const PlannerSettings preset = PlannerSettings::preset("recommended");
+  const double rest = preset.guard_margin_m + preset.guard_escape_m;
+  ASSERT_GT(rest, 0.002);
+  const std::string refused = message(PlannerMode::Ssv, true, rest - 0.001);
+  EXPECT_NE(refused.find("robot 1 'B' program[0].joints: capsule"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("from obstacle 'post', closer than guard_margin_m + guard_escape_m"), std::string::npos)
+      << refused;
+  EXPECT_EQ(message(PlannerMode::Ssv, true, rest + 0.001), "no error");
+  EXPECT_EQ(message(PlannerMode::None, false, rest - 0.001), "no error");
+  EXPECT_NE(message(PlannerMode::None, false, -0.001).find("is in contact with obstacle 'post'"), std::string::npos);
+  // The same holds for a goal.
+  const std::string goal = message(PlannerMode::Ssv, true, rest - 0.001, false);
+  EXPECT_NE(goal.find("robot 1 'B': goal:"), std::string::npos) << goal;
+  EXPECT_NE(goal.find("(guard_margin_m + guard_escape_m with the guard, 0 without)"), std::string::npos) << goal;
+  EXPECT_EQ(message(PlannerMode::Ssv, true, rest + 0.001, false), "no error");
+}
+
 }  // namespace

@@ -229,3 +229,34 @@ def test_a_wait_for_a_robot_that_cannot_arrive_ends_gp7_side2_cell_4():
     assert np.nanmin(log["min_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
     assert np.min(log["obstacle_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
     assert max(result["waiting_s"]) > 1.0  # the wait was broken, not avoided
+
+
+def _obstacle_clearance(scenario, robot: int, q, capsule: "int | None" = None) -> float:
+    """The robot's moving capsules (or one; its tool as the scenario gives it) against every obstacle at q."""
+    model = scenario.robots[robot].model
+    segments, radii = model.capsules(q)
+    fixed = model.capsule_fixed
+    return min(o.clearance(s[0], s[1], float(r)).clearance for o in scenario.obstacles
+               for k, (s, r, f) in enumerate(zip(segments, radii, fixed)) if not f and capsule in (None, k))
+
+
+def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table):
+    """A's pick lowered to 3 mm above its fixture: in contact with nothing, so it loads and runs without
+    the guard, but the guard lets a robot rest no closer than guard_margin_m + guard_escape_m (6 mm in
+    preset recommended), so with the guard the cell would wait for it for ever: refused, naming robot,
+    entry, field, capsule and obstacle."""
+    from ssvplan.programs import build_cell
+
+    scenario = scenario_from_dict(table)
+    pick = table["robots"][0]["program"][1]  # attaches on arrival: the approach carries the scenario's tool
+    tool = scenario.robots[0].model.capsule_names.index("tool")
+    clearance = _obstacle_clearance(scenario, 0, scenario.robots[0].program[1]["q"], tool)  # to the fixture below
+    data = copy.deepcopy(table)
+    lowered = data["robots"][0]["program"][1]
+    lowered["position_m"] = [pick["position_m"][0], pick["position_m"][1], pick["position_m"][2] - clearance + 0.003]
+    scenario = scenario_from_dict(data)
+    assert 0.0 < _obstacle_clearance(scenario, 0, scenario.robots[0].program[1]["q"]) < 0.005
+    build_cell(scenario, "none")
+    with pytest.raises(ScenarioError, match=r"robots\[0\] \('A'\)\.program\[1\]\.position_m: capsule '\w+' is [0-9.]+ "
+                       r"mm from obstacle '\w+', closer than guard_margin_m \+ guard_escape_m \(6 mm\)"):
+        build_cell(scenario, "ssv")

@@ -33,12 +33,24 @@ void check_target(const Planner& planner, int robot, int entry, const ProgramTar
     throw std::invalid_argument(at + ".attach: the workpiece needs finite end points and a radius > 0");
   if (t.attach && t.detach) throw std::invalid_argument(at + ": attach and detach in one entry");
   forward_kinematics(model, data, t.joints);
+  // With the guard, a robot comes to rest no closer to an obstacle than guard_margin_m + guard_escape_m
+  // (see guard.cpp): a target closer than that would be waited for for ever.
+  const PlannerSettings& settings = planner.settings();
+  const double need = settings.guard ? settings.guard_margin_m + settings.guard_escape_m : 0.0;
   for (int o = 0; o < planner.obstacle_count(); ++o)
     for (int k = 0; k < data.capsule_count(); ++k) {
       if (model.capsule_fixed(k)) continue;  // fixed capsules rest on their mounting
-      if (capsule_obstacle_clearance(data.capsules()[k], planner.obstacle(o)).clearance < 0.0)
+      const double clearance = capsule_obstacle_clearance(data.capsules()[k], planner.obstacle(o)).clearance;
+      if (!(clearance >= 0.0))
         throw std::invalid_argument(at + ".joints: capsule '" + model.capsule_name(k) +
                                     "' is in contact with obstacle '" + planner.obstacle_name(o) + "'");
+      if (clearance < need) {
+        std::ostringstream out;
+        out << at << ".joints: capsule '" << model.capsule_name(k) << "' is " << clearance * 1000.0
+            << " mm from obstacle '" << planner.obstacle_name(o) << "', closer than guard_margin_m + guard_escape_m ("
+            << need * 1000.0 << " mm): the guard cannot let the robot reach it";
+        throw std::invalid_argument(out.str());
+      }
     }
 }
 

@@ -282,6 +282,8 @@ void Planner::Impl::validate_configurations() const {
   // (the guard keeps it by induction from the start, and cannot let a robot reach a goal inside it).
   const double margin = settings.guard ? settings.guard_margin_m : 0.0;
   const char* why = settings.guard ? " (guard_margin_m with the guard, 0 without)" : "";
+  const double rest_margin = settings.guard ? settings.guard_margin_m + settings.guard_escape_m : 0.0;
+  const char* rest_why = settings.guard ? " (guard_margin_m + guard_escape_m with the guard, 0 without)" : "";
   std::vector<RobotData> at_start;
   std::vector<RobotData> at_goal;
   for (const Motion& robot : robots) {
@@ -301,12 +303,13 @@ void Planner::Impl::validate_configurations() const {
         for (int o = 0; o < obstacle_count(); ++o) {
           const ClearanceResult c =
               capsule_obstacle_clearance(d.capsules()[k], obstacles[static_cast<std::size_t>(o)].shape);
-          const double need = which == 0 ? margin : std::max(margin, 0.0);
+          // A goal needs the escape too: the guard lets a robot come to rest no closer (see guard.cpp).
+          const double need = which == 0 ? margin : rest_margin;
           if (c.clearance < need)
             throw std::invalid_argument(label + ": " + field + ": " + capsule_label(robot.model, k) + " is " +
                                         fmt(c.clearance) + " m from obstacle '" +
                                         obstacles[static_cast<std::size_t>(o)].name + "', closer than " + fmt(need) +
-                                        " m" + why);
+                                        " m" + (which == 0 ? why : rest_why));
         }
       }
     }
