@@ -576,4 +576,65 @@ TEST(Program, ATargetTheGuardCannotReachIsRefused) {
   EXPECT_EQ(message(PlannerMode::Ssv, true, rest + 0.001, false), "no error");
 }
 
+// A capsule only the first joint moves (the KR6's L1, 25 mm off the A1 axis) depends on q[0] alone, and q[0]
+// passes every value between two targets: where that capsule comes closer to an obstacle than the guard
+// lets a robot rest, the guard would hold the robot before it for ever, even though both ends keep the
+// margin. Refused at setup with the guard; a leg that stays clear of the dip, and any leg without the
+// guard, are accepted.
+TEST(Program, AWayTheFirstJointCannotTurnThroughIsRefused) {
+  RobotModel probe = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+  const int l1 = 1;
+  ASSERT_EQ(probe.capsule_name(l1), "L1");
+  ASSERT_FALSE(probe.capsule_fixed(l1));
+  RobotData data(probe);
+  const auto with_first = [](double q1) { return deg({q1, -90, 100, 0, 60, 0}); };
+  ssvplan::forward_kinematics(probe, data, with_first(0.0));
+  // A sphere 3 mm from L1 straight out along +x at 250 mm height, where q1 = 0 turns L1's offset.
+  const ssvplan::Capsule column = data.capsules()[l1];
+  const double r = 0.02;
+  Eigen::Vector3d centre(0.0, 0.0, 0.25);
+  centre.x() =
+      column.p0.x() + (column.p1.x() - column.p0.x()) * (0.25 - column.p0.z()) / (column.p1.z() - column.p0.z());
+  centre.x() += column.radius + r;
+  for (int pass = 0; pass < 6; ++pass)  // the closest point of the tilted segment is not quite level with it
+    centre.x() += 0.003 - ssvplan::capsule_obstacle_clearance(column, Obstacle::sphere(centre, r)).clearance;
+  const Obstacle sphere = Obstacle::sphere(centre, r);
+  const auto l1_clearance = [&](double q1) {
+    ssvplan::forward_kinematics(probe, data, with_first(q1));
+    return ssvplan::capsule_obstacle_clearance(data.capsules()[l1], sphere).clearance;
+  };
+  ASSERT_NEAR(l1_clearance(0.0), 0.003, 1e-6);
+  ASSERT_GT(l1_clearance(-90.0), 0.007);  // both ends keep the guard's rest margin (6 mm) ...
+  ASSERT_GT(l1_clearance(90.0), 0.007);
+  ASSERT_GT(l1_clearance(-60.0), 0.007);
+  const auto message = [&](bool guard, double from_deg, double to_deg) {
+    RobotModel a = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
+    RobotModel b = RobotModel::from_description_file(kRobotFile, base(0.9, 180.0));
+    PlannerSettings s = PlannerSettings::preset("recommended");
+    s.mode = guard ? PlannerMode::Ssv : PlannerMode::None;
+    s.guard = guard;
+    const JointVector v = JointVector::Constant(6, 3.0), acc = JointVector::Constant(6, 15.0);
+    const JointVector rest_b = deg({0, -90, 100, 0, 60, 0});
+    ProgramTarget t;
+    t.joints = with_first(to_deg);
+    try {
+      Cell cell(Planner({PlannerRobot{"A", a, with_first(from_deg), with_first(from_deg), v, acc, 0},
+                         PlannerRobot{"B", b, rest_b, rest_b, v, acc, 0}},
+                        s, {{"post", sphere}}),
+                {RobotProgram{{t}, 1}, RobotProgram{}});
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string refused = message(true, -90.0, 90.0);  // ... but q1 = 0 lies between them
+  EXPECT_NE(refused.find("robot 0 'A' program[0].joints: on the way from the start, capsule 'L1' (moved by the "
+                         "first joint alone) passes"),
+            std::string::npos)
+      << refused;
+  EXPECT_NE(refused.find("from obstacle 'post'"), std::string::npos) << refused;
+  EXPECT_EQ(message(true, -90.0, -60.0), "no error");
+  EXPECT_EQ(message(false, -90.0, 90.0), "no error");
+}
+
 }  // namespace

@@ -35,6 +35,13 @@ constexpr double kProgressM = 0.002;
 /// Ring buffer length of past commands (latency).
 constexpr int kHistory = kMaxLatencyCycles + 1;
 
+/// True when only the first joint moves capsule `k` (a capsule of the first link, as fitted to a base
+/// column off its axis; the fixed ones too): its pose depends on q[0] alone.
+inline bool moved_by_first_joint_only(const RobotModel& model, int k) noexcept {
+  const KinematicChain& chain = model.chain();
+  return chain.dof() >= 2 && model.capsule_frame(k) < chain.joint_segment(1);
+}
+
 }  // namespace internal
 
 struct Planner::Impl {

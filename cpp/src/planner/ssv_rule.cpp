@@ -16,14 +16,6 @@ double via_length_of(const PlannerSettings& s, double activation_m, double clear
   return std::min(s.max_via_length_m, via_length(s.via_gain, activation_m, std::min(clearance_m, lookahead_m)));
 }
 
-/// True when only the first joint moves capsule `k` (a capsule of the first link that is not fixed, as
-/// fitted to a base column off its axis): a via point for the tool cannot move it away from an obstacle,
-/// only turn it about that joint, and the IK of such a push failed for ever in a corner of the joint space.
-bool moved_by_first_joint_only(const RobotModel& model, int k) noexcept {
-  const KinematicChain& chain = model.chain();
-  return chain.dof() >= 2 && model.capsule_frame(k) < chain.joint_segment(1);
-}
-
 }  // namespace
 
 void Planner::Impl::keep_off_obstacles(int i) noexcept {
@@ -92,7 +84,9 @@ void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
       const double activation = obstacle_activation(i, o);
       if (!(c < activation)) continue;
       // The guard alone keeps such a capsule off the obstacle (its margin does not depend on this rule).
-      if (moved_by_first_joint_only(robot.model, contact.capsule[static_cast<std::size_t>(o)])) continue;
+      // A via point for the tool cannot move such a capsule away from an obstacle, only turn it about the
+      // first joint, and the IK of such a push failed for ever in a corner of the joint space.
+      if (internal::moved_by_first_joint_only(robot.model, contact.capsule[static_cast<std::size_t>(o)])) continue;
       const Eigen::Vector3d& away = contact.direction[static_cast<std::size_t>(o)];
       robot.displacement += via_length_of(settings, activation, c, c) * away;  // no lookahead to obstacles
       if (settings.slide_length_m > 0.0) {  // slide over or round it towards the goal, as past a robot
