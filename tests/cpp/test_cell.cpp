@@ -510,7 +510,9 @@ TEST(Cell, TheSsvRuleLeavesCapsulesOnlyTheFirstJointMovesToTheGuard) {
     ssvplan::forward_kinematics(model, at, deg({0, -90, 90, 0, 90, 0}));
     const double passing = ssvplan::capsule_obstacle_clearance(at.capsules()[l1], shelf[0].shape).clearance;
     ASSERT_LT(passing, 0.004);  // on the way, L1 passes the shelf closer than the margin
-    Planner planner({PlannerRobot{"A", model, start, goal, v, acc, 0}}, recommended(), shelf);
+    // The goal is set live: at setup, a way the guard can never let the robot through is refused.
+    Planner planner({PlannerRobot{"A", model, start, start, v, acc, 0}}, recommended(), shelf);
+    ASSERT_EQ(planner.set_goal(0, goal), ssvplan::PlannerStatus::Ok);
     int below = 0;
     for (int k = 0; k < 1500; ++k) {
       planner.step();

@@ -607,7 +607,8 @@ TEST(Program, AWayTheFirstJointCannotTurnThroughIsRefused) {
   ASSERT_GT(l1_clearance(-90.0), 0.007);  // both ends keep the guard's rest margin (6 mm) ...
   ASSERT_GT(l1_clearance(90.0), 0.007);
   ASSERT_GT(l1_clearance(-60.0), 0.007);
-  const auto message = [&](bool guard, double from_deg, double to_deg) {
+  // program: A runs a program with the one target; otherwise the target is A's goal (the planner alone).
+  const auto message = [&](bool guard, double from_deg, double to_deg, bool program = true) {
     RobotModel a = RobotModel::from_description_file(kRobotFile, base(0.0, 0.0));
     RobotModel b = RobotModel::from_description_file(kRobotFile, base(0.9, 180.0));
     PlannerSettings s = PlannerSettings::preset("recommended");
@@ -618,10 +619,11 @@ TEST(Program, AWayTheFirstJointCannotTurnThroughIsRefused) {
     ProgramTarget t;
     t.joints = with_first(to_deg);
     try {
-      Cell cell(Planner({PlannerRobot{"A", a, with_first(from_deg), with_first(from_deg), v, acc, 0},
-                         PlannerRobot{"B", b, rest_b, rest_b, v, acc, 0}},
-                        s, {{"post", sphere}}),
-                {RobotProgram{{t}, 1}, RobotProgram{}});
+      const JointVector goal = program ? with_first(from_deg) : t.joints;
+      Planner planner({PlannerRobot{"A", a, with_first(from_deg), goal, v, acc, 0},
+                       PlannerRobot{"B", b, rest_b, rest_b, v, acc, 0}},
+                      s, {{"post", sphere}});
+      if (program) Cell cell(std::move(planner), {RobotProgram{{t}, 1}, RobotProgram{}});
     } catch (const std::invalid_argument& e) {
       return std::string(e.what());
     }
@@ -635,6 +637,10 @@ TEST(Program, AWayTheFirstJointCannotTurnThroughIsRefused) {
   EXPECT_NE(refused.find("from obstacle 'post'"), std::string::npos) << refused;
   EXPECT_EQ(message(true, -90.0, -60.0), "no error");
   EXPECT_EQ(message(false, -90.0, 90.0), "no error");
+  // The same holds for a planner's way from its start to its goal.
+  const std::string goal = message(true, -90.0, 90.0, false);
+  EXPECT_NE(goal.find("robot 0 'A': goal: on the way from the start, capsule 'L1'"), std::string::npos) << goal;
+  EXPECT_EQ(message(true, -90.0, -60.0, false), "no error");
 }
 
 }  // namespace

@@ -55,63 +55,14 @@ void check_target(const Planner& planner, int robot, int entry, const ProgramTar
     }
 }
 
-/// The largest motion of a capsule point between two scanned positions of the first joint (m).
-constexpr double kLegStep_m = 2e-4;
-
-/// With the guard, the leg from `from` to target `entry` of a program: a capsule that only the first joint
-/// moves (a base column off its axis) depends on q[0] alone, and q[0] passes every value between the two
-/// ends whatever the other joints do. If such a capsule comes closer to an obstacle there than the guard
-/// lets a robot come to rest (`need`), or than it was at the start of the leg where that is less (the
-/// escape moves a robot that starts closer away, never closer), the guard holds the robot before it for
-/// ever (an LR Mate 200iB's column 5.988 mm from the table between two targets 6.18 and 6.23 mm from
-/// it). q[0] is scanned in steps that move no capsule point by more than kLegStep_m: a dip narrower
-/// than that may be missed (the robot then waits as before), but every refusal is an exact clearance.
-void check_first_joint_leg(const Planner& planner, int robot, int entry, const std::string& from, const JointVector& a,
-                           const JointVector& b, double need, RobotModel& model, RobotData& data) {
-  const KinematicChain& chain = model.chain();
-  if (chain.dof() < 2 || a[0] == b[0] || planner.obstacle_count() == 0) return;
-  std::array<bool, kMaxCapsules> turned{};
-  bool any = false;
-  for (int k = 0; k < model.link_capsule_count(); ++k) {
-    turned[static_cast<std::size_t>(k)] = !model.capsule_fixed(k) && internal::moved_by_first_joint_only(model, k);
-    any = any || turned[static_cast<std::size_t>(k)];
-  }
-  if (!any) return;
-  const ChainSegment& joint = chain.segment(chain.joint_segment(0));
-  // A point at distance r from the first joint's axis moves by r |dq| (|dq| for a prismatic joint); r is
-  // bounded by the distance to a point of the axis, here at the start of the leg (r does not change).
-  forward_kinematics(model, data, a);
-  const Eigen::Vector3d on_axis = data.joint_frame(0) * joint.axis_point;
-  double reach = 1e-3;
-  for (int k = 0; k < model.link_capsule_count(); ++k) {
-    if (!turned[static_cast<std::size_t>(k)]) continue;
-    const Capsule& c = data.capsules()[k];
-    reach = std::max({reach, (c.p0 - on_axis).norm() + c.radius, (c.p1 - on_axis).norm() + c.radius});
-  }
-  const double rate = joint.type == JointType::Prismatic ? 1.0 : reach;
-  const int steps = static_cast<int>(std::ceil(std::abs(b[0] - a[0]) * rate / kLegStep_m));
-  std::array<double, kMaxCapsules * kMaxObstacles> threshold{};
-  JointVector q = a;
-  for (int n = 0; n <= steps; ++n) {
-    q[0] = n == steps ? b[0] : a[0] + (b[0] - a[0]) * static_cast<double>(n) / static_cast<double>(steps);
-    forward_kinematics(model, data, q);
-    for (int k = 0; k < model.link_capsule_count(); ++k) {
-      if (!turned[static_cast<std::size_t>(k)]) continue;
-      for (int o = 0; o < planner.obstacle_count(); ++o) {
-        const double clearance = capsule_obstacle_clearance(data.capsules()[k], planner.obstacle(o)).clearance;
-        double& limit = threshold[static_cast<std::size_t>(k * kMaxObstacles + o)];
-        if (n == 0) limit = std::min(need, clearance) - 1e-9;  // 1e-9: round-off
-        if (clearance >= limit) continue;
-        std::ostringstream out;
-        out << where(planner, robot, entry) << ".joints: on the way from " << from << ", capsule '"
-            << model.capsule_name(k) << "' (moved by the first joint alone) passes " << clearance * 1000.0
-            << " mm from obstacle '" << planner.obstacle_name(o) << "' at joint 0 = " << q[0]
-            << ", closer than guard_margin_m + guard_escape_m (" << need * 1000.0
-            << " mm) and than at the start of the way: the guard cannot let the robot pass";
-        throw std::invalid_argument(out.str());
-      }
-    }
-  }
+/// With the guard, the way from `from` to target `entry` of a program (see internal::blocked_first_joint_way).
+void check_way(const Planner& planner, int robot, int entry, const std::string& from, const JointVector& a,
+               const JointVector& b, double need, const RobotModel& model) {
+  const std::string blocked = internal::blocked_first_joint_way(
+      model, a, b, need, planner.obstacle_count(), [&](int o) -> const Obstacle& { return planner.obstacle(o); },
+      [&](int o) { return planner.obstacle_name(o); });
+  if (!blocked.empty())
+    throw std::invalid_argument(where(planner, robot, entry) + ".joints: on the way from " + from + ", " + blocked);
 }
 
 /// The tool capsule of the model after entry t of a program (attach/detach).
@@ -179,15 +130,15 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
       check_target(p, i, static_cast<int>(e), targets[e], data, scratch_model);
       if (guarded.guard) {
         const std::string from = e == 0 ? std::string("the start") : "program[" + std::to_string(e - 1) + "]";
-        check_first_joint_leg(p, i, static_cast<int>(e), from, e == 0 ? p.position(i) : targets[e - 1].joints,
-                              targets[e].joints, need, scratch_model, data);
+        check_way(p, i, static_cast<int>(e), from, e == 0 ? p.position(i) : targets[e - 1].joints, targets[e].joints,
+                  need, scratch_model);
       }
       apply_tool(scratch_model, targets[e], has_tool, tool);
       data = RobotData(scratch_model);
     }
     if (guarded.guard && run.program.cycles > 1)  // the next cycle starts from the last target
-      check_first_joint_leg(p, i, 0, "program[" + std::to_string(targets.size() - 1) + "] (the next cycle)",
-                            targets.back().joints, targets.front().joints, need, scratch_model, data);
+      check_way(p, i, 0, "program[" + std::to_string(targets.size() - 1) + "] (the next cycle)", targets.back().joints,
+                targets.front().joints, need, scratch_model);
     run.has_program = true;
     run.ready = true;
     run.state = CellRobotState::WaitingForZone;

@@ -17,6 +17,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -41,6 +42,17 @@ inline bool moved_by_first_joint_only(const RobotModel& model, int k) noexcept {
   const KinematicChain& chain = model.chain();
   return chain.dof() >= 2 && model.capsule_frame(k) < chain.joint_segment(1);
 }
+
+/// Setup: why the guard could never let a robot move from `a` to `b`, or "" when nothing tells. A capsule
+/// only the first joint moves (not fixed) depends on q[0] alone, and q[0] passes every value between the
+/// ends whatever the other joints do. If such a capsule comes closer to an obstacle there than the guard
+/// lets a robot come to rest (`need`: guard_margin_m + guard_escape_m), and than it was at `a` where that
+/// is less (the escape moves a robot that starts closer away, never closer), the guard holds the robot
+/// before it for ever. q[0] is scanned in steps that move no capsule point by more than 0.2 mm: a narrower
+/// dip is missed, but every reason given is an exact clearance.
+std::string blocked_first_joint_way(const RobotModel& model, const JointVector& a, const JointVector& b, double need,
+                                    int obstacle_count, const std::function<const Obstacle&(int)>& obstacle,
+                                    const std::function<std::string(int)>& obstacle_name);
 
 }  // namespace internal
 

@@ -54,6 +54,58 @@ std::string capsule_label(const RobotModel& model, int k) { return "capsule '" +
 
 }  // namespace
 
+std::string internal::blocked_first_joint_way(const RobotModel& model, const JointVector& a, const JointVector& b,
+                                              double need, int obstacle_count,
+                                              const std::function<const Obstacle&(int)>& obstacle,
+                                              const std::function<std::string(int)>& obstacle_name) {
+  constexpr double kStep_m = 2e-4;  // the largest motion of a capsule point between two scanned q[0]
+  const KinematicChain& chain = model.chain();
+  if (chain.dof() < 2 || a[0] == b[0] || obstacle_count == 0) return "";
+  std::array<bool, kMaxCapsules> turned{};
+  bool any = false;
+  for (int k = 0; k < model.link_capsule_count(); ++k) {
+    turned[static_cast<std::size_t>(k)] = !model.capsule_fixed(k) && moved_by_first_joint_only(model, k);
+    any = any || turned[static_cast<std::size_t>(k)];
+  }
+  if (!any) return "";
+  RobotData data(model);
+  const ChainSegment& joint = chain.segment(chain.joint_segment(0));
+  // A point at distance r from the first joint's axis moves by r |dq| (|dq| for a prismatic joint); r is
+  // bounded by the distance to a point of the axis, here at `a` (turning about the axis keeps it).
+  forward_kinematics(model, data, a);
+  const Eigen::Vector3d on_axis = data.joint_frame(0) * joint.axis_point;
+  double reach = 1e-3;
+  for (int k = 0; k < model.link_capsule_count(); ++k) {
+    if (!turned[static_cast<std::size_t>(k)]) continue;
+    const Capsule& c = data.capsules()[k];
+    reach = std::max({reach, (c.p0 - on_axis).norm() + c.radius, (c.p1 - on_axis).norm() + c.radius});
+  }
+  const double rate = joint.type == JointType::Prismatic ? 1.0 : reach;
+  const int steps = static_cast<int>(std::ceil(std::abs(b[0] - a[0]) * rate / kStep_m));
+  std::array<double, kMaxCapsules * kMaxObstacles> threshold{};
+  JointVector q = a;
+  for (int n = 0; n <= steps; ++n) {
+    q[0] = n == steps ? b[0] : a[0] + (b[0] - a[0]) * static_cast<double>(n) / static_cast<double>(steps);
+    forward_kinematics(model, data, q);
+    for (int k = 0; k < model.link_capsule_count(); ++k) {
+      if (!turned[static_cast<std::size_t>(k)]) continue;
+      for (int o = 0; o < obstacle_count; ++o) {
+        const double clearance = capsule_obstacle_clearance(data.capsules()[k], obstacle(o)).clearance;
+        double& limit = threshold[static_cast<std::size_t>(k * kMaxObstacles + o)];
+        if (n == 0) limit = std::min(need, clearance) - 1e-9;  // 1e-9: round-off
+        if (clearance >= limit) continue;
+        std::ostringstream out;
+        out << "capsule '" << model.capsule_name(k) << "' (moved by the first joint alone) passes "
+            << clearance * 1000.0 << " mm from obstacle '" << obstacle_name(o) << "' at joint 0 = " << q[0]
+            << ", closer than guard_margin_m + guard_escape_m (" << need * 1000.0
+            << " mm) and than at the start of the way: the guard cannot let the robot pass";
+        return out.str();
+      }
+    }
+  }
+  return "";
+}
+
 PlannerSettings PlannerSettings::preset(const std::string& name) {
   PlannerSettings s;
   if (name == "paper") return s;
@@ -312,6 +364,13 @@ void Planner::Impl::validate_configurations() const {
                                         " m" + (which == 0 ? why : rest_why));
         }
       }
+    }
+    if (settings.guard) {
+      const std::string blocked = internal::blocked_first_joint_way(
+          robot.model, robot.start, robot.goal, rest_margin, obstacle_count(),
+          [&](int o) -> const Obstacle& { return obstacles[static_cast<std::size_t>(o)].shape; },
+          [&](int o) { return obstacles[static_cast<std::size_t>(o)].name; });
+      if (!blocked.empty()) throw std::invalid_argument(label + ": goal: on the way from the start, " + blocked);
     }
   }
   for (const auto& [a, b] : pairs) {
