@@ -302,7 +302,8 @@ def sample_tasks(robot: str, layout: Layout, count: int, seed: int) -> List[Dict
         if attempts > 200 * count + 1000:
             never = [f"robot {i} ({models[i].name}) {key}s" for (key, i), n in solved.items() if n == 0 < tried[key, i]]
             if never:
-                why = f": no IK solution for any sampled {', '.join(never)} (out of reach in this layout)"
+                why = (f": no IK solution for any sampled {', '.join(never)} (out of its reach in this layout, too far "
+                       "or too close to its base)")
             else:
                 failed = sum(tried.values()) - sum(solved.values())
                 why = (

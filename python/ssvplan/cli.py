@@ -64,15 +64,19 @@ def _overrides(items: Sequence[str]) -> dict:
 
 def _run(args: argparse.Namespace) -> int:
     from .programs import cell_modes
-    from .scenario import load_scenario, run_scenario
+    from .scenario import check_modes, load_scenario, run_scenario
 
-    modes = cell_modes(load_scenario(args.scenario)) if args.mode == "all" else [args.mode] if args.mode else [None]
+    scenario = load_scenario(args.scenario)
+    modes = cell_modes(scenario) if args.mode == "all" else [args.mode] if args.mode else [None]
+    overrides = _overrides(args.set)
+    # Every mode's setup errors before any output is written.
+    check_modes(scenario.with_overrides(overrides) if overrides else scenario, modes)
     out = Path(args.out)
     summaries = {}
     for mode in modes:
         target = out / mode if len(modes) > 1 else out
         summary = run_scenario(args.scenario, target, mode=mode, figures=not args.no_figures,
-                               progress=not args.quiet and sys.stderr.isatty(), overrides=_overrides(args.set),
+                               progress=not args.quiet and sys.stderr.isatty(), overrides=overrides,
                                replay=False if args.no_replay else None)
         summaries[summary["mode"]] = summary
         if not args.quiet:

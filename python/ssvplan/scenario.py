@@ -546,6 +546,16 @@ def _check_setting_types(values: Dict[str, Any]) -> None:
             raise ScenarioError(f"planner.{error}") from None
 
 
+def check_modes(scenario: Scenario, modes: Sequence[Optional[str]]) -> None:
+    """Builds the planner (or cell) of every mode once, so that a mode whose setup refuses the scenario
+    (e.g. a target the guard could never reach, which only the guarded modes refuse) raises its
+    ScenarioError before any mode runs."""
+    from .programs import build_cell, is_cell
+
+    for mode in modes:
+        (build_cell if is_cell(scenario) or mode == INTERFERENCE_ZONES else build_planner)(scenario, mode)
+
+
 def build_planner(scenario: Scenario, mode: Optional[str] = None) -> "_core.Planner":
     """The C++ Planner for the scenario in a mode (default: the scenario's)."""
     values = scenario.settings(mode)

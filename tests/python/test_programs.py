@@ -240,7 +240,7 @@ def _obstacle_clearance(scenario, robot: int, q, capsule: "int | None" = None) -
                for k, (s, r, f) in enumerate(zip(segments, radii, fixed)) if not f and capsule in (None, k))
 
 
-def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table):
+def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table, tmp_path, capsys):
     """A's pick lowered to 3 mm above its fixture: in contact with nothing, so it loads and runs without
     the guard, but the guard lets a robot rest no closer than guard_margin_m + guard_escape_m (6 mm in
     preset recommended), so with the guard the cell would wait for it for ever: refused, naming robot,
@@ -260,3 +260,11 @@ def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table):
     with pytest.raises(ScenarioError, match=r"robots\[0\] \('A'\)\.program\[1\]\.position_m: capsule '\w+' is [0-9.]+ "
                        r"mm from obstacle '\w+', closer than guard_margin_m \+ guard_escape_m \(6 mm\)"):
         build_cell(scenario, "ssv")
+    # `ssvplan run --mode all` builds every mode first: the refusal comes before any mode's output.
+    text = PICK_PLACE.read_text()
+    assert text.count("position_m = [0.36, 0.32, 0.475]") == 1
+    path = tmp_path / "lowered.toml"
+    path.write_text(text.replace("position_m = [0.36, 0.32, 0.475]", f"position_m = {lowered['position_m']}"))
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--mode", "all", "--quiet"]) == 2
+    assert "robots[0] ('A').program[1].position_m: capsule" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
