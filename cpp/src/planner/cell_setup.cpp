@@ -34,10 +34,8 @@ void check_target(const Planner& planner, int robot, int entry, const ProgramTar
     throw std::invalid_argument(at + ".attach: the workpiece needs finite end points and a radius > 0");
   if (t.attach && t.detach) throw std::invalid_argument(at + ": attach and detach in one entry");
   forward_kinematics(model, data, t.joints);
-  // With the guard, a robot comes to rest no closer to an obstacle than guard_margin_m + guard_escape_m
-  // (see guard.cpp): a target closer than that would be waited for for ever.
-  const PlannerSettings& settings = planner.settings();
-  const double need = settings.guard ? settings.guard_margin_m + settings.guard_escape_m : 0.0;
+  // A target closer than the guard lets a robot rest would be waited for for ever.
+  const double need = internal::guard_rest_margin(planner.settings());
   for (int o = 0; o < planner.obstacle_count(); ++o)
     for (int k = 0; k < data.capsule_count(); ++k) {
       if (model.capsule_fixed(k)) continue;  // fixed capsules rest on their mounting
@@ -123,12 +121,12 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
     RobotData data(scratch_model);
     bool has_tool = run.has_tool;
     Capsule tool = run.tool;
-    const PlannerSettings& guarded = p.settings();
-    const double need = guarded.guard ? guarded.guard_margin_m + guarded.guard_escape_m : 0.0;
+    const bool guarded = p.settings().guard;
+    const double need = internal::guard_rest_margin(p.settings());
     const auto& targets = run.program.targets;
     for (std::size_t e = 0; e < targets.size(); ++e) {
       check_target(p, i, static_cast<int>(e), targets[e], data, scratch_model);
-      if (guarded.guard) {
+      if (guarded) {
         const std::string from = e == 0 ? std::string("the start") : "program[" + std::to_string(e - 1) + "]";
         check_way(p, i, static_cast<int>(e), from, e == 0 ? p.position(i) : targets[e - 1].joints, targets[e].joints,
                   need, scratch_model);
@@ -136,7 +134,7 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
       apply_tool(scratch_model, targets[e], has_tool, tool);
       data = RobotData(scratch_model);
     }
-    if (guarded.guard && run.program.cycles > 1)  // the next cycle starts from the last target
+    if (guarded && run.program.cycles > 1)  // the next cycle starts from the last target
       check_way(p, i, 0, "program[" + std::to_string(targets.size() - 1) + "] (the next cycle)", targets.back().joints,
                 targets.front().joints, need, scratch_model);
     run.has_program = true;

@@ -36,6 +36,12 @@ constexpr double kProgressM = 0.002;
 /// Ring buffer length of past commands (latency).
 constexpr int kHistory = kMaxLatencyCycles + 1;
 
+/// How close to an obstacle the guard lets a robot come to rest: guard_margin_m + guard_escape_m (see
+/// guard.cpp); 0 without the guard. Setup refuses goals, program targets and ways that need less.
+inline double guard_rest_margin(const PlannerSettings& s) noexcept {
+  return s.guard ? s.guard_margin_m + s.guard_escape_m : 0.0;
+}
+
 /// True when only the first joint moves capsule `k` (a capsule of the first link, as fitted to a base
 /// column off its axis; the fixed ones too): its pose depends on q[0] alone.
 inline bool moved_by_first_joint_only(const RobotModel& model, int k) noexcept {

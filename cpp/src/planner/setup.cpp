@@ -334,7 +334,7 @@ void Planner::Impl::validate_configurations() const {
   // (the guard keeps it by induction from the start, and cannot let a robot reach a goal inside it).
   const double margin = settings.guard ? settings.guard_margin_m : 0.0;
   const char* why = settings.guard ? " (guard_margin_m with the guard, 0 without)" : "";
-  const double rest_margin = settings.guard ? settings.guard_margin_m + settings.guard_escape_m : 0.0;
+  const double rest_margin = internal::guard_rest_margin(settings);
   const char* rest_why = settings.guard ? " (guard_margin_m + guard_escape_m with the guard, 0 without)" : "";
   std::vector<RobotData> at_start;
   std::vector<RobotData> at_goal;
