@@ -8,10 +8,14 @@
 // 8-robot cell of bench_planner, preset "recommended"), paper (the paper scenario, guard on) and cell
 // (the same robots over a table, a fixture rail, a fence and the floor). The coordination layer is off:
 // its worker's rollouts call step() on their own thread, and callgrind would count them in. A finished
-// run starts again.
+// run starts again. Also printed: the guard's interval evaluations over the cycles, and a hash of every
+// commanded joint position (its bits), which tells a change that keeps the trajectory from one that does
+// not.
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -27,16 +31,29 @@ int main(int argc, char** argv) {
   ssvplan::Planner planner = ssvplan_bench::cycle_cell_planner(cell);
   int restarts = 0;
   double closest = 1e9;
+  long long evaluations = 0;
+  std::uint64_t hash = 14695981039346656037ULL;  // FNV-1a over the positions' bytes
   for (int k = 0; k < cycles; ++k) {
     const ssvplan::PlannerStatus status = planner.step();
     if (status == ssvplan::PlannerStatus::ErrorInvalidInput) return 1;
     closest = std::min(closest, planner.diagnostics().min_clearance_m);
+    evaluations += planner.diagnostics().guard_evaluations;
+    for (int i = 0; i < planner.robot_count(); ++i) {
+      const auto& q = planner.position(i);
+      for (Eigen::Index j = 0; j < q.size(); ++j) {
+        unsigned char bytes[sizeof(double)];
+        std::memcpy(bytes, &q[j], sizeof(double));
+        for (unsigned char byte : bytes) hash = (hash ^ byte) * 1099511628211ULL;
+      }
+    }
     if (status == ssvplan::PlannerStatus::Finished) {
       planner.reset();
       ++restarts;
     }
   }
-  std::printf("%s: %d cycles (%d restarts), closest robot-robot clearance %.6f m\n", cell.c_str(), cycles, restarts,
-              closest);
+  std::printf(
+      "%s: %d cycles (%d restarts), closest robot-robot clearance %.6f m, %lld guard evaluations, "
+      "trajectory hash %016llx\n",
+      cell.c_str(), cycles, restarts, closest, evaluations, static_cast<unsigned long long>(hash));
   return 0;
 }

@@ -764,6 +764,59 @@ TEST(Guard, SsvWithTheGuardKeepsTheMarginAndStaysAllocationFree) {
   }
 }
 
+// The guard starts each proof from the intervals of the same proof's last success (prove_intervals):
+// what a run did before must not leak into a run after reset(). The runs start where two robots of a
+// task came within 40 mm of each other, so that the first proofs after reset() split intervals, where a
+// partition kept from before would change their evaluations.
+TEST(Guard, ARunAfterResetDoesNotDependOnTheProofsBeforeIt) {
+  const std::vector<Task> tasks = sample_tasks(24, 7);
+  PlannerSettings settings = PlannerSettings::preset("recommended");
+  settings.coordination = false;  // its worker's timing is not part of a reproducible run
+  int checked = 0;
+  int proved_early = 0;
+  for (std::size_t i = 0; i < tasks.size(); ++i) {
+    std::vector<JointVector> near(2);
+    {
+      Planner approach(task_robots(tasks[i]), settings);
+      for (int k = 0; k < 400 && near[0].size() == 0; ++k) {
+        if (approach.step() == PlannerStatus::Finished) break;
+        if (approach.diagnostics().min_clearance_m < 0.04)
+          for (int r = 0; r < 2; ++r) near[static_cast<std::size_t>(r)] = approach.position(r);
+      }
+    }
+    if (near[0].size() == 0) continue;  // this task's robots never came that close
+    Task close = tasks[i];
+    close.start[0] = near[0];
+    close.start[1] = near[1];
+    const auto run = [&](Planner& planner, std::vector<double>& positions, std::vector<int>& evaluations) {
+      for (int k = 0; k < 300; ++k) {
+        if (planner.step() == PlannerStatus::Finished) break;
+        for (int r = 0; r < planner.robot_count(); ++r)
+          for (Eigen::Index j = 0; j < planner.position(r).size(); ++j) positions.push_back(planner.position(r)[j]);
+        evaluations.push_back(planner.diagnostics().guard_evaluations);
+      }
+    };
+    Planner fresh(task_robots(close), settings);
+    std::vector<double> positions_fresh;
+    std::vector<int> evaluations_fresh;
+    run(fresh, positions_fresh, evaluations_fresh);
+    // Part of a run leaves its proofs behind; then reset() and the whole run again.
+    Planner used(task_robots(close), settings);
+    for (int k = 0; k < 60; ++k) used.step();
+    used.reset();
+    std::vector<double> positions_used;
+    std::vector<int> evaluations_used;
+    run(used, positions_used, evaluations_used);
+    EXPECT_EQ(positions_used, positions_fresh) << "task " << i;
+    EXPECT_EQ(evaluations_used, evaluations_fresh) << "task " << i;
+    ++checked;
+    for (std::size_t k = 0; k < std::min<std::size_t>(30, evaluations_fresh.size()); ++k)
+      proved_early += evaluations_fresh[k] > 1;
+  }
+  EXPECT_GE(checked, 5);
+  EXPECT_GE(proved_early, 5);  // not vacuous: proofs that split intervals right after the start
+}
+
 TEST(Guard, InvalidSettingsAreRefused) {
   const std::vector<Task> tasks = sample_tasks(1, 1);
   PlannerSettings margin;

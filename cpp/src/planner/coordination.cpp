@@ -565,6 +565,7 @@ void Planner::Impl::load_snapshot(const Snapshot& s) noexcept {
   }
   boosted = s.boosted;
   cycle = s.cycle;
+  forget_proofs();
   coordination.active = false;
   coordination.waypoint_count = 0;
   coordination.has_incoming = false;

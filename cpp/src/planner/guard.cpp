@@ -198,16 +198,84 @@ struct RestCheck {
 /// so, outside the budget: it only ends a proof that fails anyway, sooner (a robot the guard held back
 /// ran the whole budget in every proof of every cycle it was held). Where the proof succeeds, the check
 /// is one evaluation more, so it is asked only where a failure is likely.
+///
+/// `partition` holds the intervals of this proof's last success (last cycle's, usually), one level
+/// coarser: each pair of halves at the deepest level of its splits joined again. The proof starts from
+/// those instead of from the whole motion [-1, last], their ends scaled from the last proof's `last` to
+/// this one's (split points sit at fractions of the braking travel, see split_point). Where the robots
+/// keep their course, the intervals the last proof split above that level are not evaluated again; the
+/// joined pairs are, and split again where they must. Where the robots move apart, the partition gets a
+/// level coarser every cycle. (Starting from the last intervals as they were saved more where the
+/// robots keep their course, but a partition that never gets coarser makes proofs ever finer where
+/// they need not be: in the 8-robot rows the guard then evaluated 46 % more intervals over 3000
+/// cycles, against 9 % fewer this way.) On success `partition` is replaced by this proof's intervals,
+/// on failure it is dropped.
 template <class IntervalClear, class StateClose>
-bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, IntervalClear interval_clear,
-                     StateClose state_close) noexcept {
+bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, internal::ProofPartition& partition,
+                     IntervalClear interval_clear, StateClose state_close) noexcept {
   if (rest.first) {
     ++evaluations;
-    if (state_close(last)) return false;
+    if (state_close(last)) {
+      partition.valid = false;
+      return false;
+    }
   }
-  std::array<std::pair<int, int>, kMaxGuardEvaluations + 1> stack{};
+  struct Interval {
+    int n0;
+    int n1;
+    int depth;  // splits from [-1, last]
+  };
+  std::array<Interval, kMaxGuardEvaluations + 1> stack{};
   std::size_t top = 0;
-  stack[top++] = {-1, last};
+  if (partition.valid && partition.count > 1 && partition.count <= budget) {
+    // The kept intervals' starts, scaled to this `last`; two that meet, or one that leaves (-1, last),
+    // become one interval.
+    std::array<int, kMaxGuardEvaluations> start{};
+    std::array<int, kMaxGuardEvaluations> depth{};
+    int count = 0;
+    int deepest = 0;
+    const double scale = static_cast<double>(last + 1) / static_cast<double>(partition.last + 1);
+    for (int c = 0; c < partition.count; ++c) {
+      const auto u = static_cast<std::size_t>(c);
+      const int d = partition.depth[u];
+      deepest = std::max(deepest, d);
+      if (c > 0) {
+        const int s0 = static_cast<int>(std::lround(static_cast<double>(partition.split[u - 1] + 1) * scale)) - 1;
+        const auto p = static_cast<std::size_t>(count - 1);
+        if (!(s0 > start[p] && s0 < last)) {
+          depth[p] = std::min(depth[p], d);
+          continue;
+        }
+        start[static_cast<std::size_t>(count)] = s0;
+      } else {
+        start[0] = -1;
+      }
+      depth[static_cast<std::size_t>(count++)] = d;
+    }
+    // One level coarser: in time order, the halves of a deepest split come as a pair, the earlier first
+    // (a deepest interval's sibling cannot have been split: its halves would lie deeper).
+    int joined = 0;
+    for (int c = 0; c < count; ++c) {
+      const auto u = static_cast<std::size_t>(c);
+      const auto w = static_cast<std::size_t>(joined++);
+      start[w] = start[u];
+      depth[w] = depth[u];
+      if (deepest > 0 && depth[u] == deepest && c + 1 < count && depth[u + 1] == deepest) {
+        depth[w] = deepest - 1;
+        ++c;
+      }
+    }
+    int end = last;
+    for (int c = joined; c-- > 0;) {  // the latest first: the earliest is popped first
+      const auto u = static_cast<std::size_t>(c);
+      stack[top++] = {start[u], end, depth[u]};
+      end = start[u];
+    }
+  } else {
+    stack[top++] = {-1, last, 0};
+  }
+  partition.valid = false;
+  int kept = 0;  // intervals of this proof that keep the margin, in time order, into `partition`
   int used = 0;
   int tail_failures = 0;
   bool safe = true;
@@ -218,9 +286,17 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, Int
       safe = false;
       break;
     }
-    const auto [n0, n1] = stack[--top];
+    const Interval interval = stack[--top];
+    const int n0 = interval.n0;
+    const int n1 = interval.n1;
     ++used;
-    if (interval_clear(n0, n1)) continue;
+    if (interval_clear(n0, n1)) {
+      // Depth first, the earlier half first: the intervals that keep the margin come in time order.
+      const auto u = static_cast<std::size_t>(kept++);  // kept <= used <= budget <= kMaxGuardEvaluations
+      if (u > 0) partition.split[u - 1] = static_cast<std::int16_t>(n0);
+      partition.depth[u] = static_cast<std::uint8_t>(std::min(interval.depth, 255));
+      continue;
+    }
     if (n1 - n0 <= 1 || top + 2 > stack.size()) {
       safe = false;
       break;
@@ -233,19 +309,24 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, Int
       }
     }
     const int mid = split_point(n0, n1, last);
-    stack[top++] = {mid, n1};
-    stack[top++] = {n0, mid};  // the earlier half first: a failure is likelier soon
+    stack[top++] = {mid, n1, interval.depth + 1};
+    stack[top++] = {n0, mid, interval.depth + 1};  // the earlier half first: a failure is likelier soon
   }
   evaluations += used;
+  partition.valid = safe;
+  partition.count = kept;
+  partition.last = last;
   return safe;
 }
 
 }  // namespace
 
-bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held, double margin) noexcept {
+bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held, int variant) noexcept {
   // Whether robots a and b, each in its current filter state (stepped or braking), can both brake to rest
-  // from it without coming closer than guard_margin_m, this cycle's step included. Depth-first over time
+  // from it without coming closer than the margin (variant 0: guard_margin_m +
+  // guard_escape_m, 1: guard_margin_m), this cycle's step included. Depth-first over time
   // intervals: an interval whose inflated clearance is too small is split, down to single cycles.
+  const double margin = settings.guard_margin_m + (variant == 0 ? settings.guard_escape_m : 0.0);
   const auto [a, b] = pairs[pair];
   const Motion& ra = robots[static_cast<std::size_t>(a)];
   const Motion& rb = robots[static_cast<std::size_t>(b)];
@@ -317,12 +398,13 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held, dou
   };
   // Two robots may come closest anywhere on their motions: the rest state is checked first only where
   // this pair's proof failed last cycle.
-  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, false}, interval_clear,
-                         state_close);
+  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, false},
+                         pair_partition[pair][static_cast<std::size_t>(variant)], interval_clear, state_close);
 }
 
-bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, double margin) noexcept {
+bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, int variant) noexcept {
   // The same proof for one robot against the static obstacles.
+  const double margin = settings.guard_margin_m + (variant == 0 ? settings.guard_escape_m : 0.0);
   if (obstacles.empty()) return true;
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   const GuardBox& box = boxes[static_cast<std::size_t>(i)];
@@ -382,8 +464,9 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, double ma
     }
     return false;
   };
-  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, true}, interval_clear,
-                         state_close);
+  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, true},
+                         obstacle_partition[static_cast<std::size_t>(i)][static_cast<std::size_t>(variant)],
+                         interval_clear, state_close);
 }
 
 // The escape (guard_escape_m > 0). The sweep bound is isotropic: a box that holds a state at clearance c
@@ -397,15 +480,13 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, double ma
 // down to the margin: an LR Mate pair came to rest 0.999 mm above it and stayed.)
 
 bool Planner::Impl::pair_guarded(std::size_t pair, int& evaluations, bool held) noexcept {
-  const double escape = settings.guard_escape_m;
-  if (pair_safe(pair, evaluations, held, settings.guard_margin_m + escape)) return true;
-  return escape > 0.0 && pair_moves_away(pair) && pair_safe(pair, evaluations, held, settings.guard_margin_m);
+  if (pair_safe(pair, evaluations, held, 0)) return true;
+  return settings.guard_escape_m > 0.0 && pair_moves_away(pair) && pair_safe(pair, evaluations, held, 1);
 }
 
 bool Planner::Impl::obstacles_guarded(int i, int& evaluations, bool held) noexcept {
-  const double escape = settings.guard_escape_m;
-  if (obstacles_safe(i, evaluations, held, settings.guard_margin_m + escape)) return true;
-  return escape > 0.0 && obstacles_move_away(i) && obstacles_safe(i, evaluations, held, settings.guard_margin_m);
+  if (obstacles_safe(i, evaluations, held, 0)) return true;
+  return settings.guard_escape_m > 0.0 && obstacles_move_away(i) && obstacles_safe(i, evaluations, held, 1);
 }
 
 bool Planner::Impl::pair_moves_away(std::size_t pair) noexcept {

@@ -60,6 +60,18 @@ std::string blocked_first_joint_way(const RobotModel& model, const JointVector& 
                                     int obstacle_count, const std::function<const Obstacle&(int)>& obstacle,
                                     const std::function<std::string(int)>& obstacle_name);
 
+/// The intervals of a guard proof's last success, and where each sits in its tree of splits: the next
+/// cycle's proof of the same pair, or of the robot against the obstacles, at the same margin starts from
+/// them (prove_intervals in guard.cpp). Any partition of the motion into intervals that each keep the
+/// margin is a proof, so a stale one can cost evaluations, never safety.
+struct ProofPartition {
+  std::array<std::int16_t, kMaxGuardEvaluations> split{};  ///< start of interval c + 1, increasing
+  std::array<std::uint8_t, kMaxGuardEvaluations> depth{};  ///< splits from [-1, last] to interval c
+  int count{0};                                            ///< intervals
+  int last{-1};                                            ///< the proof's `last`
+  bool valid{false};
+};
+
 }  // namespace internal
 
 struct Planner::Impl {
@@ -282,6 +294,17 @@ struct Planner::Impl {
   // Whether a proof of the pair, and the robot's obstacle proof, failed in the guard's last cycle.
   std::array<bool, kMaxRobotPairs> pair_held{};
   std::array<bool, kMaxRobots> obstacle_held{};
+  // [pair or robot][0: the margin with the escape, 1: the margin alone]
+  std::array<std::array<internal::ProofPartition, 2>, kMaxRobotPairs> pair_partition{};
+  std::array<std::array<internal::ProofPartition, 2>, kMaxRobots> obstacle_partition{};
+  /// Forget every kept proof partition (reset, a loaded snapshot): the cycles after it then do not depend
+  /// on what ran before.
+  void forget_proofs() noexcept {
+    for (auto& variants : pair_partition)
+      for (internal::ProofPartition& p : variants) p.valid = false;
+    for (auto& variants : obstacle_partition)
+      for (internal::ProofPartition& p : variants) p.valid = false;
+  }
   std::vector<GoalBlocking> blocking;
   std::vector<Zone> zones;
   std::vector<Progress> progress;
@@ -355,8 +378,8 @@ struct Planner::Impl {
   void guard(std::array<bool, kMaxRobots>& braking) noexcept;
   // The braking proofs at a margin (held: the proof failed last cycle), and the guard's two-level check
   // of each: guard_margin_m + guard_escape_m, else the escape (see guard.cpp).
-  bool pair_safe(std::size_t pair, int& evaluations, bool held, double margin) noexcept;
-  bool obstacles_safe(int i, int& evaluations, bool held, double margin) noexcept;
+  bool pair_safe(std::size_t pair, int& evaluations, bool held, int variant) noexcept;
+  bool obstacles_safe(int i, int& evaluations, bool held, int variant) noexcept;
   bool pair_guarded(std::size_t pair, int& evaluations, bool held) noexcept;
   bool obstacles_guarded(int i, int& evaluations, bool held) noexcept;
   bool pair_moves_away(std::size_t pair) noexcept;

@@ -431,6 +431,7 @@ void Planner::Impl::reset() noexcept {
   cycle = 0;
   pair_held.fill(false);
   obstacle_held.fill(false);
+  forget_proofs();
   reset_coordination();
   diagnostics = CycleDiagnostics{};
   diagnostics.robot_count = robot_count();
