@@ -16,6 +16,7 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include <Eigen/SVD>
@@ -812,8 +813,13 @@ TEST(OpwAllocation, InverseAndDispatchAllocateNothing) {
 
 class OpwTable : public ::testing::Test {
  protected:
+  // The description files of a test, removed after it (every run left a directory in the temp dir).
+  const std::string dir = testing::TempDir() + "ssvplan_opw_table_" + std::to_string(::getpid());
+  void TearDown() override {
+    std::error_code ignored;
+    std::filesystem::remove_all(dir, ignored);
+  }
   std::string write(const std::string& name, const std::string& opw) {
-    const std::string dir = testing::TempDir() + "ssvplan_opw_table_" + std::to_string(::getpid());
     std::filesystem::create_directories(dir);
     const std::string path = dir + "/" + name;
     std::ofstream(path) << "[robot]\nurdf = \"" << data_dir() << "/robots/kr6r700sixx.urdf\"\n"
