@@ -14,6 +14,9 @@ capsules of different robots that touch are both inside that box, so with the in
 inside a zone) the baseline is collision-free by construction; a cell in which a robot's home would lie in
 a zone (that robot would keep the zone whenever it rests at home) is resampled.
 
+A robot for which no sample of a cell is valid (the UR5e: a low shoulder) gets that cell on pedestals
+instead: see sample_cell().
+
 Writes ``cells.csv`` (one row per cell and mode), ``report.md`` (the table per mode) and figures:
 ``throughput.png``, ``waiting.png`` and ``gantt.png`` (one cell, every mode).
 """
@@ -79,8 +82,8 @@ CELL_KINDS = {
 }
 
 
-def _base(x: float, y: float, yaw: float) -> Dict[str, Any]:
-    return {"base_position_m": [x, y, 0.0], "base_rpy_deg": [0.0, 0.0, yaw]}
+def _base(x: float, y: float, yaw: float, z: float = 0.0) -> Dict[str, Any]:
+    return {"base_position_m": [x, y, z], "base_rpy_deg": [0.0, 0.0, yaw]}
 
 
 def _target(position: Sequence[float], yaw: float, **extra: Any) -> Dict[str, Any]:
@@ -98,17 +101,18 @@ REACH_HEIGHT_M = 0.6
 
 
 @functools.lru_cache(maxsize=None)
-def working_reach(robot: str) -> float:
-    """How far in front of its base (m) `robot` reaches with the tool pointing down at REACH_HEIGHT_M:
-    numeric IK from robots.tool_down_seed() along the base's x axis, a 25 mm scan from 0.25 m out, then
-    bisection to 1 mm."""
+def working_reach(robot: str, mount_m: float = 0.0) -> float:
+    """How far in front of its base (m) `robot` reaches with the tool pointing down at REACH_HEIGHT_M above
+    the floor, its base `mount_m` above the floor: numeric IK from robots.tool_down_seed() along the base's x
+    axis, a 25 mm scan from 0.25 m out, then bisection to 1 mm."""
     from .poses import pose_matrix, tool_down
     from .robots import load_robot, tool_down_seed
 
     model = load_robot(robot)
+    height = REACH_HEIGHT_M - mount_m
 
     def reaches(x: float) -> bool:
-        local = np.array([x, 0.0, REACH_HEIGHT_M])
+        local = np.array([x, 0.0, height])
         return bool(model.ik(pose_matrix(local, tool_down(math.pi)), tool_down_seed(model, local))[1])
 
     # A scan first (some arms do not reach the nearest points from their seed), then bisection beyond the
@@ -126,22 +130,77 @@ def working_reach(robot: str) -> float:
 
 
 @functools.lru_cache(maxsize=None)
-def reach_scale(robot: str) -> float:
-    """Horizontal scale of a cell for `robot` (a shipped name or a description's absolute path): its
-    working_reach() over the KR6 R700's; 1 for the KR6."""
-    if robot == CELL_ROBOT:
+def reach_scale(robot: str, mount_m: float = 0.0) -> float:
+    """Horizontal scale of a cell for `robot` (a shipped name or a description's absolute path), its base
+    `mount_m` above the floor: its working_reach() over the KR6 R700's on the floor; 1 for the KR6."""
+    if robot == CELL_ROBOT and mount_m == 0.0:
         return 1.0
-    return working_reach(robot) / working_reach(CELL_ROBOT)
+    return working_reach(robot, mount_m) / working_reach(CELL_ROBOT)
+
+
+@functools.lru_cache(maxsize=None)
+def shoulder_height(robot: str) -> float:
+    """Height (m) of a robot's shoulder over its mounting plane: the point nearest the base origin on the
+    axis of its first revolute joint that is horizontal (within 6 deg) in the base frame, at zero angles;
+    0 for a robot without one. The KR6 R700's is 0.400 m."""
+    from .robots import load_robot
+
+    model = load_robot(robot)
+    q = np.clip(np.zeros(model.num_joints), model.lower, model.upper)
+    for j, kind in enumerate(model.joint_types):
+        if kind == "prismatic":
+            continue
+        qa, qb = q.copy(), q.copy()
+        qa[j], qb[j] = max(model.lower[j], q[j] - 0.5), min(model.upper[j], q[j] + 0.5)
+        fa, fb = model.frames(qa)[j + 1], model.frames(qb)[j + 1]
+        relative = fb[:3, :3] @ fa[:3, :3].T
+        axis = np.array([relative[2, 1] - relative[1, 2], relative[0, 2] - relative[2, 0],
+                         relative[1, 0] - relative[0, 1]])
+        if np.linalg.norm(axis) < 1e-9:
+            continue
+        axis /= np.linalg.norm(axis)
+        if abs(axis[2]) > 0.1:
+            continue
+        # The axis is the fixed line of the rotation: (I - R) c = p_b - R p_a; lstsq gives its point nearest
+        # the origin, whose height is the axis's (horizontal) height.
+        point = np.linalg.lstsq(np.eye(3) - relative, fb[:3, 3] - relative @ fa[:3, 3], rcond=None)[0]
+        return float(point[2])
+    return 0.0
+
+
+def pedestal_height(robot: str) -> float:
+    """How high (m) sample_cell()'s fallback mounts `robot`: its shoulder at the KR6 R700's height,
+    rounded up to 10 mm; 0 for a robot whose shoulder is as high or higher."""
+    lift = shoulder_height(CELL_ROBOT) - shoulder_height(robot)
+    return math.ceil(lift * 100.0 - 1e-9) / 100.0 if lift > 0.0 else 0.0
+
+
+def _pedestal(name: str, x: float, y: float, height: float, robot: str) -> Dict[str, Any]:
+    """A box under a base mounted `height` above the floor, its top the mounting plane, as wide as the
+    robot's fixed capsules (RobotModel.capsule_fixed: the base, and links only joint 1 turns about
+    their axis), or 0.2 m for a robot without them."""
+    from .robots import load_robot
+
+    model = load_robot(robot)
+    segments, radii = model.capsules(np.clip(np.zeros(model.num_joints), model.lower, model.upper))
+    fixed = np.asarray(model.capsule_fixed, dtype=bool)
+    side = 0.2
+    if fixed.any():
+        reach = [np.max(np.hypot(s[:, 0], s[:, 1])) + r for s, r, f in zip(segments, radii, fixed) if f]
+        side = 2.0 * float(max(reach))
+    return {"name": name, "type": "box", "center_m": [x, y, height / 2], "size_m": [side, side, height],
+            "rpy_deg": [0, 0, 0]}
 
 
 def _home(robot: str, base: Dict[str, Any], x: float, y: float, heading: float, pick_z: float,
-          scale: float) -> Tuple[np.ndarray, List[float]]:
-    """A robot's home (0.30 m, scaled, in front of its base and 0.30 m over the pick height) and the IK seed
-    (deg) of it: the KR6's listed one; for another robot robots.tool_down_seed(), and the home lowered in
-    50 mm steps to the approach height where it is out of that robot's reach (a low shoulder)."""
+          scale: float, front: bool = True) -> Tuple[np.ndarray, List[float]]:
+    """A robot's home (0.30 m, scaled, from its base towards `heading` and 0.30 m over the pick height) and
+    the IK seed (deg) of it: the KR6's listed one for a home in `front` of it; otherwise
+    robots.tool_down_seed(), and the home lowered in 50 mm steps to the approach height where it is out of
+    that robot's reach (a low shoulder)."""
     reach = 0.30 * scale
     home = np.array([x + reach * math.cos(heading), y + reach * math.sin(heading), pick_z + 0.30])
-    if robot == CELL_ROBOT:
+    if robot == CELL_ROBOT and front and base["base_position_m"][2] == 0.0:
         return home, list(KR6_HOME_SEED_DEG)
     from .poses import pose_matrix, rpy_matrix, tool_down
     from .robots import load_robot, tool_down_seed
@@ -172,14 +231,22 @@ def _scaled(obstacle: Dict[str, Any], scale: float) -> Dict[str, Any]:
     return out
 
 
-def sample_layout(kind: str, rng: np.random.Generator, robot: str = CELL_ROBOT) -> Dict[str, Any]:
+def sample_layout(kind: str, rng: np.random.Generator, robot: str = CELL_ROBOT, pedestals: bool = False,
+                  home: str = "front") -> Dict[str, Any]:
     """A scenario table (as tomllib would read it) of one random cell of a kind, zones not yet derived.
 
     Drawn for the KR6 R700; for another `robot` (a shipped name or a description's absolute path) every
     horizontal distance (bases, fixtures, table, fence, homes) is scaled by reach_scale(robot), heights
-    and part sizes stay. The random draws are the same for every robot."""
+    and part sizes stay. The random draws are the same for every robot and every variant.
+
+    Variants (sample_cell()'s fallback): `pedestals` mounts each robot pedestal_height(robot) above the
+    floor on a box obstacle (the scale is then the reach from there); `home` "own_fixture" puts each home
+    towards the robot's own fixture instead of straight in front of its base ("front")."""
+    if home not in ("front", "own_fixture"):
+        raise ValueError(f"home: expected 'front' or 'own_fixture', got {home!r}")
     k = CELL_KINDS[kind]
-    scale = reach_scale(robot)
+    mount = pedestal_height(robot) if pedestals else 0.0
+    scale = reach_scale(robot, mount)
     top = float(rng.uniform(*TABLE_TOP_RANGE_M))
     bases: List[Tuple[float, float, float]] = []
     own: List[np.ndarray] = []
@@ -226,10 +293,15 @@ def sample_layout(kind: str, rng: np.random.Generator, robot: str = CELL_ROBOT) 
         shared = [np.array([scale * p[0], scale * p[1], p[2]]) for p in shared]
     pick_z = top + FIXTURE_HEIGHT_M + PICK_CLEARANCE_M + WORKPIECE["p1_m"][2] + WORKPIECE["radius_m"]
     robots = []
+    if mount > 0.0:
+        obstacles += [_pedestal(f"pedestal{'ABC'[i]}", x, y, mount, robot) for i, (x, y, _) in enumerate(bases)]
     for i, (x, y, yaw) in enumerate(bases):
         heading = math.radians(yaw)
-        base = _base(x, y, yaw)
-        home, home_seed_deg = _home(robot, base, x, y, heading, pick_z, scale)
+        if home == "own_fixture":
+            heading = math.atan2(own[i][1] - y, own[i][0] - x)
+        base = _base(x, y, yaw, mount)
+        home_at, home_seed_deg = _home(robot, base, x, y, heading, pick_z, scale, home == "front")
+        home_yaw = yaw if home == "front" else math.degrees(heading)
 
         def yaw_to(p: np.ndarray, x: float = x, y: float = y) -> float:
             return math.degrees(math.atan2(p[1] - y, p[0] - x))
@@ -247,11 +319,11 @@ def sample_layout(kind: str, rng: np.random.Generator, robot: str = CELL_ROBOT) 
             _target(place_at + at + up, yaw_to(place_at)),
             _target(place_at + at, yaw_to(place_at), dwell_s=DWELL_S, detach=True),
             _target(place_at + at + up, yaw_to(place_at)),
-            _target(home, yaw),
+            _target(home_at, home_yaw),
         ]
         robots.append({"name": "ABC"[i], "model": robot, **base, "v_max_rad_s": V_MAX,
                        "a_max_rad_s2": A_MAX, "tool_capsule": TOOL,
-                       "start": _target(home, yaw, seed_deg=home_seed_deg), "cycles": CYCLES,
+                       "start": _target(home_at, home_yaw, seed_deg=home_seed_deg), "cycles": CYCLES,
                        "program": program})
     return {
         "name": kind,
@@ -327,42 +399,71 @@ def _home_in_zone(scenario: Any) -> bool:
     return False
 
 
+class _HomeInZone(Exception):
+    """A sample whose home lies in a derived zone (sample_cell's own rejection)."""
+
+
+def _checked_cell(table: Dict[str, Any]) -> Any:
+    """The Scenario of a sampled table, its zones derived into it; raises ScenarioError or ValueError for a
+    target out of reach or in contact, starts in contact, and _HomeInZone for a home inside a zone."""
+    from .programs import build_cell
+    from .scenario import scenario_from_dict
+
+    scenario = scenario_from_dict(table)
+    table["zones"] = derive_zones(scenario)
+    zone_tables = table["zones"]
+    lo = np.min([np.asarray(z["center_m"]) - np.asarray(z["size_m"]) / 2 for z in zone_tables], axis=0)
+    hi = np.max([np.asarray(z["center_m"]) + np.asarray(z["size_m"]) / 2 for z in zone_tables], axis=0)
+    table["planner"]["zone_min"] = lo.tolist()  # zone_blocking: the paper's single box
+    table["planner"]["zone_max"] = hi.tolist()
+    scenario = scenario_from_dict(table)
+    if _home_in_zone(scenario):
+        raise _HomeInZone("a home lies in a zone")
+    # The C++ checks (starts apart, targets clear), with the guard's margin too: a start closer to an
+    # obstacle than guard_margin_m passes without the guard and is refused with it.
+    build_cell(scenario, "none")
+    build_cell(scenario, "ssv")
+    return scenario
+
+
 def sample_cell(kind: str, rng: np.random.Generator, attempts: int = 200,
                 robot: str = CELL_ROBOT) -> Tuple[Dict[str, Any], Any, int]:
     """(scenario table with zones, Scenario, rejected samples): targets reachable and not in contact with an
-    obstacle, starts apart, no robot's home inside a derived zone."""
+    obstacle, starts apart, no robot's home inside a derived zone.
+
+    The standard cell first: robots on the floor, homes in front of their bases. A robot none of whose
+    `attempts` samples is valid (the UR5e: its low shoulder leaves the table's targets out of reach, and
+    its elbow over the shared fixture at home) gets a fallback over the next `attempts` samples of the same
+    generator: every robot on a pedestal that puts its shoulder at the KR6's height (pedestal_height(),
+    the cell scaled by the reach from there), and where a home lies in a zone, the same sample again with
+    the homes towards the robots' own fixtures. A robot with a valid standard sample keeps it, so the
+    standard cells of every such robot are those of earlier releases."""
     import collections
 
-    from .scenario import ScenarioError, scenario_from_dict
+    from .scenario import ScenarioError
 
     rejected = 0
     reasons: "collections.Counter[str]" = collections.Counter()
-    for _ in range(attempts):
-        table = sample_layout(kind, rng, robot)
-        try:
-            scenario = scenario_from_dict(table)
-            table["zones"] = derive_zones(scenario)
-            zone_tables = table["zones"]
-            lo = np.min([np.asarray(z["center_m"]) - np.asarray(z["size_m"]) / 2 for z in zone_tables], axis=0)
-            hi = np.max([np.asarray(z["center_m"]) + np.asarray(z["size_m"]) / 2 for z in zone_tables], axis=0)
-            table["planner"]["zone_min"] = lo.tolist()  # zone_blocking: the paper's single box
-            table["planner"]["zone_max"] = hi.tolist()
-            scenario = scenario_from_dict(table)
-            if _home_in_zone(scenario):
-                raise ScenarioError("a home lies in a zone")
-            from .programs import build_cell
-
-            # The C++ checks (starts apart, targets clear), with the guard's margin too: a start closer to
-            # an obstacle than guard_margin_m passes without the guard and is refused with it.
-            build_cell(scenario, "none")
-            build_cell(scenario, "ssv")
-            return table, scenario, rejected
-        except (ScenarioError, ValueError) as error:
-            rejected += 1
-            reasons[_reason(str(error))] += 1
+    for pedestals in (False, True):
+        for _ in range(attempts):
+            state = rng.bit_generator.state
+            table = sample_layout(kind, rng, robot, pedestals=pedestals)
+            try:
+                try:
+                    return table, _checked_cell(table), rejected
+                except _HomeInZone:
+                    if not pedestals:
+                        raise
+                    rng.bit_generator.state = state  # the same draws, the homes turned
+                    table = sample_layout(kind, rng, robot, pedestals=True, home="own_fixture")
+                    return table, _checked_cell(table), rejected
+            except (ScenarioError, ValueError, _HomeInZone) as error:
+                rejected += 1
+                reasons[_reason(str(error))] += 1
     robot_text = "" if robot == CELL_ROBOT else f" for robot {robot}"
     common = "; ".join(f"{n} x {reason}" for reason, n in reasons.most_common(2))
-    raise RuntimeError(f"{kind}: no valid cell in {attempts} samples{robot_text} (most often: {common})")
+    raise RuntimeError(f"{kind}: no valid cell in {2 * attempts} samples{robot_text}, half of them on pedestals "
+                       f"(most often: {common})")
 
 
 def _reason(message: str) -> str:
@@ -404,11 +505,12 @@ def _metrics(scenario: Any, mode: str) -> Dict[str, Any]:
 def _run_cell(args: Tuple[str, int, int, Sequence[str], str]) -> List[Dict[str, Any]]:
     kind, seed, index, modes, robot = args
     rng = np.random.default_rng([seed, index])
-    _, scenario, rejected = sample_cell(kind, rng, robot=robot)
+    table, scenario, rejected = sample_cell(kind, rng, robot=robot)
     rows = []
     for mode in modes:
         row = {"cell": index, "kind": kind, "seed": seed, "robots": len(scenario.robots), "zones": len(scenario.zones),
-               "rejected": rejected, "robot": scenario.robots[0].model.name}
+               "rejected": rejected, "robot": scenario.robots[0].model.name,
+               "pedestal_m": table["robots"][0]["base_position_m"][2]}
         row.update(_metrics(scenario, mode))
         rows.append(row)
     return rows
@@ -416,7 +518,7 @@ def _run_cell(args: Tuple[str, int, int, Sequence[str], str]) -> List[Dict[str, 
 
 CSV_FIELDS = ["cell", "kind", "seed", "robots", "zones", "rejected", "mode", "throughput_per_hour", "collision",
               "obstacle_collision", "min_clearance_m", "min_obstacle_clearance_m", "programs_completed", "programs",
-              "cycles_completed", "waiting_s", "zone_waiting_s", "sim_time_s", "wall_s", "robot"]
+              "cycles_completed", "waiting_s", "zone_waiting_s", "sim_time_s", "wall_s", "robot", "pedestal_m"]
 
 
 def summarize_rows(rows: List[Dict[str, Any]], modes: Sequence[str]) -> Dict[str, Dict[str, Any]]:
@@ -450,9 +552,13 @@ def _bar(show: bool, done: int, total: int, started: float) -> None:
 
 
 def write_report(table: Dict[str, Dict[str, Any]], kind: str, count: int, seed: int, out: Path,
-                 elapsed_s: float, figures: bool = True, robot: str = CELL_ROBOT) -> str:
+                 elapsed_s: float, figures: bool = True, robot: str = CELL_ROBOT, pedestal_cells: int = 0) -> str:
     robots = "" if robot == CELL_ROBOT else f" --robots {robot}"
     scale = "" if robot == CELL_ROBOT else f", horizontal distances scaled by the reach ({reach_scale(robot):.3f})"
+    if pedestal_cells:
+        height = pedestal_height(robot)
+        scale += (f"; {pedestal_cells} of {count} cells on {1000 * height:.0f} mm pedestals, scaled "
+                  f"{reach_scale(robot, height):.3f} (no valid cell on the floor: see sample_cell)")
     lines = [f"# Cell suite: {kind} ({CELL_KINDS[kind].description})", "",
              f"`ssvplan bench cells --cell {kind} --count {count} --seed {seed}{robots}`: {count} cells, "
              f"{CYCLES} program cycles per robot, every mode on the same cells{scale} ({elapsed_s:.0f} s).", "",
@@ -557,5 +663,6 @@ def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] =
 
         suite_figures(rows, modes, out)
         gantt_cell(kind, seed, modes, out, robot)
-    report = write_report(table, kind, count, seed, out, elapsed, figures, robot)
+    pedestal_cells = len({r["cell"] for r in rows if float(r["pedestal_m"]) > 0.0})
+    report = write_report(table, kind, count, seed, out, elapsed, figures, robot, pedestal_cells)
     return {"table": table, "elapsed_s": elapsed, "cells": count, "report": report}

@@ -210,6 +210,47 @@ def test_bench_cells_runs_another_robot_in_cells_scaled_to_its_reach(tmp_path):
     assert main(["bench", "cells", "--robots", "nosuchbot", "--count", "1", "--out", str(out), "--quiet"]) == 2
 
 
+def test_a_robot_without_a_standard_cell_gets_one_on_pedestals():
+    """The UR5e's shoulder is 162.5 mm over its base (its URDF's d1), the KR6's 400 mm: on the floor the
+    table's targets are out of its reach, or its elbow lies over the shared fixture at home, in every
+    sample (`bench cells --robots ur5e` had no cell). The fallback mounts every robot on a pedestal that
+    puts its shoulder at the KR6's height, and turns the homes towards the robots' own fixtures where a
+    home lies in a zone. The cells run: programs completed, the margins kept; the KR6 stays on the floor."""
+    import math
+
+    from ssvplan import cells
+    from ssvplan.programs import build_cell, cell_result, run_cell
+
+    assert cells.shoulder_height("kr6r700sixx") == pytest.approx(0.400, abs=1e-9)
+    assert cells.shoulder_height("ur5e") == pytest.approx(0.1625, abs=1e-9)
+    assert cells.pedestal_height("ur5e") == pytest.approx(0.24)
+    assert cells.pedestal_height("kr6r700sixx") == 0.0
+    kr6, _, _ = cells.sample_cell("facing2", np.random.default_rng([1, 0]))
+    assert all(r["base_position_m"][2] == 0.0 for r in kr6["robots"])
+    assert not any(o["name"].startswith("pedestal") for o in kr6["obstacles"])
+    for kind in ("facing2", "row3"):
+        table, scenario, rejected = cells.sample_cell(kind, np.random.default_rng([1, 0]), robot="ur5e")
+        assert rejected >= 200  # every standard sample first
+        pedestals = {o["name"]: o for o in table["obstacles"] if o["name"].startswith("pedestal")}
+        assert len(pedestals) == len(table["robots"])
+        for robot in table["robots"]:
+            x, y, z = robot["base_position_m"]
+            assert z == pytest.approx(0.24)
+            box = pedestals[f"pedestal{robot['name']}"]
+            assert box["center_m"][:2] == [x, y]
+            assert box["center_m"][2] + box["size_m"][2] / 2 == pytest.approx(z)  # its top is the mounting
+        if kind == "facing2":  # the homes face the own fixtures (a front home lies in the zone)
+            assert all(r["start"]["yaw_deg"] not in (0.0, 180.0) for r in table["robots"])
+        cell = build_cell(scenario, "ssv")
+        log = run_cell(cell, int(math.ceil(scenario.duration_s / scenario.cycle_time_s)), pair_clearances=False)
+        result = cell_result(cell, log, scenario.duration_s)
+        assert all(result["program_completed"])
+        assert np.nanmin(log["min_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
+        assert np.min(log["obstacle_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
+    with pytest.raises(ValueError, match="home"):
+        cells.sample_layout("facing2", np.random.default_rng(0), home="behind")
+
+
 def test_a_wait_for_a_robot_that_cannot_arrive_ends_gp7_side2_cell_4():
     """gp7 side2 cell 4 of seed 1 (`bench cells --robots gp7`): B circles next to an obstacle, 570 mm from
     A, and never arrives at its target; A waited at its own target for B's goal to clear, for the whole
