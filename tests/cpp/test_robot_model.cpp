@@ -261,6 +261,26 @@ TEST(ForwardKinematics, CoordinateAxisFastPathMatchesTheGeneralProduct) {
   EXPECT_LT(worst, 1e-13);
 }
 
+TEST(ForwardKinematics, CosSinIsTheCosineAndTheSine) {
+  // chain_forward's one-call cos and sin (glibc's sincos where there is one) against std::cos and
+  // std::sin, within one rounding, on angles up to the largest a joint may take and far beyond.
+  std::mt19937_64 rng(5);
+  for (const double range : {1.0, 10.0, 1e3, 1e8}) {
+    std::uniform_real_distribution<double> u(-range, range);
+    for (int k = 0; k < 2000; ++k) {
+      const double angle = u(rng);
+      double c = 0.0, s = 0.0;
+      cos_sin(angle, c, s);
+      EXPECT_NEAR(c, std::cos(angle), 2.3e-16) << angle;
+      EXPECT_NEAR(s, std::sin(angle), 2.3e-16) << angle;
+    }
+  }
+  double c = 0.0, s = 0.0;
+  cos_sin(0.0, c, s);
+  EXPECT_EQ(c, 1.0);
+  EXPECT_EQ(s, 0.0);
+}
+
 TEST(KdlConversion, KeepsJointTypesAxesAndLimits) {
   const std::string urdf = test_data_dir() + "/arm7.urdf";
   const auto parsed = detail::parse_urdf(read_file(urdf), urdf);

@@ -127,9 +127,6 @@ inline Eigen::Isometry3d joint_motion(const ChainSegment& s, double q) noexcept 
   return m;
 }
 
-/// Forward pass: frames[i] = world pose of segment i's frame, for all segments, in one sweep.
-/// `base` is the world pose of the chain base; q holds chain.dof() coordinates; frames must hold
-/// chain.segment_count() entries. noexcept, no allocation; the caller checks sizes and finiteness.
 /// The cosine and sine of each joint's last angle in chain_forward's fast path, for a caller whose
 /// successive configurations share joint values (a joint at rest, or braked to rest): the same angle
 /// takes the same values without another std::cos and std::sin (NaN: nothing kept).
@@ -144,6 +141,20 @@ struct JointTrigCache {
   }
 };
 
+/// cos(angle) and sin(angle) in one call where the C library has one (glibc's sincos, the same values as
+/// its cos and sin), else std::cos and std::sin.
+inline void cos_sin(double angle, double& c, double& s) noexcept {
+#if defined(__GLIBC__) && (defined(__GNUC__) || defined(__clang__))
+  __builtin_sincos(angle, &s, &c);
+#else
+  c = std::cos(angle);
+  s = std::sin(angle);
+#endif
+}
+
+/// Forward pass: frames[i] = world pose of segment i's frame, for all segments, in one sweep.
+/// `base` is the world pose of the chain base; q holds chain.dof() coordinates; frames must hold
+/// chain.segment_count() entries. noexcept, no allocation; the caller checks sizes and finiteness.
 /// `segments`: only the first this many frames (the others are left as they are), for a caller that reads
 /// no frame past them; -1 (or more than the chain has): all.
 inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& base, const double* q,
@@ -168,8 +179,7 @@ inline void chain_forward(const KinematicChain& chain, const Eigen::Isometry3d& 
         c = trig->cos[j];
         sn = trig->sin[j];
       } else {
-        c = std::cos(angle);
-        sn = std::sin(angle);
+        cos_sin(angle, c, sn);
         if (trig != nullptr) {
           trig->angle[j] = angle;
           trig->cos[j] = c;
