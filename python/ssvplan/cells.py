@@ -462,8 +462,10 @@ def sample_cell(kind: str, rng: np.random.Generator, attempts: int = 200,
                 reasons[_reason(str(error))] += 1
     robot_text = "" if robot == CELL_ROBOT else f" for robot {robot}"
     common = "; ".join(f"{n} x {reason}" for reason, n in reasons.most_common(2))
-    raise RuntimeError(f"{kind}: no valid cell in {2 * attempts} samples{robot_text}, half of them on pedestals "
-                       f"(most often: {common})")
+    height = pedestal_height(robot)
+    fallback = f"on {1000 * height:.0f} mm pedestals, " if height > 0.0 else ""
+    raise RuntimeError(f"{kind}: no valid cell in {attempts} samples{robot_text}, nor in {attempts} more {fallback}"
+                       f"with the homes towards the own fixtures where in a zone (most often: {common})")
 
 
 def _reason(message: str) -> str:
@@ -510,7 +512,8 @@ def _run_cell(args: Tuple[str, int, int, Sequence[str], str]) -> List[Dict[str, 
     for mode in modes:
         row = {"cell": index, "kind": kind, "seed": seed, "robots": len(scenario.robots), "zones": len(scenario.zones),
                "rejected": rejected, "robot": scenario.robots[0].model.name,
-               "pedestal_m": table["robots"][0]["base_position_m"][2]}
+               "pedestal_m": table["robots"][0]["base_position_m"][2],
+               "homes_turned": any(r["start"]["yaw_deg"] != r["base_rpy_deg"][2] for r in table["robots"])}
         row.update(_metrics(scenario, mode))
         rows.append(row)
     return rows
@@ -518,7 +521,8 @@ def _run_cell(args: Tuple[str, int, int, Sequence[str], str]) -> List[Dict[str, 
 
 CSV_FIELDS = ["cell", "kind", "seed", "robots", "zones", "rejected", "mode", "throughput_per_hour", "collision",
               "obstacle_collision", "min_clearance_m", "min_obstacle_clearance_m", "programs_completed", "programs",
-              "cycles_completed", "waiting_s", "zone_waiting_s", "sim_time_s", "wall_s", "robot", "pedestal_m"]
+              "cycles_completed", "waiting_s", "zone_waiting_s", "sim_time_s", "wall_s", "robot", "pedestal_m",
+              "homes_turned"]
 
 
 def summarize_rows(rows: List[Dict[str, Any]], modes: Sequence[str]) -> Dict[str, Dict[str, Any]]:
@@ -552,13 +556,16 @@ def _bar(show: bool, done: int, total: int, started: float) -> None:
 
 
 def write_report(table: Dict[str, Dict[str, Any]], kind: str, count: int, seed: int, out: Path,
-                 elapsed_s: float, figures: bool = True, robot: str = CELL_ROBOT, pedestal_cells: int = 0) -> str:
+                 elapsed_s: float, figures: bool = True, robot: str = CELL_ROBOT, pedestal_cells: int = 0,
+                 turned_cells: int = 0) -> str:
     robots = "" if robot == CELL_ROBOT else f" --robots {robot}"
     scale = "" if robot == CELL_ROBOT else f", horizontal distances scaled by the reach ({reach_scale(robot):.3f})"
     if pedestal_cells:
         height = pedestal_height(robot)
         scale += (f"; {pedestal_cells} of {count} cells on {1000 * height:.0f} mm pedestals, scaled "
                   f"{reach_scale(robot, height):.3f} (no valid cell on the floor: see sample_cell)")
+    if turned_cells:
+        scale += f"; in {turned_cells} of {count} cells the homes face the own fixtures (see sample_cell)"
     lines = [f"# Cell suite: {kind} ({CELL_KINDS[kind].description})", "",
              f"`ssvplan bench cells --cell {kind} --count {count} --seed {seed}{robots}`: {count} cells, "
              f"{CYCLES} program cycles per robot, every mode on the same cells{scale} ({elapsed_s:.0f} s).", "",
@@ -664,5 +671,6 @@ def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] =
         suite_figures(rows, modes, out)
         gantt_cell(kind, seed, modes, out, robot)
     pedestal_cells = len({r["cell"] for r in rows if float(r["pedestal_m"]) > 0.0})
-    report = write_report(table, kind, count, seed, out, elapsed, figures, robot, pedestal_cells)
+    turned_cells = len({r["cell"] for r in rows if str(r["homes_turned"]) == "True"})
+    report = write_report(table, kind, count, seed, out, elapsed, figures, robot, pedestal_cells, turned_cells)
     return {"table": table, "elapsed_s": elapsed, "cells": count, "report": report}

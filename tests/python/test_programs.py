@@ -205,6 +205,7 @@ def test_bench_cells_runs_another_robot_in_cells_scaled_to_its_reach(tmp_path):
 
     rows = list(csv.DictReader((out / "cells.csv").read_text().splitlines()))
     assert len(rows) == 4 and {r["robot"] for r in rows} == {"irb120"}
+    assert {(r["pedestal_m"], r["homes_turned"]) for r in rows} == {("0.0", "False")}  # standard cells
     assert all(r["collision"] == "False" for r in rows if r["mode"] == "ssv")
     assert "--robots irb120" in (out / "report.md").read_text()
     assert main(["bench", "cells", "--robots", "nosuchbot", "--count", "1", "--out", str(out), "--quiet"]) == 2
