@@ -143,28 +143,15 @@ def shoulder_height(robot: str) -> float:
     """Height (m) of a robot's shoulder over its mounting plane: the point nearest the base origin on the
     axis of its first revolute joint that is horizontal (within 6 deg) in the base frame, at zero angles;
     0 for a robot without one. The KR6 R700's is 0.400 m."""
-    from .robots import load_robot
+    from .robots import joint_axis, load_robot
 
     model = load_robot(robot)
-    q = np.clip(np.zeros(model.num_joints), model.lower, model.upper)
     for j, kind in enumerate(model.joint_types):
         if kind == "prismatic":
             continue
-        qa, qb = q.copy(), q.copy()
-        qa[j], qb[j] = max(model.lower[j], q[j] - 0.5), min(model.upper[j], q[j] + 0.5)
-        fa, fb = model.frames(qa)[j + 1], model.frames(qb)[j + 1]
-        relative = fb[:3, :3] @ fa[:3, :3].T
-        axis = np.array([relative[2, 1] - relative[1, 2], relative[0, 2] - relative[2, 0],
-                         relative[1, 0] - relative[0, 1]])
-        if np.linalg.norm(axis) < 1e-9:
-            continue
-        axis /= np.linalg.norm(axis)
-        if abs(axis[2]) > 0.1:
-            continue
-        # The axis is the fixed line of the rotation: (I - R) c = p_b - R p_a; lstsq gives its point nearest
-        # the origin, whose height is the axis's (horizontal) height.
-        point = np.linalg.lstsq(np.eye(3) - relative, fb[:3, 3] - relative @ fa[:3, 3], rcond=None)[0]
-        return float(point[2])
+        point, axis = joint_axis(model, j)
+        if np.all(np.isfinite(axis)) and abs(axis[2]) <= 0.1:
+            return float(point[2])  # a horizontal axis: every point on it has this height
     return 0.0
 
 

@@ -116,21 +116,27 @@ class RobotInfo:
     datasheet_reach_m: Optional[float] = None  # from the description's "datasheet reach N mm" comment
 
 
-def first_joint_axis(model: RobotModel) -> "tuple[np.ndarray, np.ndarray]":
-    """A point on the first joint's axis and its direction, in the world, from two FK calls."""
+def joint_axis(model: RobotModel, joint: int) -> "tuple[np.ndarray, np.ndarray]":
+    """A point on a joint's axis (for a revolute joint the point nearest the world origin) and its
+    direction, in the world, the other joints at zero (clipped to their limits), from two FK calls."""
     q = np.clip(np.zeros(model.num_joints), model.lower, model.upper)
-    lo, hi = max(model.lower[0], -1.0), min(model.upper[0], 1.0)
+    lo, hi = max(model.lower[joint], -1.0), min(model.upper[joint], 1.0)
     qa, qb = q.copy(), q.copy()
-    qa[0], qb[0] = lo, hi
-    fa, fb = model.frames(qa)[1], model.frames(qb)[1]
+    qa[joint], qb[joint] = lo, hi
+    fa, fb = model.frames(qa)[joint + 1], model.frames(qb)[joint + 1]
     relative = fb[:3, :3] @ fa[:3, :3].T
     axis = np.array([relative[2, 1] - relative[1, 2], relative[0, 2] - relative[2, 0], relative[1, 0] - relative[0, 1]])
-    if np.linalg.norm(axis) < 1e-9:  # a prismatic first joint: its direction is the frame's motion
+    if np.linalg.norm(axis) < 1e-9:  # a prismatic joint: its direction is the frame's motion
         axis = fb[:3, 3] - fa[:3, 3]
         return fa[:3, 3], axis / np.linalg.norm(axis)
     # The axis is the fixed line of the rotation: (I - R) c = p_b - R p_a.
     point = np.linalg.lstsq(np.eye(3) - relative, fb[:3, 3] - relative @ fa[:3, 3], rcond=None)[0]
     return point, axis / np.linalg.norm(axis)
+
+
+def first_joint_axis(model: RobotModel) -> "tuple[np.ndarray, np.ndarray]":
+    """A point on the first joint's axis and its direction, in the world, from two FK calls."""
+    return joint_axis(model, 0)
 
 
 def sampled_reach(model: RobotModel, rng: np.random.Generator, samples: int) -> float:
