@@ -447,6 +447,66 @@ TEST(Cell, LiveChangesAreRealTimeSafeAndTakeEffect) {
   }
 }
 
+// A live goal closer to an obstacle than the construction allows is Rejected, without allocating and
+// with the goal unchanged: with the guard below guard_margin_m + guard_escape_m (it could never let the
+// robot rest there), without it in contact. A goal equal to the command (holding) is always taken.
+TEST(Cell, LiveGoalAtAnObstacleIsRejected) {
+  constexpr double kPi = 3.14159265358979323846;
+  const std::vector<NamedObstacle> obstacles = cell_obstacles();
+  for (bool guard : {true, false}) {
+    PlannerSettings settings = recommended();
+    if (!guard) {
+      settings.mode = PlannerMode::None;
+      settings.guard = false;
+    }
+    Planner planner(cell_robots(), settings, obstacles);
+    const double need = guard ? settings.guard_margin_m + settings.guard_escape_m : 0.0;
+    // Robot A's smallest clearance to the obstacles over its moving capsules, at joint vector q.
+    const RobotModel& model = planner.model(0);
+    RobotData at(model);
+    const auto clearance = [&](const JointVector& q) {
+      ssvplan::forward_kinematics(model, at, q);
+      double low = std::numeric_limits<double>::infinity();
+      for (int k = 0; k < at.capsule_count(); ++k) {
+        if (model.capsule_fixed(k)) continue;
+        for (const NamedObstacle& o : obstacles)
+          low = std::min(low, ssvplan::capsule_obstacle_clearance(at.capsules()[k], o.shape).clearance);
+      }
+      return low;
+    };
+    // The shoulder tilted forward, 0.05 deg at a time, lowers the tool onto the table: the first joint
+    // vector in contact, and the last one that clears `need` by less than 4 mm (with the guard: within
+    // the margin and the escape, out of contact).
+    JointVector q = planner.goal(0);
+    JointVector in_contact = q;
+    JointVector close = q;
+    bool found_close = false;
+    for (double shoulder = -75.26; shoulder < 0.0; shoulder += 0.05) {
+      q[1] = shoulder * kPi / 180.0;
+      const double c = clearance(q);
+      if (c >= 0.0 && c < need) close = q, found_close = true;
+      if (c < 0.0) {
+        in_contact = q;
+        break;
+      }
+    }
+    ASSERT_LT(clearance(in_contact), 0.0);
+    ASSERT_EQ(found_close, guard);
+    const JointVector goal_before = planner.goal(0);
+    const long before = g_allocations.load();
+    EXPECT_EQ(planner.set_goal(0, in_contact), PlannerStatus::Rejected);
+    if (guard) {
+      EXPECT_EQ(planner.set_goal(0, close), PlannerStatus::Rejected);
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0);
+    EXPECT_EQ(planner.goal(0), goal_before);
+    // Holding where the command is, and a goal that clears the obstacles: taken.
+    EXPECT_EQ(planner.set_goal(0, planner.position(0)), PlannerStatus::Ok);
+    EXPECT_EQ(planner.set_goal(0, goal_before), PlannerStatus::Ok);
+    EXPECT_EQ(planner.goal(0), goal_before);
+  }
+}
+
 // A robot descending onto a pick 15 mm above a fixture decelerates onto its goal and does not pass it:
 // the lookahead must not extrapolate it into the fixture (which made the rule lift every approach).
 TEST(Cell, TheLookaheadDoesNotExtrapolateARobotPastItsGoalIntoAFixture) {

@@ -157,3 +157,27 @@ def test_goal_blocking_rule_ranks_the_robot_in_the_way_last():
 def test_bad_configuration_raises_value_error(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+def test_a_live_goal_at_an_obstacle_raises_naming_capsule_and_obstacle():
+    # A table under robot A's tool: lowering the shoulder puts the tool into it. set_goal refuses such a
+    # goal (ValueError naming the capsule and the obstacle, the goal unchanged), and takes a clear one.
+    table = ssvplan.Obstacle.box([0.55, 0.0, 0.1], [0.3, 0.6, 0.2], name="table")
+    for preset in ("recommended", "paper"):
+        planner = ssvplan.Planner(robots(base(4.0, 0, 180)), ssvplan.PlannerSettings(preset), [table])
+        before = np.array(planner.goal(0))
+        into_table = None
+        for shoulder in np.arange(-30.0, 90.0, 0.5):
+            q = np.radians([0, shoulder, 30, 0, 60, 0])
+            try:
+                planner.set_goal(0, q)
+            except ValueError as error:
+                into_table = q
+                message = str(error)
+                break
+            planner.set_goal(0, before)
+        assert into_table is not None, preset
+        assert "obstacle 'table'" in message and "goal unchanged" in message, message
+        assert "capsule '" in message and "robot 0" in message, message
+        assert np.array_equal(planner.goal(0), before)
+        planner.set_goal(0, planner.position(0))  # holding where the command is: always taken

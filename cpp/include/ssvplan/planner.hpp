@@ -388,7 +388,10 @@ class Planner {
   void reset() noexcept;
 
   // ---- live changes: noexcept, no allocation, take effect from the next cycle
-  /// Robot i's new goal (joint vector within the limits). Resets its stall timer and progress. With
+  /// Robot i's new goal (joint vector within the limits). Rejected (nothing changed) when a moving
+  /// capsule there would be closer to an obstacle than the construction allows a goal: guard_margin_m +
+  /// guard_escape_m with the guard (it could never let the robot rest there), contact without; a goal
+  /// equal to the current command (holding) is always taken. Resets its stall timer and progress. With
   /// PriorityRule::TaskThenGoalBlockingThenGoalDistance goal blocking is re-measured: every robot's move
   /// to its goal is simulated from its current state, at most goal_blocking_max_cycles cycles each, with
   /// one FK and n - 1 clearance queries per cycle (two KR6 at the default: at most ~1 ms, typically

@@ -20,11 +20,15 @@ PlannerStatus Planner::set_goal(int robot, const JointVector& goal) noexcept {
   if (goal.size() != r.model.dof() || !goal.allFinite() || (goal.array() < r.model.lower().array()).any() ||
       (goal.array() > r.model.upper().array()).any())
     return PlannerStatus::ErrorInvalidInput;
+  // A goal closer to an obstacle than the construction allows (guard_margin_m + guard_escape_m with the
+  // guard, contact without) is Rejected: the guard could never let the robot come to rest there. Holding
+  // where the command is (a goal equal to it) is always possible, however close that is.
+  forward_kinematics(r.model, r.scratch, goal);
+  if (goal != r.filter.position() && impl.goal_near_obstacle(robot, r.scratch)) return PlannerStatus::Rejected;
   r.goal = goal;
   r.last_valid_reference = goal;
   ++impl.coordination_robots[static_cast<std::size_t>(robot)].goal_version;  // a result in flight is stale
   impl.coordination.goal_request = impl.settings.coordination && impl.settings.coordination_on_goal;
-  forward_kinematics(r.model, r.scratch, goal);
   r.goal_position = r.scratch.tool_pose().translation();
   impl.measure_goal_obstacles(robot);
   // A new goal is a new task: no stall carried over (it would trigger a false deadlock boost).

@@ -363,6 +363,9 @@ struct Planner::Impl {
   void advance_obstacle_cache(int i) noexcept;  // the current state (data), before obstacle_clearances
   double obstacle_activation(int i, int o) const noexcept;
   void measure_goal_obstacles(int i) noexcept;
+  /// Whether a moving capsule of robot i's FK `at` is closer to an obstacle than guard_rest_margin(): a
+  /// goal there is Rejected by set_goal (the construction refuses it).
+  bool goal_near_obstacle(int i, const RobotData& at) const noexcept;
 
   // ssv_rule.cpp
   void plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept;

@@ -11,7 +11,9 @@ void Cell::Impl::start_motion(int robot) noexcept {
   Run& run = runs[static_cast<std::size_t>(robot)];
   const ProgramTarget& t = run.program.targets[static_cast<std::size_t>(run.target)];
   planner.set_speed_override(robot, t.speed);
-  planner.set_goal(robot, t.joints);
+  // The construction checked every target as the robot moves to it; a goal the planner still refuses
+  // (Rejected) is asked for again next cycle, never skipped.
+  if (planner.set_goal(robot, t.joints) != PlannerStatus::Ok) return;
   run.ready = false;
   run.state = CellRobotState::Moving;
   run.best_goal_distance_m = std::numeric_limits<double>::infinity();

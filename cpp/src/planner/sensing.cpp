@@ -294,6 +294,20 @@ void Planner::Impl::measure_goal_obstacles(int i) noexcept {
   }
 }
 
+bool Planner::Impl::goal_near_obstacle(int i, const RobotData& at) const noexcept {
+  const Motion& robot = robots[static_cast<std::size_t>(i)];
+  const double need = internal::guard_rest_margin(settings);
+  for (int k = 0; k < at.capsule_count(); ++k) {
+    if (!robot.capsule_moves(k)) continue;
+    for (int o = 0; o < obstacle_count(); ++o) {
+      const double clearance =
+          capsule_obstacle_clearance(at.capsules()[k], obstacles[static_cast<std::size_t>(o)].shape).clearance;
+      if (!(clearance >= need)) return true;  // NaN too
+    }
+  }
+  return false;
+}
+
 bool Planner::Impl::sense_obstacles() noexcept {
   diagnostics.min_obstacle_clearance_m = std::numeric_limits<double>::infinity();
   bool any_conflict = false;
