@@ -754,7 +754,8 @@ void bind_planner(pyb::module_& m) {
           },
           pyb::arg("robot"), pyb::arg("goal"),
           "New goal: a joint vector (rad) or a 4x4 world tool pose (IK from the current command). Resets the "
-          "robot's stall timer.")
+          "robot's stall timer. ValueError (goal unchanged) for a goal outside the limits, or where a capsule "
+          "would be closer to an obstacle than guard_margin_m + guard_escape_m (contact without the guard).")
       .def(
           "set_task_priority",
           [](Planner& p, int robot, int priority) {

@@ -844,7 +844,7 @@ class Planner:
         """
     def set_goal(self, robot: typing.SupportsInt | typing.SupportsIndex, goal: typing.Any) -> None:
         """
-        New goal: a joint vector (rad) or a 4x4 world tool pose (IK from the current command). Resets the robot's stall timer.
+        New goal: a joint vector (rad) or a 4x4 world tool pose (IK from the current command). Resets the robot's stall timer. ValueError (goal unchanged) for a goal outside the limits, or where a capsule would be closer to an obstacle than guard_margin_m + guard_escape_m (contact without the guard).
         """
     def set_speed_override(self, robot: typing.SupportsInt | typing.SupportsIndex, fraction: typing.SupportsFloat | typing.SupportsIndex) -> None:
         """
