@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 
 #include <stdexcept>
@@ -16,6 +17,7 @@
 #include "bindings.hpp"
 #include "run_log.hpp"
 #include "ssvplan/planner.hpp"
+#include "ssvplan/solve_ik.hpp"
 
 namespace ssvplan::py {
 namespace {  // internal linkage, as pybind11's own types (hidden visibility): Typed holds a pyb::object
@@ -462,26 +464,28 @@ void raise_if_invalid(PlannerStatus status, const std::string& what) {
 
 /// set_goal()'s Rejected as a ValueError naming the capsule and the obstacle: the goal is closer to an
 /// obstacle than the construction allows (guard_margin_m + guard_escape_m with the guard, contact without).
-/// `goal` null: the pose goal's IK solution, which the planner keeps to itself.
-void raise_if_rejected_goal(const Planner& p, PlannerStatus status, int robot, const JointVector* goal) {
+void raise_if_rejected_goal(const Planner& p, PlannerStatus status, int robot, const JointVector& goal) {
   if (status != PlannerStatus::Rejected) return;
+  const auto mm = [](double metres) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f mm", metres * 1000.0);
+    return std::string(text);
+  };
   const PlannerSettings& s = p.settings();
   const double need = s.guard ? s.guard_margin_m + s.guard_escape_m : 0.0;
-  const std::string limit = (s.guard ? "guard_margin_m + guard_escape_m (" : "contact (") +
-                            std::to_string(need * 1000.0) + " mm): the robot could never reach it; goal unchanged";
-  if (goal == nullptr)
-    throw pyb::value_error("goal: the tool pose's joint solution would rest closer to an obstacle than " + limit);
+  const std::string limit = (s.guard ? "guard_margin_m + guard_escape_m (" : "contact (") + mm(need) +
+                            "): the robot could never reach it; goal unchanged";
   const RobotModel& model = p.model(robot);
   RobotData at(model);
-  forward_kinematics(model, at, *goal);
+  forward_kinematics(model, at, goal);
   for (int k = 0; k < at.capsule_count(); ++k) {
     if (model.capsule_fixed(k)) continue;
     for (int o = 0; o < p.obstacle_count(); ++o) {
       const double clearance = capsule_obstacle_clearance(at.capsules()[k], p.obstacle(o)).clearance;
       if (clearance >= need) continue;
       throw pyb::value_error("goal: capsule '" + model.capsule_name(k) + "' of robot " + std::to_string(robot) +
-                             " would rest " + std::to_string(clearance * 1000.0) + " mm from obstacle '" +
-                             p.obstacle_name(o) + "', closer than " + limit);
+                             " would rest " + mm(clearance) + " from obstacle '" + p.obstacle_name(o) +
+                             "', closer than " + limit);
     }
   }
   throw pyb::value_error("goal: rejected by the planner for robot " + std::to_string(robot) + "; goal unchanged");
@@ -741,7 +745,13 @@ void bind_planner(pyb::module_& m) {
                 for (int c = 0; c < 4; ++c) target.matrix()(r, c) = pose.at(r, c);
               const PlannerStatus st = p.set_goal_pose(robot, target);
               raise_if_invalid(st, "goal: not a valid 4x4 tool pose (finite, orthonormal rotation, last row 0 0 0 1)");
-              raise_if_rejected_goal(p, st, robot, nullptr);
+              if (st == PlannerStatus::Rejected) {
+                // The planner's IK solution, found again: the same solver, options and seed (the command).
+                RobotData scratch(p.model(robot));
+                JointVector q = p.position(robot);
+                solve_ik(p.model(robot), scratch, target, p.position(robot), q, p.settings().goal_ik);
+                raise_if_rejected_goal(p, st, robot, q);
+              }
               if (st == PlannerStatus::IkFailed)
                 throw pyb::value_error("goal: tool pose not reachable within the joint limits of robot " +
                                        std::to_string(robot) + " (IK from the current command did not converge)");
@@ -750,7 +760,7 @@ void bind_planner(pyb::module_& m) {
             const JointVector q = joint_vector(goal, "goal", p.model(robot).dof());
             const PlannerStatus st = p.set_goal(robot, q);
             raise_if_invalid(st, "goal: outside the joint limits of robot " + std::to_string(robot));
-            raise_if_rejected_goal(p, st, robot, &q);
+            raise_if_rejected_goal(p, st, robot, q);
           },
           pyb::arg("robot"), pyb::arg("goal"),
           "New goal: a joint vector (rad) or a 4x4 world tool pose (IK from the current command). Resets the "

@@ -180,4 +180,10 @@ def test_a_live_goal_at_an_obstacle_raises_naming_capsule_and_obstacle():
         assert "obstacle 'table'" in message and "goal unchanged" in message, message
         assert "capsule '" in message and "robot 0" in message, message
         assert np.array_equal(planner.goal(0), before)
+        # The same goal as a tool pose: its IK solution is refused the same way.
+        pose = ssvplan.load_robot("kr6r700sixx", base_pose=base(0, 0, 0)).fk(into_table)
+        with pytest.raises(ValueError, match="obstacle 'table'") as raised:
+            planner.set_goal(0, pose)
+        assert "goal unchanged" in str(raised.value)
+        assert np.array_equal(planner.goal(0), before)
         planner.set_goal(0, planner.position(0))  # holding where the command is: always taken
