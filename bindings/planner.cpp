@@ -308,6 +308,9 @@ const std::vector<SettingField>& setting_fields() {
       SSVPLAN_NUMBER(lookahead_s, "brake-aware activation: extrapolation time (s), 0 = the paper"),
       SSVPLAN_NUMBER(max_via_length_m, "cap of the via displacement l (m), inf = the paper"),
       SSVPLAN_NUMBER(slide_length_m, "slide of the via point across tau towards the goal (m)"),
+      SSVPLAN_NUMBER(via_turn_rad,
+                     "turn of the via point's tool orientation towards the goal's (rad), 0 = the paper (current "
+                     "orientation)"),
       SSVPLAN_NUMBER(program_target_clearance_m,
                      "Cell programs: start towards a target only with this clearance to the other robots' goals (m), "
                      "0 = off"),

@@ -435,7 +435,7 @@ class PlannerSettings:
     Settings of the Planner (SI units). PlannerSettings(preset='paper', **settings): a named preset ('paper' or 'recommended'), then every keyword overrides it. Every setting is also a read-write attribute.
     """
     __hash__: typing.ClassVar[None]  # type: ignore[assignment]
-    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'program_target_clearance_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_escape_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s', 'coordination_on_goal', 'coordination_order_horizon_s', 'coordination_order_latency_s', 'coordination_strategy']
+    setting_names: typing.ClassVar[list] = ['cycle_time_s', 'mode', 'activation_margin_m', 'via_gain', 'lookahead_s', 'max_via_length_m', 'slide_length_m', 'via_turn_rad', 'program_target_clearance_m', 'deadlock_swap_s', 'guard', 'guard_margin_m', 'guard_escape_m', 'guard_max_evaluations', 'tracking_tolerance_rad', 'latency_cycles', 'synchronized', 'predict_both_modify', 'priority_rule', 'fixed_order', 'zone_min', 'zone_max', 'ik_max_iterations', 'goal_blocking_max_cycles', 'zone_precompute_max_cycles', 'coordination', 'coordination_stall_s', 'coordination_horizon_s', 'coordination_budget_s', 'coordination_latency_s', 'coordination_hold_s', 'coordination_on_goal', 'coordination_order_horizon_s', 'coordination_order_latency_s', 'coordination_strategy']
     @staticmethod
     def preset(name: str) -> PlannerSettings:
         """
@@ -709,6 +709,14 @@ class PlannerSettings:
         """
     @via_gain.setter
     def via_gain(self, arg1: float) -> None:
+        ...
+    @property
+    def via_turn_rad(self) -> float:
+        """
+        turn of the via point's tool orientation towards the goal's (rad), 0 = the paper (current orientation)
+        """
+    @via_turn_rad.setter
+    def via_turn_rad(self, arg1: float) -> None:
         ...
     @property
     def zone_max(self) -> numpy.typing.NDArray[numpy.float64]:

@@ -39,7 +39,7 @@ from . import _core
 from .executors import iter_results
 
 CELL_MODES = ("ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones", "ssv_no_lookahead",
-              "ssv_no_target_clearance", "ssv_synchronized")
+              "ssv_no_target_clearance", "ssv_synchronized", "ssv_no_turn")
 # Variants: a mode with planner overrides. ssv_no_lookahead is preset recommended without the brake-aware
 # lookahead (the paper's activation): it shows what the lookahead costs near fixtures (see README);
 # ssv_no_target_clearance is preset recommended without the program target clearance (robots then head
@@ -47,9 +47,12 @@ CELL_MODES = ("ssv", "none", "zone_blocking", "stop_and_wait", "interference_zon
 # ssv_synchronized moves every joint of a motion on one time scale (the straight line in joint space, as the
 # point-to-point motions of robot controllers and interference_zones do): for large robots whose
 # per-joint profiles sweep a link through the table (see README).
+# ssv_no_turn keeps the paper's via-point orientation (the current one) instead of turning it towards the
+# goal's (via_turn_rad).
 MODE_VARIANTS = {"ssv_no_lookahead": ("ssv", {"lookahead_s": 0.0}),
                  "ssv_no_target_clearance": ("ssv", {"program_target_clearance_m": 0.0}),
-                 "ssv_synchronized": ("ssv", {"synchronized": True})}
+                 "ssv_synchronized": ("ssv", {"synchronized": True}),
+                 "ssv_no_turn": ("ssv", {"via_turn_rad": 0.0})}
 # What the baselines (none, zone_blocking, stop_and_wait) switch off of preset recommended: they are what a
 # cell does without ssvplan. interference_zones ignores the target clearance (its zones sequence the robots).
 BASELINE_OFF = {"guard": False, "program_target_clearance_m": 0.0}

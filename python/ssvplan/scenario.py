@@ -14,6 +14,7 @@ A scenario file (see ``scenarios/paper_kr6r700.toml``)::
     max_via_length_m = inf      # cap of l
     deadlock_swap_s = 0.0       # priority swap after this long without progress
     slide_length_m = 0.0        # via point also moves this far across tau, towards the goal
+    via_turn_rad = 0.0          # via point turns the tool this far towards the goal orientation
     guard = false               # guaranteed separation: only states every robot can brake from
     guard_margin_m = 0.005      # clearance the guard keeps (below activation_margin_m)
     synchronized = false

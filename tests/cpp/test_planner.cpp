@@ -387,6 +387,46 @@ TEST(Planner, SlideMovesTheViaPointAcrossTauTowardsTheGoal) {
   EXPECT_NEAR(across.normalized().dot(goal_across.normalized()), 1.0, 1e-12);
 }
 
+TEST(Planner, ViaTurnTurnsTheViaPointsToolTowardsTheGoalOrientation) {
+  // B yields; its goal orientation differs from the current one by 60 degrees about z (joint 1), or by
+  // 0.02 rad about the tool axis (joint 6). The via point keeps the current orientation with
+  // via_turn_rad = 0 (the paper), and turns it towards the goal's by min(via_turn_rad, what is left).
+  const auto angle = [](const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+    return Eigen::AngleAxisd(a.transpose() * b).angle();
+  };
+  struct Case {
+    double turn;
+    JointVector goal;
+  };
+  JointVector wrist_goal = kForward;
+  wrist_goal[5] += 0.02;
+  for (const Case& c : {Case{0.0, kAside}, Case{0.05, kAside}, Case{0.05, wrist_goal}}) {
+    PlannerSettings settings = near();
+    settings.predict_both_modify = false;
+    settings.via_turn_rad = c.turn;
+    std::vector<PlannerRobot> robots{robot("A", base(0, 0, 0), kForward, kAside, 1),
+                                     robot("B", base(kApart, 0.1, 180), kForward, c.goal, 0)};
+    Planner planner(std::move(robots), settings);
+    planner.update_kinematics();
+    const Eigen::Matrix3d now = planner.data(1).tool_pose().linear();
+    ssvplan::RobotData at(planner.model(1));
+    ssvplan::forward_kinematics(planner.model(1), at, c.goal);
+    const Eigen::Matrix3d goal = at.tool_pose().linear();
+    planner.step();
+    ASSERT_TRUE(planner.diagnostics().robots[1].yielded);
+    ASSERT_EQ(planner.diagnostics().robots[1].ik_status, ssvplan::IkStatus::Converged);
+    ssvplan::forward_kinematics(planner.model(1), at, planner.reference(1));
+    const Eigen::Matrix3d via = at.tool_pose().linear();
+    const double turned = std::min(c.turn, angle(now, goal));
+    EXPECT_NEAR(angle(now, via), turned, 1e-6) << c.turn;
+    EXPECT_NEAR(angle(via, goal), angle(now, goal) - turned, 1e-6) << c.turn;  // towards the goal
+    EXPECT_NEAR((at.tool_pose().translation() - planner.diagnostics().robots[1].via_point).norm(), 0.0, 1e-6);
+  }
+  PlannerSettings bad = near();
+  bad.via_turn_rad = -0.1;
+  EXPECT_THROW(Planner(head_on(1, 0), bad), std::invalid_argument);
+}
+
 TEST(Planner, GoalBlockingRuleLetsTheRobotWhoseGoalIsInTheWayGoLast) {
   // A rests at its goal (its start) in B's path; B's goal is clear of A. The paper's rule ranks A first
   // (it is at its goal), the blocking rule ranks B first, and the ranking holds at every cycle.

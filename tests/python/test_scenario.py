@@ -25,7 +25,8 @@ def summaries(tmp_path_factory):
     literal = ssvplan.run_scenario(PAPER, out / "ssv_literal", mode="ssv", figures=False,
                                    overrides={"activation_margin_m": 0.0, "lookahead_s": 0.0,
                                               "max_via_length_m": float("inf"), "deadlock_swap_s": 0.0,
-                                              "slide_length_m": 0.0, "priority_rule": "task_then_goal",
+                                              "slide_length_m": 0.0, "via_turn_rad": 0.0,
+                                              "priority_rule": "task_then_goal",
                                               "guard": False})
     result["ssv_literal"] = literal
     return result

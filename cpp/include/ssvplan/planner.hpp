@@ -161,6 +161,12 @@ struct PlannerSettings {
   /// Beyond the paper: a yielding robot's via point also moves up to slide_length_m across tau, towards
   /// its goal, so that it slides past the other robot. 0 = the paper.
   double slide_length_m{0.0};
+  /// Beyond the paper: a via point's tool orientation turns up to via_turn_rad (rad, >= 0) from the
+  /// current orientation towards the goal's. The paper's via point keeps the current orientation; since
+  /// it is formed anew every cycle from wherever the robot is, and the filter reaches no via point on a
+  /// joint-space line that keeps the orientation, a robot that yields for long can wind its tool away
+  /// (a UR5e turned its tool from down to up over 6 s). 0 = the paper.
+  double via_turn_rad{0.0};
   /// Beyond the paper: deadlock resolution. A robot whose tool centre point has come no closer to its
   /// goal (by 2 mm) for deadlock_swap_s seconds ranks above the others until it rests at its goal; if it
   /// stalls for 2 deadlock_swap_s even so, it gives way again. 0 = off (the paper).

@@ -546,6 +546,7 @@ void Planner::Impl::load_snapshot(const Snapshot& s) noexcept {
       robot.goal = r.goal;
       forward_kinematics(robot.model, robot.scratch, robot.goal);
       robot.goal_position = robot.scratch.tool_pose().translation();
+      robot.goal_rotation = robot.scratch.tool_pose().linear();
       measure_goal_obstacles(i);
     }
     robot.speed_override = r.speed_override;

@@ -95,6 +95,7 @@ struct Planner::Impl {
     JointVector zero{};
     JointVector v_max{};  // configured; the override scales it
     Eigen::Vector3d goal_position{Eigen::Vector3d::Zero()};
+    Eigen::Matrix3d goal_rotation{Eigen::Matrix3d::Identity()};  // the tool's at the goal
     Eigen::Vector3d displacement{Eigen::Vector3d::Zero()};
     int task_priority{0};
     int setup_task_priority{0};

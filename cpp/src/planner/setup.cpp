@@ -114,6 +114,7 @@ PlannerSettings PlannerSettings::preset(const std::string& name) {
     s.lookahead_s = 0.2;
     s.max_via_length_m = 0.05;
     s.slide_length_m = 0.02;
+    s.via_turn_rad = 0.1;
     s.deadlock_swap_s = 0.25;
     s.priority_rule = PriorityRule::TaskThenGoalBlockingThenGoalDistance;
     s.guard = true;
@@ -176,6 +177,8 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
     throw std::invalid_argument("planner: via_gain must be finite and > 0, got " + fmt(settings.via_gain));
   if (!(std::isfinite(settings.slide_length_m) && settings.slide_length_m >= 0.0))
     throw std::invalid_argument("planner: slide_length_m must be finite and >= 0, got " + fmt(settings.slide_length_m));
+  if (!(std::isfinite(settings.via_turn_rad) && settings.via_turn_rad >= 0.0))
+    throw std::invalid_argument("planner: via_turn_rad must be finite and >= 0, got " + fmt(settings.via_turn_rad));
   if (!(std::isfinite(settings.guard_margin_m) && settings.guard_margin_m >= 0.0))
     throw std::invalid_argument("planner: guard_margin_m must be finite and >= 0, got " + fmt(settings.guard_margin_m));
   if (!(std::isfinite(settings.guard_escape_m) && settings.guard_escape_m >= 0.0))
@@ -317,6 +320,7 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
     Impl::Motion& robot = impl.robots[static_cast<std::size_t>(i)];
     forward_kinematics(robot.model, robot.scratch, robot.goal);
     robot.goal_position = robot.scratch.tool_pose().translation();
+    robot.goal_rotation = robot.scratch.tool_pose().linear();
     impl.measure_goal_obstacles(i);
   }
   impl.validate_configurations();

@@ -37,8 +37,17 @@ bool Planner::Impl::ik_to_displaced(int i, RobotDiagnostics& diag) noexcept {
   Motion& robot = robots[static_cast<std::size_t>(i)];
   Eigen::Isometry3d target = robot.data.tool_pose();
   target.translation() += robot.displacement;
+  IkOptions options = settings.ik;
+  if (settings.via_turn_rad > 0.0) {
+    // Towards the goal's orientation, by at most via_turn_rad (a rotation in the world frame); the IK
+    // then solves for that orientation, not the seed's.
+    Eigen::AngleAxisd turn(robot.goal_rotation * target.linear().transpose());
+    if (turn.angle() > settings.via_turn_rad) turn.angle() = settings.via_turn_rad;
+    target.linear() = turn.toRotationMatrix() * target.linear();
+    if (options.mode == IkMode::PositionHoldSeedOrientation) options.mode = IkMode::Pose;
+  }
   diag.via_point = target.translation();
-  const IkResult ik = solve_ik(robot.model, robot.scratch, target, robot.filter.position(), robot.via, settings.ik);
+  const IkResult ik = solve_ik(robot.model, robot.scratch, target, robot.filter.position(), robot.via, options);
   diag.ik_status = ik.status;
   diag.ik_iterations += ik.iterations;
   if (ik.status == IkStatus::Converged) {
