@@ -378,6 +378,30 @@ TEST(Cell, NaNInAMeasurementIsAnErrorOfThatRobotOnly) {
   EXPECT_EQ(run.allocations, 0);
 }
 
+TEST(Cell, AMeasurementOutsideTheJointLimitsIsAnErrorAndDoesNotSynchronise) {
+  // Later measurements: joint 2 of A 1 rad past its upper limit (tolerance 2 mrad). The first one: the
+  // command is not synchronised with it (A stays where it was), and A brakes.
+  const FaultRun run = run_with_plant(0.002, 0, 0.0, 200, [](int k, Planner& planner, Plant&, CycleInput& in) {
+    if (k == 199) in.robots[0].position[2] = planner.model(0).upper()[2] + 1.0;
+  });
+  EXPECT_EQ(run.last_status[0], RobotStatus::Error);
+  EXPECT_FALSE(ssvplan::is_error(run.last_status[1]));
+  EXPECT_EQ(run.allocations, 0);
+  Planner planner(cell_robots(), recommended(0.002, 0), cell_obstacles());
+  const JointVector start = planner.position(0);
+  CycleInput input;
+  CycleOutput output;
+  input.robots[0].position = start;
+  input.robots[0].position[1] = planner.model(0).lower()[1] - 0.01;
+  input.robots[1].position = planner.position(1);
+  EXPECT_EQ(planner.update(input, output), PlannerStatus::Fault);
+  EXPECT_EQ(planner.robot_status(0), RobotStatus::Error);
+  EXPECT_EQ(planner.position(0), start);  // braked at rest where it was, not moved to the measurement
+  input.robots[0].position = start;       // a valid measurement synchronises
+  EXPECT_NE(planner.update(input, output), PlannerStatus::Fault);
+  EXPECT_FALSE(ssvplan::is_error(planner.robot_status(0)));
+}
+
 TEST(Cell, LiveChangesAreRealTimeSafeAndTakeEffect) {
   for (PlannerMode mode : {PlannerMode::Ssv, PlannerMode::None, PlannerMode::StopAndWait, PlannerMode::ZoneBlocking}) {
     for (bool synchronized : {false, true}) {

@@ -103,7 +103,8 @@ enum class RobotStatus : int {
   Disabled = 5,        ///< disabled by set_enabled(false): it brakes to rest and holds; the others avoid it
   TrackingError = -1,  ///< its measured state left tracking_tolerance_rad of the command: it is brought to
                        ///< rest from the measured state and holds until set_enabled(true)
-  Error = -2,          ///< its measurement this cycle was invalid (size, NaN): it brakes
+  Error = -2,          ///< its measurement this cycle was invalid (size, NaN, a joint outside its limits by
+                       ///< more than the tracking tolerance): it brakes
 };
 
 constexpr const char* to_string(RobotStatus status) noexcept {

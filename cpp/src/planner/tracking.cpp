@@ -20,6 +20,14 @@ void Planner::Impl::read_measurement(int i, const RobotMeasurement* measurement)
     tr.invalid = true;
     return;
   }
+  // A joint outside its limits (by more than the tracking tolerance) is no state of the model: the
+  // robot brakes, and the first measurement does not synchronise the command with it.
+  const JointVector& tolerance = boxes[static_cast<std::size_t>(i)].tolerance;
+  for (int j = 0; j < n; ++j)
+    if (q[j] < robot.model.lower()[j] - tolerance[j] - 1e-9 || q[j] > robot.model.upper()[j] + tolerance[j] + 1e-9) {
+      tr.invalid = true;
+      return;
+    }
   const bool has_velocity = qd.size() != 0;
   if (tr.synchronise) {
     robot.filter.reset(q, has_velocity ? qd : robot.zero);
@@ -34,7 +42,6 @@ void Planner::Impl::read_measurement(int i, const RobotMeasurement* measurement)
   }
   const int index = (tr.head - settings.latency_cycles + internal::kHistory) % internal::kHistory;
   const JointVector& sent = tr.sent[static_cast<std::size_t>(index)];
-  const JointVector& tolerance = boxes[static_cast<std::size_t>(i)].tolerance;
   bool outside = false;
   for (int j = 0; j < n; ++j) {
     const double error = std::abs(q[j] - sent[j]);
