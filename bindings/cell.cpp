@@ -53,8 +53,10 @@ void bind_cell(pyb::module_& m) {
                         const pyb::handle& task_priority, double speed) {
              ProgramTarget t;
              const auto array = checked_array(joints, "joints", {-1});
+             if (array.shape(0) > kMaxDof)  // before JointVector(n): its storage holds kMaxDof values
+               throw pyb::value_error("joints: too many values (" + std::to_string(array.shape(0)) + ", at most " +
+                                      std::to_string(kMaxDof) + ")");
              t.joints = JointVector(array.shape(0));
-             if (array.shape(0) > kMaxDof) throw pyb::value_error("joints: too many values");
              for (pyb::ssize_t j = 0; j < array.shape(0); ++j) t.joints[j] = array.data()[j];
              if (!(std::isfinite(dwell_s) && dwell_s >= 0.0)) throw pyb::value_error("dwell_s: must be >= 0");
              if (!(speed > 0.0 && speed <= 1.0)) throw pyb::value_error("speed: must be in (0, 1]");

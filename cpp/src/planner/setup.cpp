@@ -223,6 +223,9 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
   if (settings.latency_cycles < 0 || settings.latency_cycles > kMaxLatencyCycles)
     throw std::invalid_argument("planner: latency_cycles must be in 0.." + std::to_string(kMaxLatencyCycles) +
                                 ", got " + std::to_string(settings.latency_cycles));
+  if (settings.zone_precompute_max_cycles < 1)
+    throw std::invalid_argument("planner: zone_precompute_max_cycles must be >= 1, got " +
+                                std::to_string(settings.zone_precompute_max_cycles));
   if (settings.goal_blocking_max_cycles < 1)
     throw std::invalid_argument("planner: goal_blocking_max_cycles must be >= 1, got " +
                                 std::to_string(settings.goal_blocking_max_cycles));
@@ -277,6 +280,14 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
     check_joint_vector(setup.goal, setup.model, label, "goal");
     const JointVector v_max = limits_or_model(setup.v_max, setup.model.v_max(), setup.model, label, "v_max");
     const JointVector a_max = limits_or_model(setup.a_max, setup.model.a_max(), setup.model, label, "a_max");
+    // The filter reaches v_max from rest in v_max / (a_max Ts) cycles; far below one its rounding breaks the
+    // velocity limit (at a_max Ts = 1e9 v_max a 1 rad step ran 1.8 v_max), so a_max is bounded well before.
+    for (int j = 0; j < v_max.size(); ++j)
+      if (a_max[j] * settings.cycle_time_s > 1e6 * v_max[j])
+        throw std::invalid_argument(label + ": a_max[" + std::to_string(j) + "] = " + fmt(a_max[j]) +
+                                    " is beyond what the filter keeps exact: a_max cycle_time_s must be at most 1e6 "
+                                    "v_max (here " +
+                                    fmt(1e6 * v_max[j] / settings.cycle_time_s) + ")");
     if (settings.guard)
       for (int j = 0; j < v_max.size(); ++j)
         if (v_max[j] / (a_max[j] * settings.cycle_time_s) >= static_cast<double>(kMaxBrakeCycles - 1))
