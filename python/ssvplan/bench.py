@@ -202,7 +202,9 @@ LAYOUTS: Dict[str, Layout] = {
         bases=((0.0, 0.0, 0.0), (0.9, 0.0, 180.0)),
         boxes=(((0.45, -0.35, 0.25), (0.62, 0.35, 0.6)), ((0.2, -0.35, 0.25), (0.45, 0.35, 0.6))),
         zone=((0.40, -0.6, 0.0), (0.50, 0.6, 1.2)),
-        description="a KR6 R700 facing a Yaskawa GP7 (longer reach), 900 mm apart, each reaching past the middle",
+        # --robots R puts R in place of the KR6 (R = gp7: a GP7 facing the KR6).
+        description="a KR6 R700 (or --robots) facing a Yaskawa GP7 (longer reach), 900 mm apart, each reaching "
+        "past the middle",
         start_boxes=(((0.2, -0.3, 0.3), (0.4, 0.3, 0.6)), ((0.5, -0.3, 0.3), (0.7, 0.3, 0.6))),
         models=("kr6r700sixx", "gp7"),
         ik_tries=20,
@@ -220,6 +222,10 @@ def _models(robot: str, layout: Layout) -> List[Any]:
     from . import load_robot
 
     names = layout.models or (robot,) * len(layout.bases)
+    if layout.models and robot != layout.models[0]:
+        # --robots replaces the first model (the KR6 of models2); the second stays, unless it is the same
+        # robot, which then faces the first model instead: two different models either way.
+        names = (robot, layout.models[1] if robot != layout.models[1] else layout.models[0])
     return [load_robot(name, base_pose=base_pose(*b)) for name, b in zip(names, layout.bases)]
 
 
@@ -662,11 +668,13 @@ def _write_report(
 ) -> None:
     import platform
 
+    models = _models(robot, layout)
     lines = [
         f"# Task suite: {layout.name} ({layout.description})",
         "",
-        f"{count} seeded tasks (seed {seed}), robot `{robot}`, Ts = {CYCLE_TIME_S * 1000:.0f} ms, "
-        f"v_max = {V_MAX} rad/s, a_max = {A_MAX} rad/s², time limit {DURATION_S} s. Settings: "
+        f"{count} seeded tasks (seed {seed}), robots `{'`, `'.join(dict.fromkeys(m.name for m in models))}`"
+        f" (`--robots {robot}`), Ts = {CYCLE_TIME_S * 1000:.0f} ms, v_max = {V_MAX} rad/s (at most each joint's own "
+        f"limit), a_max = {A_MAX} rad/s², time limit {DURATION_S} s. Settings: "
         + "; ".join(f"{m} {({**MODE_SETTINGS[m], **overrides}) or 'defaults'}" for m in table)
         + f". Ran in {elapsed:.1f} s on {jobs} processes ({platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cores).",

@@ -791,5 +791,22 @@ def write_description(
                 f"p1 = {_vec(c.p1)}",
                 f"radius = {c.radius:.5f}",
             ]
-    out.write_text("\n".join(lines) + "\n")
+    # What load_robot refuses (a joint without limits, a zero axis, lower > upper...) is refused here,
+    # before anything is written: the file is loaded under a temporary name first, beside `out` so that
+    # the relative URDF path resolves. This file also runs on its own, without the compiled part
+    # (scripts/make_robot_library.py): then there is nothing to load it with.
+    try:
+        from ssvplan import load_robot
+    except ImportError:
+        out.write_text("\n".join(lines) + "\n")
+        return out
+    trial = out.with_name(f".{out.name}.{os.getpid()}.tmp.toml")
+    trial.write_text("\n".join(lines) + "\n")
+    try:
+        load_robot(str(trial))
+    except (ValueError, RuntimeError, OSError) as error:
+        trial.unlink(missing_ok=True)
+        raise ValueError(f"{fit.links.urdf}: the robot of the fitted description does not load "
+                         f"({str(error).replace(str(trial), str(out))}); {out} not written") from None
+    os.replace(trial, out)
     return out

@@ -161,6 +161,10 @@ def build_cell(scenario: Any, mode: Optional[str] = None) -> Any:
     from .scenario import ScenarioError, _check_setting_types
 
     mode = mode or scenario.settings()["mode"]
+    if mode == INTERFERENCE_ZONES and not scenario.zones:
+        raise ScenarioError(f"{scenario.path or 'scenario'}: mode 'interference_zones' needs [[zones]] tables (the "
+                            "interlocked regions); without them nothing is interlocked and the robots would run as in "
+                            "'none'")
     values = scenario.settings(mode)
     _check_setting_types(values)
     names = [r.name for r in scenario.robots]
@@ -305,7 +309,7 @@ def simulate_cell(scenario: Any, mode: Optional[str] = None, progress: Optional[
     return Run(
         scenario=scenario,
         mode=mode,
-        settings=values,
+        settings={**values, **planner.settings.to_dict(), "mode": mode},  # what the preset gave, too
         t=t,
         q=q,
         qd=np.transpose(log["qd"], (1, 0, 2)),

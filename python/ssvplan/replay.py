@@ -27,6 +27,7 @@ import base64
 import importlib.util
 import json
 import math
+import zipfile
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple, Union
 
@@ -272,9 +273,18 @@ def write_replay_from_npz(out_dir: Union[str, Path], max_frames: int = DEFAULT_M
     npz = out_dir / "trajectory.npz"
     if not npz.is_file():
         raise ReplayError(f"{npz}: no such file (run `ssvplan run SCENARIO --out {out_dir}` first)")
-    with np.load(npz, allow_pickle=False) as log:
-        title = _text(log["title"]) if "title" in log.files else out_dir.name
-        return write_replay(log, out_dir / "replay.html", title=title, max_frames=max_frames)
+    if not (isinstance(max_frames, int) and max_frames >= 2):
+        raise ReplayError(f"max_frames: expected an integer >= 2 (the first and the last cycle), got {max_frames!r}")
+    with open(npz, "rb") as stream:  # opened here: np.load leaves a file it fails on open
+        try:
+            archive = np.load(stream, allow_pickle=False)
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:  # truncated, not an npz, pickled
+            raise ReplayError(f"{npz}: not a readable trajectory.npz ({type(error).__name__}: {error})") from None
+        if not hasattr(archive, "files"):  # a single .npy array, not an archive of the run's arrays
+            raise ReplayError(f"{npz}: not a trajectory.npz archive (one array, no keys)")
+        with archive as log:
+            title = _text(log["title"]) if "title" in log.files else out_dir.name
+            return write_replay(log, out_dir / "replay.html", title=title, max_frames=max_frames)
 
 
 def _html_escape(text: str) -> str:

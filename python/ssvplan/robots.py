@@ -7,6 +7,7 @@ lists the link capsules; ``[joints.<name>]`` may give ``a_max``). Shipped descri
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,14 +86,29 @@ def joint_limits(model: RobotModel, value: Union[float, npt.ArrayLike], own: npt
     """Per-joint limits from a scenario's or suite's `value`: a list gives every joint in its own unit; a
     number is in rad/s (rad/s^2) and applies to the revolute joints, while a prismatic joint (a linear track)
     keeps the robot's `own` limit (model.v_max from the URDF, model.a_max from the description) in m/s
-    (m/s^2). Raises ValueError naming `where` and the joint when a prismatic joint has no limit of its own."""
+    (m/s^2). Raises ValueError naming `where` and the joint when a prismatic joint has no limit of its own.
+
+    The robot's own limit bounds both: a number is capped at it, joint by joint (3 rad/s for a robot whose
+    first joints may turn 1.7 rad/s gives 1.7 there), and a list with a value above it is refused, naming
+    the joint; a joint without a limit of its own (none in the URDF) takes the value as given."""
     n = model.num_joints
-    if np.ndim(value) != 0:
-        return np.asarray(value, dtype=float)
-    limits = np.full(n, float(value))
     own_limits = np.full(n, np.inf) if own is None else np.asarray(own, dtype=float)
+    if own_limits.shape != (n,):
+        own_limits = np.full(n, np.inf)
+    own_limits = np.where(np.isfinite(own_limits) & (own_limits > 0.0), own_limits, np.inf)
+    if np.ndim(value) != 0:
+        limits = np.asarray(value, dtype=float)
+        if limits.shape == (n,):
+            for j in range(n):
+                if limits[j] > own_limits[j]:
+                    raise ValueError(f"{where}: joint '{model.joint_names[j]}' limit {limits[j]:g} is above the "
+                                     f"robot's own {own_limits[j]:g} (its URDF velocity limit, or [joints] a_max "
+                                     "in the description)")
+        return limits
+    limits = np.full(n, float(value))
     for j, kind in enumerate(model.joint_types):
         if kind != "prismatic":
+            limits[j] = min(limits[j], own_limits[j])
             continue
         if not np.isfinite(own_limits[j]):
             name = model.joint_names[j]
@@ -269,8 +285,22 @@ def tool_down_seed(model: RobotModel, local_position: npt.ArrayLike) -> np.ndarr
     """IK seed for a tool-down target at local_position (m, in the robot's base frame): the robot's
     TOOL_DOWN_SEEDS_DEG entry (for a robot without one, derived_tool_down_seed()) with joint 1 turned
     towards the target, clipped to the limits."""
-    if model.name in TOOL_DOWN_SEEDS_DEG:
-        seed = np.radians(np.asarray(TOOL_DOWN_SEEDS_DEG[model.name], dtype=float))
-    else:
+    seed = _table_seed(model)
+    if seed is None:
         seed = derived_tool_down_seed(model)
     return _turned_towards(model, seed, local_position)
+
+
+def _table_seed(model: RobotModel) -> Optional[np.ndarray]:
+    """The TOOL_DOWN_SEEDS_DEG entry of the model's name, if it is one for this model: a seed per joint,
+    within the limits, with the tool pointing down (within 25 degrees) in the base frame. A robot brought
+    under a shipped robot's name (a description's name, fit-capsules --name) gets a derived seed instead
+    of another robot's."""
+    if model.name not in TOOL_DOWN_SEEDS_DEG:
+        return None
+    seed = np.radians(np.asarray(TOOL_DOWN_SEEDS_DEG[model.name], dtype=float))
+    if seed.shape != (model.num_joints,) or np.any(seed < model.lower) or np.any(seed > model.upper):
+        return None
+    base = np.asarray(model.base_pose)[:3, :3]
+    tool_z = base.T @ np.asarray(model.fk(seed))[:3, 2]
+    return seed if tool_z[2] < -math.cos(math.radians(25.0)) else None

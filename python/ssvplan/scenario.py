@@ -127,6 +127,10 @@ class Scenario:
         for key in overrides:
             if key not in _PLANNER_KEYS:
                 raise ScenarioError(f"unknown planner setting '{key}' (known: {', '.join(sorted(_PLANNER_KEYS))})")
+        if "mode" in overrides and overrides["mode"] not in MODES:
+            hint = " (the vendors' interlock is a run mode: --mode interference_zones)" \
+                if overrides["mode"] == INTERFERENCE_ZONES else ""
+            raise ScenarioError(f"mode: expected one of {', '.join(MODES)}, got {overrides['mode']!r}{hint}")
         by_mode = {mode: {**table, **overrides} for mode, table in self.planner_by_mode.items()}
         return dc_replace(self, planner={**self.planner, **overrides}, planner_by_mode=by_mode)
 
@@ -235,11 +239,18 @@ def _check_angles(values: np.ndarray, where: str, bound: float, unit: str) -> No
 
 
 def _limits(value: Any, where: str, model: Any, own: Any, fallback: np.ndarray) -> np.ndarray:
-    """A robot's v_max_rad_s or a_max_rad_s2: the fallback when not given; a number for the revolute joints
-    (a prismatic joint keeps the model's `own` limit, see robots.joint_limits); a list for every joint."""
+    """A robot's v_max_rad_s or a_max_rad_s2: the fallback when not given; a number for the revolute joints,
+    capped at the model's `own` limit (a prismatic joint keeps that limit, see robots.joint_limits); a list
+    for every joint, none above the model's own."""
     n = model.num_joints
     if value is None:
-        return np.asarray(fallback, dtype=float)
+        limits = np.asarray(fallback, dtype=float)
+        missing = [model.joint_names[j] for j in range(min(n, limits.size)) if not np.isfinite(limits[j])]
+        if missing:
+            raise ScenarioError(f"{where}: not given, and joint '{missing[0]}' of model '{model.name}' has no limit of "
+                                "its own (no or a zero URDF velocity limit, no a_max in the description): give "
+                                f"{where.rsplit('.', 1)[-1]} (a number for the revolute joints, or a list)")
+        return limits
     if _is_number(value):
         from .robots import joint_limits
 
@@ -250,7 +261,12 @@ def _limits(value: Any, where: str, model: Any, own: Any, fallback: np.ndarray) 
     array = _vector(value, where, n)
     if np.any(array <= 0):
         raise ScenarioError(f"{where}: every value must be > 0")
-    return array
+    from .robots import joint_limits
+
+    try:
+        return joint_limits(model, array, own, where)  # refuses a value above the robot's own limit
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
 
 
 def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -> np.ndarray:
@@ -666,7 +682,7 @@ def simulate(scenario: Scenario, mode: Optional[str] = None, progress: Optional[
     return Run(
         scenario=scenario,
         mode=values["mode"],
-        settings=values,
+        settings={**values, **planner.settings.to_dict()},  # what the preset gave, too
         t=t,
         q=q,
         qd=np.transpose(cat("qd"), (1, 0, 2)),

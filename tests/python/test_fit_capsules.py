@@ -348,3 +348,17 @@ def test_frames_on_fixed_joints_do_not_hide_the_arms_tip(robot_dir, capsys):
     with pytest.raises(ValueError, match=r"2 leaf links below 'base_link' \(finger \(3 movable joints\), tool0 \(3"):
         read_urdf_links(urdf, package_paths={"testbot": robot_dir / "pkg"})
     assert read_urdf_links(urdf, tip_link="tool0", package_paths={"testbot": robot_dir / "pkg"}).tip_note == ""
+
+
+def test_a_urdf_the_loader_refuses_is_refused_before_anything_is_written(robot_dir, capsys):
+    """A joint whose lower limit lies above its upper one: the fit itself works, the description it would
+    write does not load. fit-capsules says why, with status 2, and writes nothing."""
+    urdf = robot_dir / "robot.urdf"
+    urdf.write_text(URDF.replace('lower="-2" upper="2" effort="0" velocity="2"/></joint>\n  <joint name="j3"',
+                                 'lower="2" upper="-2" effort="0" velocity="2"/></joint>\n  <joint name="j3"'))
+    out = robot_dir / "bad.toml"
+    code = cli.main(["fit-capsules", str(urdf), "--out", str(out), "--package-path", f"testbot={robot_dir / 'pkg'}"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "does not load" in err and "'j2'" in err and "not written" in err, err
+    assert not out.exists() and not list(robot_dir.glob(".bad.toml*"))

@@ -1,0 +1,106 @@
+"""Input the loaders and bindings must refuse or bound (found by feeding them inputs nobody had tried):
+joint limits above the robot's own, seeds of another robot under a shipped name, the interlock mode
+without zones, too long joint vectors, an a_max the filter cannot keep exact."""
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ssvplan
+from ssvplan import _core, bench, robots
+from ssvplan.robots import joint_limits
+from ssvplan.scenario import ScenarioError, scenario_from_dict
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_a_number_is_capped_at_each_joints_own_limit_and_a_list_above_it_is_refused():
+    iiwa = ssvplan.load_robot("iiwa7")  # joints 1 and 2 turn at most 1.71 rad/s
+    limits = joint_limits(iiwa, 3.0, iiwa.v_max, "robots[0].v_max_rad_s")
+    np.testing.assert_allclose(limits, np.minimum(3.0, iiwa.v_max))
+    assert limits[0] < 3.0 and limits[-1] == 3.0
+    with pytest.raises(ValueError, match=r"robots\[0\].v_max_rad_s: joint 'joint_a1' limit 3 is above"):
+        joint_limits(iiwa, [3.0] * 7, iiwa.v_max, "robots[0].v_max_rad_s")
+    kr6 = ssvplan.load_robot("kr6r700sixx")  # every joint above 3 rad/s: unchanged
+    np.testing.assert_array_equal(joint_limits(kr6, 3.0, kr6.v_max, "x"), np.full(6, 3.0))
+
+
+def test_a_scenario_list_above_the_urdf_limit_names_robot_and_joint():
+    data = tomllib.loads((ROOT / "scenarios" / "paper_kr6r700.toml").read_text())
+    bad = copy.deepcopy(data)
+    bad["robots"][0]["v_max_rad_s"] = [3.0, 3.0, 3.0, 3.0, 3.0, 20.0]  # A6 turns at most 10.7 rad/s
+    with pytest.raises(ScenarioError, match=r"v_max_rad_s: joint '.*6' limit 20 is above"):
+        scenario_from_dict(bad, ROOT / "scenarios" / "paper_kr6r700.toml")
+
+
+def test_a_shipped_name_on_another_robot_gets_no_seed_of_the_shipped_one(monkeypatch):
+    iiwa = ssvplan.load_robot("iiwa7")
+    assert robots._table_seed(iiwa) is not None  # its own entry: 7 values, tool down
+    monkeypatch.setitem(robots.TOOL_DOWN_SEEDS_DEG, "iiwa7", robots.TOOL_DOWN_SEEDS_DEG["kr6r700sixx"])
+    assert robots._table_seed(iiwa) is None  # 6 values for 7 joints: derived instead
+    seed = robots.tool_down_seed(iiwa, [0.45, 0.0, 0.45])
+    assert seed.shape == (7,)
+    monkeypatch.setitem(robots.TOOL_DOWN_SEEDS_DEG, "iiwa7", [0, 0, 0, 0, 0, 0, 0])  # the tool points up
+    assert robots._table_seed(iiwa) is None
+
+
+def test_models2_takes_the_robot_of_robots_in_place_of_the_kr6():
+    layout = bench.LAYOUTS["models2"]
+    assert [m.name for m in bench._models("kr6r700sixx", layout)] == ["kr6r700sixx", "gp7"]
+    assert [m.name for m in bench._models("irb120", layout)] == ["irb120", "gp7"]
+    assert [m.name for m in bench._models("gp7", layout)] == ["gp7", "kr6r700sixx"]
+
+
+def test_the_interlock_mode_needs_zones_and_is_not_a_planner_setting(tmp_path):
+    path = ROOT / "scenarios" / "paper_kr6r700.toml"
+    with pytest.raises(ScenarioError, match=r"paper_kr6r700.toml: mode 'interference_zones' needs \[\[zones\]\]"):
+        ssvplan.run_scenario(path, tmp_path / "iz", mode="interference_zones", figures=False)
+    with pytest.raises(ScenarioError, match=r"--mode interference_zones"):
+        ssvplan.run_scenario(path, tmp_path / "set", figures=False, overrides={"mode": "interference_zones"})
+    assert not (tmp_path / "iz" / "summary.json").exists()
+
+
+def test_the_summary_gives_the_activation_margin_the_preset_set(tmp_path):
+    summary = ssvplan.run_scenario(ROOT / "scenarios" / "paper_kr6r700.toml", tmp_path, figures=False)
+    assert summary["activation_margin_m"] == _core.PlannerSettings("recommended").activation_margin_m == 0.05
+
+
+def test_a_program_target_with_too_many_joints_is_a_value_error():
+    # It used to write past the joint vector's storage first (an abort from about 32 values).
+    for n in (13, 100):
+        with pytest.raises(ValueError, match=rf"joints: too many values \({n}, at most 12\)"):
+            _core.ProgramTarget(np.zeros(n))
+
+
+def test_limits_the_filter_cannot_keep_exact_are_refused():
+    model = ssvplan.load_robot("kr6r700sixx")
+    q = np.radians([0, -90, 90, 0, 0, 0])
+    for a_max, ok in ((1e6, True), (1e12, False)):
+        robot = _core.PlannerRobot(model, q, q, v_max=np.full(6, 3.0), a_max=np.full(6, a_max), name="A")
+        if ok:
+            _core.Planner([robot], _core.PlannerSettings())
+        else:
+            with pytest.raises(ValueError, match=r"a_max\[0\] = 1e\+12 is beyond what the filter keeps exact"):
+                _core.Planner([robot], _core.PlannerSettings())
+    with pytest.raises(ValueError, match="zone_precompute_max_cycles must be >= 1"):
+        robot = _core.PlannerRobot(model, q, q, v_max=np.full(6, 3.0), a_max=np.full(6, 15.0), name="A")
+        _core.Planner([robot], _core.PlannerSettings(zone_precompute_max_cycles=0))
+
+
+def test_replay_of_a_truncated_or_foreign_npz_names_the_file(tmp_path):
+    from ssvplan.replay import ReplayError, write_replay_from_npz
+
+    (tmp_path / "trajectory.npz").write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(ReplayError, match=r"trajectory.npz: not a readable trajectory.npz \(BadZipFile"):
+        write_replay_from_npz(tmp_path)
+    np.save(tmp_path / "one.npy", np.zeros(3))
+    (tmp_path / "one.npy").rename(tmp_path / "trajectory.npz")
+    with pytest.raises(ReplayError, match="not a trajectory.npz archive"):
+        write_replay_from_npz(tmp_path)
+    with pytest.raises(ReplayError, match="max_frames: expected an integer >= 2"):
+        write_replay_from_npz(tmp_path, max_frames=0)
+    assert not (tmp_path / "replay.html").exists()
