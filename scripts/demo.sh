@@ -9,7 +9,7 @@ ssvplan run scenarios/paper_kr6r700.toml --out out/paper --mode all
 # The paper's literal settings: react at contact, none of our additions.
 ssvplan run scenarios/paper_kr6r700.toml --out out/paper/ssv_literal --mode ssv \
   --set activation_margin_m=0 --set lookahead_s=0 --set max_via_length_m=inf --set deadlock_swap_s=0 \
-  --set slide_length_m=0 --set priority_rule=task_then_goal --set guard=false
+  --set slide_length_m=0 --set via_turn_rad=0 --set priority_rule=task_then_goal --set guard=false
 # A cell: the same robots over a table with a fixture rail, and a fence (every mode).
 ssvplan run scenarios/cell_table_fence.toml --out out/cell --mode all
 python - <<'PY'
