@@ -10,6 +10,7 @@ most one robot starts inside the zone.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import sys
@@ -216,6 +217,17 @@ LAYOUTS: Dict[str, Layout] = {
 
 def base_pose(x: float, y: float, yaw_deg: float, z: float = 0.0, roll_deg: float = 0.0) -> np.ndarray:
     return pose_matrix([x, y, z], rpy_matrix(math.radians(roll_deg), 0.0, math.radians(yaw_deg)))
+
+
+def robot_identity(robot: str) -> str:
+    """What --resume compares of --robots: a shipped name as it is; a description file by its absolute
+    path and a hash of its text, so that the same file given another way resumes, and another file
+    behind the same relative path does not (the URDF and meshes it names are not hashed)."""
+    path = Path(robot)
+    if path.is_file():
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+        return f"{path.resolve()} (sha256 {digest})"
+    return robot
 
 
 def _models(robot: str, layout: Layout) -> List[Any]:
@@ -475,6 +487,16 @@ def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any
     return rows
 
 
+def check_suite_options(count: int, modes: Sequence[str], overrides: Optional[Dict[str, Any]]) -> None:
+    """Raises ValueError for a count, mode or planner override that every layout would refuse."""
+    if count < 1:
+        raise ValueError(f"count: must be >= 1, got {count}")
+    for mode in modes:
+        if mode not in MODES:
+            raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(MODES)})")
+    _settings("ssv", LAYOUTS["paper"], dict(overrides or {}))  # unknown keys and bad values fail here, loudly
+
+
 def run_suite(
     robot: str,
     layout_name: str,
@@ -495,23 +517,18 @@ def run_suite(
     columns. `resume` keeps the finished tasks of an earlier run of the same campaign in `out`."""
     if layout_name not in LAYOUTS:
         raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got '{layout_name}'")
-    if count < 1:
-        raise ValueError(f"count: must be >= 1, got {count}")
-    for mode in modes:
-        if mode not in MODES:
-            raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(MODES)})")
+    check_suite_options(count, modes, overrides)
     modes = list(dict.fromkeys(["none", *modes]))  # 'none' defines conflicts and the makespan baseline
     overrides = dict(overrides or {})
-    _settings("ssv", LAYOUTS.get(layout_name, LAYOUTS["paper"]), overrides)  # unknown keys fail here, loudly
     layout = LAYOUTS[layout_name]
     jobs = jobs or os.cpu_count() or 1
     check_executor(executor, jobs, scheduler)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    tasks = sample_tasks(robot, layout, count, seed)
+    tasks = sample_tasks(robot, layout, count, seed)  # before OUT is made: a layout out of reach leaves nothing
+    out.mkdir(parents=True, exist_ok=True)
     params = {
-        "robot": robot,
+        "robot": robot_identity(robot),
         "layout": layout_name,
         "count": count,
         "seed": seed,

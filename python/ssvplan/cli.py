@@ -107,18 +107,34 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _bench_tasks(args: argparse.Namespace) -> int:
-    from .bench import LAYOUTS, run_suite
+    from .bench import LAYOUTS, check_suite_options, run_suite
 
     layouts = list(LAYOUTS) if args.layout == "all" else [args.layout]
+    check_suite_options(args.count, args.modes.split(","), _overrides(args.set))  # what every layout would refuse
+    skipped = []
     for layout in layouts:
         out = Path(args.out) / layout if len(layouts) > 1 else Path(args.out)
-        result = run_suite(args.robots, layout, args.count, args.seed, out, jobs=args.jobs,
-                           modes=args.modes.split(","), progress=not args.quiet and sys.stderr.isatty(),
-                           overrides=_overrides(args.set), executor=args.executor, scheduler=args.scheduler,
-                           resume=args.resume)
+        try:
+            result = run_suite(args.robots, layout, args.count, args.seed, out, jobs=args.jobs,
+                               modes=args.modes.split(","), progress=not args.quiet and sys.stderr.isatty(),
+                               overrides=_overrides(args.set), executor=args.executor, scheduler=args.scheduler,
+                               resume=args.resume)
+        except (ValueError, RuntimeError) as error:  # RuntimeError: no feasible tasks in this layout
+            if len(layouts) == 1:
+                raise
+            # 'all': a layout the robot cannot serve (out of reach, too close) is reported, the others run
+            skipped.append(f"{layout}: {error}")
+            print(f"ssvplan: layout {layout} skipped: {error}", file=sys.stderr)
+            continue
         if not args.quiet:
             print(f"{layout}: {result['tasks']} tasks in {result['elapsed_s']:.1f} s -> {out / 'report.md'}")
             print((out / "report.md").read_text())
+    if skipped:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        (Path(args.out) / "skipped.txt").write_text("\n".join(skipped) + "\n")
+        print(f"ssvplan: {len(skipped)} of {len(layouts)} layouts skipped (listed in {Path(args.out) / 'skipped.txt'})",
+              file=sys.stderr)
+        return 2  # the layouts that could run did; the status says that not all could
     return 0
 
 

@@ -104,3 +104,32 @@ def test_replay_of_a_truncated_or_foreign_npz_names_the_file(tmp_path):
     with pytest.raises(ReplayError, match="max_frames: expected an integer >= 2"):
         write_replay_from_npz(tmp_path, max_frames=0)
     assert not (tmp_path / "replay.html").exists()
+
+
+def test_layout_all_runs_every_layout_the_robot_can_serve_and_lists_the_others(tmp_path, capsys):
+    from ssvplan.cli import main
+
+    code = main(["bench", "tasks", "--robots", "irb120", "--layout", "all", "--count", "1", "--seed", "11",
+                 "--modes", "ssv", "--jobs", "1", "--out", str(tmp_path), "--quiet"])
+    assert code == 2  # not every layout ran
+    skipped = (tmp_path / "skipped.txt").read_text()
+    assert skipped.startswith("row3: ") and "ceiling: " in skipped and "out of its reach" in skipped
+    ran = {p.parent.name for p in tmp_path.glob("*/tasks.csv")}
+    assert ran == set(bench.LAYOUTS) - {"row3", "ceiling"}
+    assert not (tmp_path / "row3").exists()  # nothing is made for a layout out of reach
+    assert "layout ceiling skipped" in capsys.readouterr().err
+    code = main(["bench", "tasks", "--layout", "all", "--set", "foo=1", "--out", str(tmp_path / "x"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("unknown planner setting 'foo'") == 1  # refused once, up front
+    assert not (tmp_path / "x").exists()
+
+
+def test_resume_compares_the_robot_a_description_file_names(tmp_path, monkeypatch):
+    description = tmp_path / "bot.toml"
+    description.write_text("# a robot description\n")  # only its text counts
+    monkeypatch.chdir(tmp_path)
+    assert bench.robot_identity("bot.toml") == bench.robot_identity(str(description))  # the same file
+    before = bench.robot_identity("bot.toml")
+    description.write_text(description.read_text() + "# changed\n")
+    assert bench.robot_identity("bot.toml") != before  # another file behind the same name
+    assert bench.robot_identity("kr6r700sixx") == "kr6r700sixx"  # a shipped name as it is
