@@ -397,7 +397,13 @@ TEST(Cell, AMeasurementOutsideTheJointLimitsIsAnErrorAndDoesNotSynchronise) {
   EXPECT_EQ(planner.update(input, output), PlannerStatus::Fault);
   EXPECT_EQ(planner.robot_status(0), RobotStatus::Error);
   EXPECT_EQ(planner.position(0), start);  // braked at rest where it was, not moved to the measurement
-  input.robots[0].position = start;       // a valid measurement synchronises
+  input.robots[0].position = start;
+  input.robots[0].velocity = JointVector::Zero(start.size());
+  input.robots[0].velocity[0] = 2.0 * planner.v_max(0)[0] * (1.0 + 1e-12);  // above twice v_max
+  EXPECT_EQ(planner.update(input, output), PlannerStatus::Fault);
+  EXPECT_EQ(planner.robot_status(0), RobotStatus::Error);
+  EXPECT_EQ(planner.velocity(0), JointVector::Zero(start.size()));
+  input.robots[0].velocity[0] = 2.0 * planner.v_max(0)[0];  // a valid measurement synchronises
   EXPECT_NE(planner.update(input, output), PlannerStatus::Fault);
   EXPECT_FALSE(ssvplan::is_error(planner.robot_status(0)));
 }

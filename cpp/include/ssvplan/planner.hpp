@@ -104,7 +104,7 @@ enum class RobotStatus : int {
   TrackingError = -1,  ///< its measured state left tracking_tolerance_rad of the command: it is brought to
                        ///< rest from the measured state and holds until set_enabled(true)
   Error = -2,          ///< its measurement this cycle was invalid (size, NaN, a joint outside its limits by
-                       ///< more than the tracking tolerance): it brakes
+                       ///< more than the tracking tolerance, a velocity above twice v_max): it brakes
 };
 
 constexpr const char* to_string(RobotStatus status) noexcept {

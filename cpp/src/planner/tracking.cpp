@@ -21,7 +21,7 @@ void Planner::Impl::read_measurement(int i, const RobotMeasurement* measurement)
     return;
   }
   // A joint outside its limits (by more than the tracking tolerance) is no state of the model: the
-  // robot brakes, and the first measurement does not synchronise the command with it.
+  // robot brakes, and a first measurement like that does not synchronise the command with it.
   const JointVector& tolerance = boxes[static_cast<std::size_t>(i)].tolerance;
   for (int j = 0; j < n; ++j)
     if (q[j] < robot.model.lower()[j] - tolerance[j] - 1e-9 || q[j] > robot.model.upper()[j] + tolerance[j] + 1e-9) {
@@ -29,6 +29,13 @@ void Planner::Impl::read_measurement(int i, const RobotMeasurement* measurement)
       return;
     }
   const bool has_velocity = qd.size() != 0;
+  // A measured velocity beyond twice the joint's v_max is none the planner commanded, and braking from it
+  // may take longer than the guard's braking model counts (kMaxBrakeCycles).
+  for (int j = 0; has_velocity && j < n; ++j)
+    if (!(std::abs(qd[j]) <= 2.0 * robot.v_max[j])) {
+      tr.invalid = true;
+      return;
+    }
   if (tr.synchronise) {
     robot.filter.reset(q, has_velocity ? qd : robot.zero);
     for (JointVector& sent : tr.sent) sent = q;
