@@ -204,7 +204,7 @@ inline std::size_t lowest_set_bit(std::uint32_t bits) noexcept {
 }
 
 /// A buffered capsule set as structure of arrays: axis midpoints, half axes and reaches (half length
-/// plus radius, rounded up, plus the coordinate slack: the radius of the bounding sphere about the
+/// plus radius plus the coordinate slack: the radius of the bounding sphere about the
 /// midpoint). Set b's rows have room for padding to whole packets.
 struct SetBuffers {
   alignas(16) double x[kBufferedCapsules];
@@ -216,28 +216,30 @@ struct SetBuffers {
   alignas(16) double reach[kBufferedCapsules];
   double slack[kBufferedCapsules];  ///< kCoordinateSlack * the midpoint's largest |coordinate|
 
-  /// Reaches' square roots run in single precision, four to a packed SSE2 instruction (Eigen arrays): a
-  /// double square root costs as much as a whole bound here. The float length is rounded up (relative
-  /// error of the conversions and the root below 2e-7, plus an absolute 1e-19 m for lengths whose
-  /// square underflows a float), so the bound stays a lower bound.
+  /// One pass over the capsules. The reach's half length is a double square root, correctly rounded:
+  /// its relative error (a few ulp with the sums) is far inside kBoundSlack, which the bounds apply to
+  /// the reach, and 1e-153 m covers the absolute error where the squared length underflows. (An earlier version took
+  /// the roots in single precision, four to a packed instruction, and rounded them up: measured here, the conversions
+  /// and the extra passes cost twice the four double roots they saved.)
   void fill(const Capsule* c, std::size_t count) noexcept {
-    alignas(16) float length[kBufferedCapsules];
     for (std::size_t k = 0; k < count; ++k) {
-      const Eigen::Vector3d m = 0.5 * (c[k].p0 + c[k].p1);
-      const Eigen::Vector3d h = 0.5 * (c[k].p1 - c[k].p0);
-      x[k] = m.x();
-      y[k] = m.y();
-      z[k] = m.z();
-      hx[k] = h.x();
-      hy[k] = h.y();
-      hz[k] = h.z();
-      slack[k] = kCoordinateSlack * m.cwiseAbs().maxCoeff();
-      length[k] = static_cast<float>((c[k].p1 - c[k].p0).squaredNorm());
+      const double* p0 = c[k].p0.data();
+      const double* p1 = c[k].p1.data();
+      const double mx = 0.5 * (p0[0] + p1[0]);
+      const double my = 0.5 * (p0[1] + p1[1]);
+      const double mz = 0.5 * (p0[2] + p1[2]);
+      const double dx = p1[0] - p0[0];
+      const double dy = p1[1] - p0[1];
+      const double dz = p1[2] - p0[2];
+      x[k] = mx;
+      y[k] = my;
+      z[k] = mz;
+      hx[k] = 0.5 * dx;
+      hy[k] = 0.5 * dy;
+      hz[k] = 0.5 * dz;
+      slack[k] = kCoordinateSlack * std::max(std::max(std::abs(mx), std::abs(my)), std::abs(mz));
+      reach[k] = 0.5 * std::sqrt(dx * dx + dy * dy + dz * dz) + 1e-153 + c[k].radius + slack[k];
     }
-    Eigen::Map<Eigen::ArrayXf> lengths(length, static_cast<Eigen::Index>(count));
-    lengths = lengths.sqrt();
-    for (std::size_t k = 0; k < count; ++k)
-      reach[k] = (0.5 * (1.0 + 1e-6)) * static_cast<double>(length[k]) + 1e-19 + c[k].radius + slack[k];
     // Padding to whole packets, for search_packed() when this is set b: a centre at infinity (+inf,
     // never the seed) and a reach of -inf (bound -inf < 0: always culled).
     for (std::size_t k = count; k % Lanes::kWidth != 0; ++k) {
@@ -368,11 +370,12 @@ inline PairMinimum search_buffered(const Capsule* a, const SetBuffers& sa, std::
       const double dx = sa.x[i] - sb.x[j];
       const double dy = sa.y[i] - sb.y[j];
       const double dz = sa.z[i] - sb.z[j];
-      row[j] = dx * dx + dy * dy + dz * dz;
-      if (row[j] < first_squared) {
-        first = i * count_b + j;
-        first_squared = row[j];
-      }
+      const double squared = dx * dx + dy * dy + dz * dz;
+      row[j] = squared;
+      // Selects, not a branch: on random sets the running minimum changes unpredictably.
+      const bool closer = squared < first_squared;
+      first = closer ? i * count_b + j : first;
+      first_squared = closer ? squared : first_squared;
     }
   }
   if (!culled(a, sa, first / count_b, b, sb, first % count_b, first_squared, best.clearance))
