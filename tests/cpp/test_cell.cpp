@@ -473,6 +473,16 @@ TEST(Cell, LiveChangesAreRealTimeSafeAndTakeEffect) {
       EXPECT_EQ(planner.set_goal(7, planner.goal(0)), PlannerStatus::ErrorInvalidInput);
       EXPECT_EQ(planner.set_tool_capsule(0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), -1.0),
                 PlannerStatus::ErrorInvalidInput);
+      // Beyond kMaxCoordinate (where the distances could overflow and read as far apart): refused, and
+      // the tool the robot had is kept.
+      const int capsules = planner.model(0).capsule_count();
+      const ssvplan::Capsule tool = planner.model(0).capsule_local(capsules - 1);
+      EXPECT_EQ(planner.set_tool_capsule(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 1e31), 0.05),
+                PlannerStatus::ErrorInvalidInput);
+      EXPECT_EQ(planner.set_tool_capsule(0, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.1), 1e31),
+                PlannerStatus::ErrorInvalidInput);
+      EXPECT_EQ(planner.model(0).capsule_count(), capsules);
+      EXPECT_EQ(planner.model(0).capsule_local(capsules - 1).p1, tool.p1);
     }
   }
 }

@@ -532,10 +532,25 @@ TEST(Capsule, ValueBatchRejectsBadInputAndLeavesResultUntouched) {
   EXPECT_EQ(ssvplan::min_clearance_value(a.data(), 0, b.data(), 2, clearance), ssvplan::Result::ErrorEmptyInput);
   EXPECT_EQ(ssvplan::min_clearance_value(nullptr, 2, b.data(), 2, clearance), ssvplan::Result::ErrorInvalidInput);
   EXPECT_EQ(clearance, 42.0);
-  // Large finite coordinates whose sums overflow are still valid input.
-  std::array<ssvplan::Capsule, 1> far{{{{1e308, 0, 0}, {1e308, 1, 0}, 0.1}}};
-  std::array<ssvplan::Capsule, 1> far_b{{{{1e308, 0, 0}, {1.7e308, 0, 0}, 0.1}}};
-  EXPECT_EQ(ssvplan::min_clearance_value(far, far_b, clearance), ssvplan::Result::Ok);
+  // Beyond kMaxCoordinate a coordinate or a radius is invalid: from about 1e76 on, the query's products
+  // overflow and two overlapping capsules read as infinitely far apart.
+  for (double big : {1.01 * ssvplan::kMaxCoordinate, 1e77, 1e308}) {
+    std::array<ssvplan::Capsule, 1> far{{{{big, 0, 0}, {big, 1, 0}, 0.1}}};
+    EXPECT_EQ(ssvplan::min_clearance_value(far, far, clearance), ssvplan::Result::ErrorInvalidInput) << big;
+    ssvplan::ClearanceResult r;
+    EXPECT_EQ(ssvplan::min_clearance(far, b, r), ssvplan::Result::ErrorInvalidInput) << big;
+    far[0] = {{0, 0, 0}, {1, 0, 0}, big};
+    EXPECT_EQ(ssvplan::min_clearance_value(b, far, clearance), ssvplan::Result::ErrorInvalidInput) << big;
+    EXPECT_FALSE(ssvplan::is_valid(far[0]));
+  }
+  EXPECT_EQ(clearance, 42.0);
+  // At the bound: parallel capsules 1e29 long, 1e28 apart, 1e30 from the origin.
+  const double edge = ssvplan::kMaxCoordinate;
+  std::array<ssvplan::Capsule, 2> edge_a{{{{edge, 0, 0}, {edge, 1e29, 0}, 0.0}, {{edge, 0, 1e29}, {edge, 0, 0}, 0.0}}};
+  std::array<ssvplan::Capsule, 2> edge_b{
+      {{{edge - 1e28, 0, 0}, {edge - 1e28, 1e29, 0}, 1e27}, {{0, 0, 0}, {0, 0, 1}, 0.0}}};
+  EXPECT_EQ(ssvplan::min_clearance_value(edge_a, edge_b, clearance), ssvplan::Result::Ok);
+  EXPECT_NEAR(clearance, 0.9e28, 1e16);
   EXPECT_EQ(ssvplan::min_clearance_value(a, b, clearance), ssvplan::Result::Ok);
   EXPECT_NEAR(clearance, 1.9, 1e-15);
 }

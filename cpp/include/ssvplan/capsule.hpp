@@ -40,9 +40,17 @@ struct ClearanceResult {
   Eigen::Vector3d direction{Eigen::Vector3d::UnitX()};
 };
 
-/// True when every coordinate is finite and the radius is finite and non-negative.
+/// The largest |coordinate| and radius the queries take (metres, or any consistent unit): beyond any use,
+/// and far below where the segment query's products (fourth powers of coordinate differences) overflow,
+/// about 1e76. A larger value is invalid input: past the overflow a pair reads as infinitely far apart.
+constexpr double kMaxCoordinate = 1e30;
+
+/// True when every coordinate is finite and the radius is finite and non-negative, all of them within
+/// kMaxCoordinate in magnitude.
 inline bool is_valid(const Capsule& c) noexcept {
-  return c.p0.allFinite() && c.p1.allFinite() && std::isfinite(c.radius) && c.radius >= 0.0;
+  return c.p0.allFinite() && c.p1.allFinite() && std::isfinite(c.radius) && c.radius >= 0.0 &&
+         c.p0.cwiseAbs().maxCoeff() <= kMaxCoordinate && c.p1.cwiseAbs().maxCoeff() <= kMaxCoordinate &&
+         c.radius <= kMaxCoordinate;
 }
 
 namespace internal {
@@ -443,14 +451,17 @@ inline Result check_set(const Capsule* c, std::size_t count) noexcept {
   Eigen::Vector3d zero_if_finite = Eigen::Vector3d::Zero();
   double radius_zero_if_finite = 0.0;
   double min_radius = std::numeric_limits<double>::infinity();
+  double max_magnitude = 0.0;  // of the finite values: a NaN or infinity fails the test before
   for (std::size_t k = 0; k < count; ++k) {
     zero_if_finite += c[k].p0 * 0.0 + c[k].p1 * 0.0;
     radius_zero_if_finite += c[k].radius * 0.0;
     min_radius = std::min(min_radius, c[k].radius);
+    max_magnitude = std::max(max_magnitude, c[k].p0.cwiseAbs().cwiseMax(c[k].p1.cwiseAbs()).maxCoeff());
+    max_magnitude = std::max(max_magnitude, c[k].radius);
   }
   const bool finite = zero_if_finite.x() == 0.0 && zero_if_finite.y() == 0.0 && zero_if_finite.z() == 0.0 &&
                       radius_zero_if_finite == 0.0;
-  return finite && min_radius >= 0.0 ? Result::Ok : Result::ErrorInvalidInput;
+  return finite && min_radius >= 0.0 && max_magnitude <= kMaxCoordinate ? Result::Ok : Result::ErrorInvalidInput;
 }
 
 /// The error check shared by the set queries: an empty set first, then a null or invalid one.
@@ -492,7 +503,8 @@ inline void pair_result(const Capsule* a, const Capsule* b, const PairMinimum& b
 /// If `pair_clearances` is not null it receives the clearance of every pair, row-major
 /// (pair_clearances[i * count_b + j]); it must hold count_a * count_b doubles.
 /// Returns Result::Ok, or an error with `out` untouched: ErrorEmptyInput for an empty set,
-/// ErrorInvalidInput for a null pointer, a non-finite coordinate or a negative radius.
+/// ErrorInvalidInput for a null pointer, a non-finite coordinate, a negative radius or a coordinate or
+/// radius beyond kMaxCoordinate.
 /// Without `pair_clearances` the pairs are searched by branch and bound on bounding spheres and on the
 /// capsules' projections onto their centre line (see internal::search_min_clearance): the same pair and
 /// the same value, bit for bit, as the exhaustive loop, which runs when `pair_clearances` is given.

@@ -84,15 +84,18 @@ struct Obstacle {
 };
 
 /// True when every field the type uses is finite, radii and sizes are >= 0, a plane's normal has unit
-/// length and a box's rotation is orthonormal with determinant +1.
+/// length and a box's rotation is orthonormal with determinant +1; coordinates, radii and sizes within
+/// kMaxCoordinate in magnitude (capsule.hpp: beyond it the distance queries could overflow).
 inline bool is_valid(const Obstacle& o) noexcept {
-  if (!o.center.allFinite()) return false;
+  auto within = [](const Eigen::Vector3d& v) { return v.allFinite() && v.cwiseAbs().maxCoeff() <= kMaxCoordinate; };
+  auto radius_ok = [](double r) { return std::isfinite(r) && r >= 0.0 && r <= kMaxCoordinate; };
+  if (!within(o.center)) return false;
   switch (o.type) {
     case ObstacleType::Plane: return o.normal.allFinite() && std::abs(o.normal.norm() - 1.0) < 1e-9;
-    case ObstacleType::Sphere: return std::isfinite(o.radius) && o.radius >= 0.0;
-    case ObstacleType::Capsule: return o.p1.allFinite() && std::isfinite(o.radius) && o.radius >= 0.0;
+    case ObstacleType::Sphere: return radius_ok(o.radius);
+    case ObstacleType::Capsule: return within(o.p1) && radius_ok(o.radius);
     case ObstacleType::Box:
-      return o.half_size.allFinite() && (o.half_size.array() >= 0.0).all() && o.rotation.allFinite() &&
+      return within(o.half_size) && (o.half_size.array() >= 0.0).all() && o.rotation.allFinite() &&
              (o.rotation * o.rotation.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-9 &&
              o.rotation.determinant() > 0.0;
   }

@@ -29,9 +29,10 @@ void check_target(const Planner& planner, int robot, int entry, const ProgramTar
       throw std::invalid_argument(at + ".joints: joint " + std::to_string(j) + " is outside its limits");
   if (!std::isfinite(t.dwell_s) || t.dwell_s < 0.0) throw std::invalid_argument(at + ".dwell_s: must be >= 0");
   if (!(t.speed > 0.0 && t.speed <= 1.0)) throw std::invalid_argument(at + ".speed: must be in (0, 1]");
-  if (t.attach && !(t.workpiece.radius > 0.0 && t.workpiece.p0.allFinite() && t.workpiece.p1.allFinite() &&
-                    std::isfinite(t.workpiece.radius)))
-    throw std::invalid_argument(at + ".attach: the workpiece needs finite end points and a radius > 0");
+  if (t.attach && !(t.workpiece.radius > 0.0 && is_valid(t.workpiece)))
+    throw std::invalid_argument(at +
+                                ".attach: the workpiece needs finite end points and a radius > 0, all within 1e30 m "
+                                "(kMaxCoordinate)");
   if (t.attach && t.detach) throw std::invalid_argument(at + ": attach and detach in one entry");
   forward_kinematics(model, data, t.joints);
   // A target closer than the guard lets a robot rest would be waited for for ever.

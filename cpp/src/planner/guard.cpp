@@ -644,10 +644,13 @@ double Planner::Impl::immediate_clearance(int i) noexcept {
       ob.inflated[static_cast<std::size_t>(k)] = c;
     }
     double clearance = 0.0;
-    if (min_clearance_value(box.inflated.data(), static_cast<std::size_t>(robot.data.capsule_count()),
+    const Result status =
+        min_clearance_value(box.inflated.data(), static_cast<std::size_t>(robot.data.capsule_count()),
                             ob.inflated.data(), static_cast<std::size_t>(other.scratch.capsule_count()), clearance,
-                            worst) == Result::Ok)  // min(worst, the pair's minimum)
-      worst = std::min(worst, clearance);
+                            worst);                                             // min(worst, the pair's minimum)
+    if (status == Result::ErrorEmptyInput) continue;                            // a robot without capsules
+    if (status != Result::Ok) return -std::numeric_limits<double>::infinity();  // no clearance known: none assumed
+    worst = std::min(worst, clearance);
   }
   return worst;
 }

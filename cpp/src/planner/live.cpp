@@ -80,7 +80,8 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
   if (r.model.link_capsule_count() >= kMaxCapsules) return PlannerStatus::ErrorInvalidInput;
   const bool had_tool = r.model.has_tool_capsule();
   const Capsule previous = r.model.capsule_local(r.model.link_capsule_count());
-  r.model.try_set_tool_capsule(Capsule{p0, p1, radius});
+  // Refused (nothing changed) beyond kMaxCoordinate.
+  if (!r.model.try_set_tool_capsule(Capsule{p0, p1, radius})) return PlannerStatus::ErrorInvalidInput;
   if (impl.settings.guard && !(impl.immediate_clearance(robot) >= impl.settings.guard_margin_m)) {
     if (had_tool)
       r.model.try_set_tool_capsule(previous);
