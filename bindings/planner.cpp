@@ -139,10 +139,12 @@ JointVector joint_vector(const pyb::handle& value, const char* name, int expecte
   return joint_vector_from(value, name, expected);
 }
 
+double as_number(const pyb::handle& v, const std::string& name);
+
 JointVector limit_vector(const pyb::handle& value, const char* name, int expected) {
   if (value.is_none()) return JointVector{};
   if (pyb::isinstance<pyb::float_>(value) || pyb::isinstance<pyb::int_>(value)) {
-    const double v = value.cast<double>();
+    const double v = as_number(value, name);
     return JointVector::Constant(expected, v);
   }
   return joint_vector(value, name, expected);
@@ -257,7 +259,13 @@ struct SettingField {
 double as_number(const pyb::handle& v, const std::string& name) {
   if (pyb::isinstance<pyb::bool_>(v) || !(pyb::isinstance<pyb::float_>(v) || pyb::isinstance<pyb::int_>(v)))
     throw pyb::value_error(name + ": expected a number, got " + pyb::repr(v).cast<std::string>());
-  return v.cast<double>();
+  const double value = PyFloat_AsDouble(v.ptr());
+  if (value == -1.0 && PyErr_Occurred()) {  // an int beyond the double range (OverflowError)
+    PyErr_Clear();
+    throw pyb::value_error(name + ": expected a number within the range of a float, got " +
+                           pyb::repr(v).cast<std::string>());
+  }
+  return value;
 }
 
 int as_int(const pyb::handle& v, const std::string& name) {

@@ -59,6 +59,8 @@ def _overrides(items: Sequence[str]) -> dict:
             out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             out[key.strip()] = value.strip()
+        except RecursionError:
+            raise ValueError(f"--set {key.strip()}: the value is nested too deeply") from None
     return out
 
 

@@ -345,6 +345,8 @@ def load_scenario(path: "str | Path") -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise ScenarioError(f"{path}: not valid as a scenario: arrays or tables nested too deeply") from None
     return scenario_from_dict(data, path)
 
 

@@ -133,3 +133,32 @@ def test_resume_compares_the_robot_a_description_file_names(tmp_path, monkeypatc
     description.write_text(description.read_text() + "# changed\n")
     assert bench.robot_identity("bot.toml") != before  # another file behind the same name
     assert bench.robot_identity("kr6r700sixx") == "kr6r700sixx"  # a shipped name as it is
+
+
+def test_a_scenario_nested_too_deeply_is_a_scenario_error(tmp_path):
+    # tomllib parses nested arrays recursively: a RecursionError escaped before.
+    path = tmp_path / "deep.toml"
+    path.write_text("cycle_time_s = " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ScenarioError, match=r"deep.toml: .*nested too deeply"):
+        ssvplan.load_scenario(path)
+
+
+def test_an_int_beyond_the_float_range_is_a_value_error_naming_the_setting():
+    # pybind's cast failed with a RuntimeError that named nothing.
+    with pytest.raises(ValueError, match=r"cycle_time_s: expected a number within the range of a float"):
+        _core.PlannerSettings(cycle_time_s=10**400)
+    model = ssvplan.load_robot("kr6r700sixx")
+    q = np.radians([0, -90, 90, 0, 0, 0])
+    with pytest.raises(ValueError, match=r"v_max: expected a number within the range of a float"):
+        _core.PlannerRobot(model, q, q, v_max=10**400, name="A")
+
+
+def test_an_obstacle_beyond_the_coordinate_bound_is_refused_at_setup():
+    # Beyond kMaxCoordinate (1e30 m) the distance queries could overflow and read a collision as far away.
+    model = ssvplan.load_robot("kr6r700sixx")
+    q = np.radians([0, -90, 90, 0, 0, 0])
+    robot = _core.PlannerRobot(model, q, q, v_max=np.full(6, 3.0), a_max=np.full(6, 15.0), name="A")
+    far = _core.Obstacle.sphere([1e31, 0.0, 0.0], 0.1, name="far")
+    with pytest.raises(ValueError, match=r"obstacle 0 'far' .*beyond 1e30 m"):
+        _core.Planner([robot], _core.PlannerSettings(), obstacles=[far])
+    _core.Planner([robot], _core.PlannerSettings(), obstacles=[_core.Obstacle.sphere([1.0, 0, 0], 0.1, name="near")])
