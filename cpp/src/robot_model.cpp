@@ -27,8 +27,8 @@ JointVector to_joint_vector(const std::vector<double>& v) {
 
 void check_pose(const Eigen::Isometry3d& pose, const std::string& what) {
   if (!pose.matrix().allFinite()) throw std::invalid_argument(what + ": contains NaN or infinite values");
-  if (!(pose.translation().cwiseAbs().maxCoeff() <= kMaxCoordinate))
-    throw std::invalid_argument(what + ": translation beyond 1e30 m (kMaxCoordinate)");
+  if (!(pose.translation().cwiseAbs().maxCoeff() < kMaxCoordinate))
+    throw std::invalid_argument(what + ": translation beyond 2^101 m (kMaxCoordinate, about 2.5e30)");
   const Eigen::Matrix3d r = pose.linear();
   if (!((r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-9) || !(r.determinant() > 0.0))
     throw std::invalid_argument(what + ": rotation is not orthonormal with determinant +1");
@@ -226,7 +226,7 @@ RobotModel::RobotModel(std::string name, KinematicChain chain, std::string base_
     if (!spec.p0.allFinite() || !spec.p1.allFinite() || !std::isfinite(spec.radius))
       throw std::invalid_argument(where + ": NaN or infinite value");
     if (!is_valid(Capsule{spec.p0, spec.p1, std::abs(spec.radius)}))
-      throw std::invalid_argument(where + ": a coordinate or the radius beyond 1e30 m (kMaxCoordinate)");
+      throw std::invalid_argument(where + ": a coordinate or the radius beyond 2^101 m (kMaxCoordinate, about 2.5e30)");
     if (spec.radius < 0.0) throw std::invalid_argument(where + ": negative radius " + std::to_string(spec.radius));
     int frame = -2;
     if (spec.link == base_link_) {
@@ -427,8 +427,8 @@ void RobotModel::set_tool_capsule(const Eigen::Vector3d& p0, const Eigen::Vector
     throw std::invalid_argument("robot '" + name_ + "': tool capsule: negative radius " + std::to_string(radius));
   if (!is_valid(Capsule{p0, p1, radius}))
     throw std::invalid_argument("robot '" + name_ +
-                                "': tool capsule: a coordinate or the radius beyond 1e30 m "
-                                "(kMaxCoordinate)");
+                                "': tool capsule: a coordinate or the radius beyond 2^101 m "
+                                "(kMaxCoordinate, about 2.5e30)");
   tool_capsule_ = Capsule{p0, p1, radius};
   has_tool_capsule_ = true;
 }

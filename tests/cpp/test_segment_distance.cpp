@@ -534,7 +534,7 @@ TEST(Capsule, ValueBatchRejectsBadInputAndLeavesResultUntouched) {
   EXPECT_EQ(clearance, 42.0);
   // Beyond kMaxCoordinate a coordinate or a radius is invalid: from about 1e76 on, the query's products
   // overflow and two overlapping capsules read as infinitely far apart.
-  for (double big : {1.01 * ssvplan::kMaxCoordinate, 1e77, 1e308}) {
+  for (double big : {ssvplan::kMaxCoordinate, 1.01 * ssvplan::kMaxCoordinate, 1e77, 1e308}) {
     std::array<ssvplan::Capsule, 1> far{{{{big, 0, 0}, {big, 1, 0}, 0.1}}};
     EXPECT_EQ(ssvplan::min_clearance_value(far, far, clearance), ssvplan::Result::ErrorInvalidInput) << big;
     ssvplan::ClearanceResult r;
@@ -544,8 +544,13 @@ TEST(Capsule, ValueBatchRejectsBadInputAndLeavesResultUntouched) {
     EXPECT_FALSE(ssvplan::is_valid(far[0]));
   }
   EXPECT_EQ(clearance, 42.0);
-  // At the bound: parallel capsules 1e29 long, 1e28 apart, 1e30 from the origin.
-  const double edge = ssvplan::kMaxCoordinate;
+  // Near the bound: parallel capsules 1e29 long, 1e28 apart, 1e30 from the origin; and just below it.
+  const double edge = 1e30;
+  const std::array<ssvplan::Capsule, 1> below{{{{std::nextafter(ssvplan::kMaxCoordinate, 0.0), 0, 0},
+                                                {0, -std::nextafter(ssvplan::kMaxCoordinate, 0.0), 0},
+                                                std::nextafter(ssvplan::kMaxCoordinate, 0.0)}}};
+  EXPECT_TRUE(ssvplan::is_valid(below[0]));
+  EXPECT_EQ(ssvplan::min_clearance_value(below, b, clearance), ssvplan::Result::Ok);
   std::array<ssvplan::Capsule, 2> edge_a{{{{edge, 0, 0}, {edge, 1e29, 0}, 0.0}, {{edge, 0, 1e29}, {edge, 0, 0}, 0.0}}};
   std::array<ssvplan::Capsule, 2> edge_b{
       {{{edge - 1e28, 0, 0}, {edge - 1e28, 1e29, 0}, 1e27}, {{0, 0, 0}, {0, 0, 1}, 0.0}}};

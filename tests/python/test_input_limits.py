@@ -154,11 +154,11 @@ def test_an_int_beyond_the_float_range_is_a_value_error_naming_the_setting():
 
 
 def test_an_obstacle_beyond_the_coordinate_bound_is_refused_at_setup():
-    # Beyond kMaxCoordinate (1e30 m) the distance queries could overflow and read a collision as far away.
+    # Beyond kMaxCoordinate (2^101 m, about 2.5e30) the distance queries could overflow: a collision read as far.
     model = ssvplan.load_robot("kr6r700sixx")
     q = np.radians([0, -90, 90, 0, 0, 0])
     robot = _core.PlannerRobot(model, q, q, v_max=np.full(6, 3.0), a_max=np.full(6, 15.0), name="A")
     far = _core.Obstacle.sphere([1e31, 0.0, 0.0], 0.1, name="far")
-    with pytest.raises(ValueError, match=r"obstacle 0 'far' .*beyond 1e30 m"):
+    with pytest.raises(ValueError, match=r"obstacle 0 'far' .*beyond 2\^101 m"):
         _core.Planner([robot], _core.PlannerSettings(), obstacles=[far])
     _core.Planner([robot], _core.PlannerSettings(), obstacles=[_core.Obstacle.sphere([1.0, 0, 0], 0.1, name="near")])

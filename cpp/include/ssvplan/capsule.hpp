@@ -40,17 +40,19 @@ struct ClearanceResult {
   Eigen::Vector3d direction{Eigen::Vector3d::UnitX()};
 };
 
-/// The largest |coordinate| and radius the queries take (metres, or any consistent unit): beyond any use,
-/// and far below where the segment query's products (fourth powers of coordinate differences) overflow,
-/// about 1e76. A larger value is invalid input: past the overflow a pair reads as infinitely far apart.
-constexpr double kMaxCoordinate = 1e30;
+/// The bound on every |coordinate| and radius the queries take (metres, or any consistent unit): 2^101,
+/// about 2.5e30, beyond any use and far below where the segment query's products (fourth powers of
+/// coordinate differences) overflow, about 1e76. A value at or above it is invalid input: past the
+/// overflow a pair reads as infinitely far apart. A power of two so that the set queries test it with
+/// their finiteness test: x * 2^923 overflows exactly when |x| >= 2^101.
+constexpr double kMaxCoordinate = 0x1p101;
 
-/// True when every coordinate is finite and the radius is finite and non-negative, all of them within
+/// True when every coordinate is finite and the radius is finite and non-negative, all of them below
 /// kMaxCoordinate in magnitude.
 inline bool is_valid(const Capsule& c) noexcept {
   return c.p0.allFinite() && c.p1.allFinite() && std::isfinite(c.radius) && c.radius >= 0.0 &&
-         c.p0.cwiseAbs().maxCoeff() <= kMaxCoordinate && c.p1.cwiseAbs().maxCoeff() <= kMaxCoordinate &&
-         c.radius <= kMaxCoordinate;
+         c.p0.cwiseAbs().maxCoeff() < kMaxCoordinate && c.p1.cwiseAbs().maxCoeff() < kMaxCoordinate &&
+         c.radius < kMaxCoordinate;
 }
 
 namespace internal {
@@ -413,6 +415,7 @@ inline PairMinimum search_min_clearance(const Capsule* a, std::size_t count_a, c
                                         double limit = std::numeric_limits<double>::infinity()) noexcept {
   PairMinimum best;
   best.clearance = limit;
+  if (count_a == 0 || count_b == 0) return best;  // excluded by the callers; also tells the compiler so
   if (count_a * count_b == 1) {
     consider_pair(a, b, 0, 0, count_b, best);
     return best;
@@ -444,24 +447,24 @@ inline PairMinimum search_min_clearance(const Capsule* a, std::size_t count_a, c
 }
 
 /// The error check of one set of the set queries, without a branch per capsule: x * 0 is 0 for every
-/// finite x and NaN otherwise, so sums of such products tell whether every coordinate is finite.
+/// finite x and NaN otherwise, so sums of such products tell whether every coordinate is finite (and,
+/// scaled first, below kMaxCoordinate).
 inline Result check_set(const Capsule* c, std::size_t count) noexcept {
   if (count == 0) return Result::ErrorEmptyInput;
   if (c == nullptr) return Result::ErrorInvalidInput;
+  // x * 2^923 is exact, and infinite exactly when |x| >= 2^101 = kMaxCoordinate; times 0 it is then NaN.
+  constexpr double kScale = 0x1p923;
   Eigen::Vector3d zero_if_finite = Eigen::Vector3d::Zero();
   double radius_zero_if_finite = 0.0;
   double min_radius = std::numeric_limits<double>::infinity();
-  double max_magnitude = 0.0;  // of the finite values: a NaN or infinity fails the test before
   for (std::size_t k = 0; k < count; ++k) {
-    zero_if_finite += c[k].p0 * 0.0 + c[k].p1 * 0.0;
-    radius_zero_if_finite += c[k].radius * 0.0;
+    zero_if_finite += (c[k].p0 * kScale) * 0.0 + (c[k].p1 * kScale) * 0.0;
+    radius_zero_if_finite += (c[k].radius * kScale) * 0.0;
     min_radius = std::min(min_radius, c[k].radius);
-    max_magnitude = std::max(max_magnitude, c[k].p0.cwiseAbs().cwiseMax(c[k].p1.cwiseAbs()).maxCoeff());
-    max_magnitude = std::max(max_magnitude, c[k].radius);
   }
   const bool finite = zero_if_finite.x() == 0.0 && zero_if_finite.y() == 0.0 && zero_if_finite.z() == 0.0 &&
                       radius_zero_if_finite == 0.0;
-  return finite && min_radius >= 0.0 && max_magnitude <= kMaxCoordinate ? Result::Ok : Result::ErrorInvalidInput;
+  return finite && min_radius >= 0.0 ? Result::Ok : Result::ErrorInvalidInput;
 }
 
 /// The error check shared by the set queries: an empty set first, then a null or invalid one.
@@ -504,7 +507,7 @@ inline void pair_result(const Capsule* a, const Capsule* b, const PairMinimum& b
 /// (pair_clearances[i * count_b + j]); it must hold count_a * count_b doubles.
 /// Returns Result::Ok, or an error with `out` untouched: ErrorEmptyInput for an empty set,
 /// ErrorInvalidInput for a null pointer, a non-finite coordinate, a negative radius or a coordinate or
-/// radius beyond kMaxCoordinate.
+/// radius at or beyond kMaxCoordinate.
 /// Without `pair_clearances` the pairs are searched by branch and bound on bounding spheres and on the
 /// capsules' projections onto their centre line (see internal::search_min_clearance): the same pair and
 /// the same value, bit for bit, as the exhaustive loop, which runs when `pair_clearances` is given.

@@ -31,7 +31,7 @@ void check_target(const Planner& planner, int robot, int entry, const ProgramTar
   if (!(t.speed > 0.0 && t.speed <= 1.0)) throw std::invalid_argument(at + ".speed: must be in (0, 1]");
   if (t.attach && !(t.workpiece.radius > 0.0 && is_valid(t.workpiece)))
     throw std::invalid_argument(at +
-                                ".attach: the workpiece needs finite end points and a radius > 0, all within 1e30 m "
+                                ".attach: the workpiece needs finite end points and a radius > 0, all below 2^101 m "
                                 "(kMaxCoordinate)");
   if (t.attach && t.detach) throw std::invalid_argument(at + ": attach and detach in one entry");
   forward_kinematics(model, data, t.joints);

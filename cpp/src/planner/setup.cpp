@@ -257,7 +257,7 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
       throw std::invalid_argument("planner: obstacle " + std::to_string(o) + " '" + obstacles[o].name + "' (" +
                                   to_string(obstacles[o].shape.type) +
                                   "): invalid shape (non-finite value, negative radius or size, a value beyond "
-                                  "1e30 m, a plane normal of zero length or a rotation that is not orthonormal)");
+                                  "2^101 m, a plane normal of zero length or a rotation that is not orthonormal)");
     for (std::size_t q = 0; q < o; ++q)
       if (!obstacles[o].name.empty() && obstacles[o].name == obstacles[q].name)
         throw std::invalid_argument("planner: obstacle name '" + obstacles[o].name + "' is used twice");
