@@ -49,4 +49,9 @@ Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name);
 
 std::string shape_string(const pyb::buffer_info& info);
 
+/// Raises ssvplan.IndexOutOfRangeError (a subclass of both IndexError and ValueError: bad input raises
+/// ValueError everywhere in ssvplan, and Python code that indexes expects IndexError) with the message,
+/// which names the index and the range.
+[[noreturn]] void throw_index_error(const std::string& message);
+
 }  // namespace ssvplan::py

@@ -20,8 +20,8 @@ namespace {
 
 void check_robot_index(const Cell& cell, int robot) {
   if (robot < 0 || robot >= cell.robot_count())
-    throw pyb::index_error("robot: expected 0.." + std::to_string(cell.robot_count() - 1) + ", got " +
-                           std::to_string(robot));
+    throw_index_error("robot: expected 0.." + std::to_string(cell.robot_count() - 1) + ", got " +
+                      std::to_string(robot));
 }
 
 std::vector<int> zone_list(std::uint32_t mask) {
@@ -182,7 +182,9 @@ void bind_cell(pyb::module_& m) {
       .def(
           "zone_holder",
           [](const Cell& c, int zone) {
-            if (zone < 0 || zone >= c.zone_count()) throw pyb::index_error("zone: out of range");
+            if (zone < 0 || zone >= c.zone_count())
+              throw_index_error("zone: index " + std::to_string(zone) + " out of range (cell has " +
+                                std::to_string(c.zone_count()) + " zones)");
             return c.zone_holder(zone);
           },
           pyb::arg("zone"), "The robot holding the zone, -1 if free.")

@@ -104,6 +104,15 @@ JointVector joint_vector_from(const pyb::handle& value, const char* name, int n)
   return q;
 }
 
+namespace {
+PyObject* index_error_type = nullptr;  // ssvplan._core.IndexOutOfRangeError, made at import
+}  // namespace
+
+void throw_index_error(const std::string& message) {
+  PyErr_SetString(index_error_type != nullptr ? index_error_type : PyExc_IndexError, message.c_str());
+  throw pyb::error_already_set();
+}
+
 Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name) {
   if (const double* data = float64_data(value, {3}); data != nullptr && all_finite(data, 3))
     return {data[0], data[1], data[2]};
@@ -119,6 +128,16 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = SSVPLAN_VERSION_STRING;
   m.def("has_ompl", &ssvplan::coordination_has_ompl,
         "Whether this build has the coordination layer's OMPL strategy (coordination_strategy 'ompl' and 'best').");
+  {
+    // Both bases: `except ValueError` catches every bad argument, `except IndexError` a bad index.
+    const pybind11::tuple bases =
+        pybind11::make_tuple(pybind11::handle(PyExc_IndexError), pybind11::handle(PyExc_ValueError));
+    ssvplan::py::index_error_type = PyErr_NewExceptionWithDoc(
+        "ssvplan._core.IndexOutOfRangeError",
+        "An index (robot, pair, zone) out of range: an IndexError and a ValueError.", bases.ptr(), nullptr);
+    if (ssvplan::py::index_error_type == nullptr) throw pybind11::error_already_set();
+    m.add_object("IndexOutOfRangeError", pybind11::handle(ssvplan::py::index_error_type));
+  }
   ssvplan::py::bind_geometry(m);
   ssvplan::py::bind_kinematics(m);
   ssvplan::py::bind_filter(m);

@@ -154,8 +154,8 @@ Eigen::VectorXd to_numpy(const JointVector& v) { return Eigen::VectorXd(v); }
 
 void check_robot(const Planner& planner, int robot) {
   if (robot < 0 || robot >= planner.robot_count())
-    throw pyb::index_error("robot: index " + std::to_string(robot) + " out of range (planner has " +
-                           std::to_string(planner.robot_count()) + " robots)");
+    throw_index_error("robot: index " + std::to_string(robot) + " out of range (planner has " +
+                      std::to_string(planner.robot_count()) + " robots)");
 }
 
 pyb::object capsule_name(const Planner& planner, int robot, int capsule) {
@@ -1005,7 +1005,9 @@ void bind_planner(pyb::module_& m) {
       .def(
           "pair_clearances",
           [](const Planner& p, int pair) {
-            if (pair < 0 || pair >= p.pair_count()) throw pyb::index_error("pair: index out of range");
+            if (pair < 0 || pair >= p.pair_count())
+              throw_index_error("pair: index " + std::to_string(pair) + " out of range (planner has " +
+                                std::to_string(p.pair_count()) + " pairs)");
             const PairDiagnostics& pd = p.diagnostics().pairs[static_cast<std::size_t>(pair)];
             const int na = p.data(pd.robot_a).capsule_count();
             const int nb = p.data(pd.robot_b).capsule_count();

@@ -9,7 +9,11 @@ import numpy.typing
 import ssvplan._status
 import ssvplan.diagnostics
 import typing
-__all__: list[str] = ['Cell', 'ClearanceResult', 'FilterStatus', 'IkResult', 'IkStatus', 'NonlinearFilter', 'Obstacle', 'Planner', 'PlannerRobot', 'PlannerSettings', 'PlannerStatus', 'ProgramTarget', 'RobotModel', 'RobotProgram', 'RobotStatus', 'SegmentDistance', 'has_ompl', 'min_clearance', 'motion_capsule_bounds', 'motion_touches_zone', 'segment_distance']
+__all__: list[str] = ['Cell', 'ClearanceResult', 'FilterStatus', 'IkResult', 'IkStatus', 'IndexOutOfRangeError', 'NonlinearFilter', 'Obstacle', 'Planner', 'PlannerRobot', 'PlannerSettings', 'PlannerStatus', 'ProgramTarget', 'RobotModel', 'RobotProgram', 'RobotStatus', 'SegmentDistance', 'has_ompl', 'min_clearance', 'motion_capsule_bounds', 'motion_touches_zone', 'segment_distance']
+class IndexOutOfRangeError(IndexError, ValueError):
+    """
+    An index (robot, pair, zone) out of range: an IndexError and a ValueError.
+    """
 class SegmentDistance:
     """
     Closest points of two segments (metres): point_a = p0 + s (p1 - p0).

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import ssvplan
-from ssvplan import _core, bench, robots
+from ssvplan import _core, bench, programs, robots
 from ssvplan.robots import joint_limits
 from ssvplan.scenario import ScenarioError, scenario_from_dict
 
@@ -162,3 +162,21 @@ def test_an_obstacle_beyond_the_coordinate_bound_is_refused_at_setup():
     with pytest.raises(ValueError, match=r"obstacle 0 'far' .*beyond 2\^101 m"):
         _core.Planner([robot], _core.PlannerSettings(), obstacles=[far])
     _core.Planner([robot], _core.PlannerSettings(), obstacles=[_core.Obstacle.sphere([1.0, 0, 0], 0.1, name="near")])
+
+
+def test_an_index_out_of_range_is_a_value_error_and_an_index_error_naming_the_range():
+    scenario = ssvplan.load_scenario(ROOT / "scenarios" / "pick_place_2kr6.toml")
+    planner = ssvplan.build_planner(scenario)
+    for call in (lambda: planner.position(2), lambda: planner.position(-1), lambda: planner.pair_clearances(1)):
+        with pytest.raises(ssvplan.IndexOutOfRangeError) as raised:
+            call()
+        assert isinstance(raised.value, ValueError) and isinstance(raised.value, IndexError)
+    with pytest.raises(ValueError, match=r"robot: index 2 out of range \(planner has 2 robots\)"):
+        planner.position(2)
+    with pytest.raises(ValueError, match=r"pair: index 1 out of range \(planner has 1 pairs\)"):
+        planner.pair_clearances(1)
+    cell = programs.build_cell(scenario)
+    with pytest.raises(ValueError, match=r"zone: index 7 out of range \(cell has \d+ zones\)"):
+        cell.zone_holder(7)
+    with pytest.raises(IndexError, match=r"robot: expected 0..1, got 3"):
+        cell.zones_held(3)
