@@ -332,6 +332,12 @@ RobotModel RobotModel::from_description_file(const std::string& toml_path, const
       model.set_opw_from_table(opw_table(*t, ow), ow);
     }
   }
+  // Last, so that every other error of the file is named first. A robot without capsules is invisible to
+  // the planner: no distance to it would ever be computed.
+  if (specs.empty())
+    throw std::invalid_argument(field(toml_path, "capsules") +
+                                ": no [[capsules]]: the planner could keep no distance to this robot "
+                                "(`ssvplan fit-capsules URDF` fits them)");
   return model;
 }
 

@@ -823,7 +823,9 @@ class OpwTable : public ::testing::Test {
     std::filesystem::create_directories(dir);
     const std::string path = dir + "/" + name;
     std::ofstream(path) << "[robot]\nurdf = \"" << data_dir() << "/robots/kr6r700sixx.urdf\"\n"
-                        << "base_link = \"base_link\"\ntip_link = \"tool0\"\n\n[ik.opw]\n"
+                        << "base_link = \"base_link\"\ntip_link = \"tool0\"\n\n"
+                        << "[[capsules]]\nname = \"arm\"\nlink = \"link_2\"\np0 = [0, 0, 0]\np1 = [0.3, 0, 0]\n"
+                        << "radius = 0.05\n\n[ik.opw]\n"
                         << opw;
     return path;
   }

@@ -700,6 +700,10 @@ TEST(LoadErrors, BadDescriptionFiles) {
   expect_error<std::invalid_argument>(
       [&] { RobotModel::from_description_file(write("joint.toml", head + "[joints.joint_z9]\na_max = 3.0\n")); },
       {"joint.toml", "joints.joint_z9", "no moving joint"});
+  // A robot the planner could keep no distance to; its URDF and other fields are fine.
+  expect_error<std::invalid_argument>([&] { RobotModel::from_description_file(write("nocapsules.toml", head)); },
+                                      {"nocapsules.toml", "capsules", "no [[capsules]]"});
+  EXPECT_NO_THROW(RobotModel::from_description_file(write("one.toml", head + cap + "radius = 0.1\n")));
   expect_error<std::invalid_argument>(
       [&] { RobotModel::from_description_file(write("norobot.toml", cap + "radius = 0.1\n")); },
       {"norobot.toml", "[robot]"});

@@ -119,6 +119,13 @@ urdf = "{urdf}"
 base_link = "base_link"
 tip_link = "tool0"
 
+[[capsules]]
+name = "arm"
+link = "link_2"
+p0 = [0, 0, 0]
+p1 = [0.3, 0, 0]
+radius = 0.05
+
 [ik.opw]
 a1_m = 0.025
 a2_m = -0.035
