@@ -44,7 +44,16 @@ CELL_STATES = ("moving", "dwelling", "waiting_for_zone", "done", "no_program", "
 
 def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
     """[[zones]] tables -> Obstacle.box shapes (and the tables, JSON-ready)."""
-    from .scenario import MAX_ANGLE_DEG, ScenarioError, _check_angles, _known_keys, _vector, named_tables, rpy_matrix
+    from .scenario import (
+        MAX_ANGLE_DEG,
+        ScenarioError,
+        _check_angles,
+        _known_keys,
+        _metres,
+        _vector,
+        named_tables,
+        rpy_matrix,
+    )
 
     out: List[Any] = []
     raw: List[Dict[str, Any]] = []
@@ -53,8 +62,8 @@ def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
         for key in ("center_m", "size_m"):
             if key not in table:
                 raise ScenarioError(f"{where}: missing required field '{key}'")
-        center = _vector(table["center_m"], f"{where}.center_m", 3)
-        size = _vector(table["size_m"], f"{where}.size_m", 3)
+        center = _metres(table["center_m"], f"{where}.center_m")
+        size = _metres(table["size_m"], f"{where}.size_m")
         if np.any(size <= 0):
             raise ScenarioError(f"{where}.size_m: every edge length must be > 0, got {size.tolist()}")
         rpy = _vector(table.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg", 3)
@@ -77,7 +86,16 @@ def parse_program(table: Dict[str, Any], model: Any, where: str, start: np.ndarr
                   obstacles: Sequence[Any]) -> "tuple[Optional[List[Dict[str, Any]]], int]":
     """A robot's ``program`` and ``cycles`` -> (entries, cycles); entries None without a program. Every
     error is a ScenarioError naming the robot, the entry and the field."""
-    from .scenario import ScenarioError, _integer, _joint_target, _known_keys, _number, _table, _vector
+    from .scenario import (
+        ScenarioError,
+        _check_coordinates,
+        _integer,
+        _joint_target,
+        _known_keys,
+        _metres,
+        _number,
+        _table,
+    )
 
     cycles = 1
     if "cycles" in table:
@@ -120,8 +138,9 @@ def parse_program(table: Dict[str, Any], model: Any, where: str, start: np.ndarr
             for key in ("p0_m", "p1_m", "radius_m"):
                 if key not in a:
                     raise ScenarioError(f"{at}.attach: missing required field '{key}'")
-            attach = (_vector(a["p0_m"], f"{at}.attach.p0_m", 3), _vector(a["p1_m"], f"{at}.attach.p1_m", 3),
+            attach = (_metres(a["p0_m"], f"{at}.attach.p0_m"), _metres(a["p1_m"], f"{at}.attach.p1_m"),
                       _number(a["radius_m"], f"{at}.attach.radius_m", positive=True))
+            _check_coordinates(attach[2], f"{at}.attach.radius_m")
         detach = entry_table.get("detach", False)
         if not isinstance(detach, bool):
             raise ScenarioError(f"{at}.detach: expected true or false, got {detach!r}")
@@ -194,8 +213,12 @@ def build_cell(scenario: Any, mode: Optional[str] = None) -> Any:
         message = str(error)
         match = re.match(r"robot (\d+) '([^']*)' program\[(\d+)\]\.(\w+)(.*)", message)
         if match:
-            i, name, k, _, rest = match.groups()
-            message = f"robots[{i}] ('{name}').program[{k}].{_target_field(scenario, int(i), int(k))}{rest}"
+            # The core names the entry's joints; the scenario gave them as joints_deg, position_m, ... The
+            # entry's other fields (attach, dwell_s, speed) keep their names.
+            i, name, k, field, rest = match.groups()
+            if field == "joints":
+                field = _target_field(scenario, int(i), int(k))
+            message = f"robots[{i}] ('{name}').program[{k}].{field}{rest}"
         where = f"{scenario.path}: " if scenario.path is not None else ""
         raise ScenarioError(f"{where}{message}") from None
 

@@ -220,6 +220,23 @@ def _vector(value: Any, where: str, length: Optional[int] = None) -> np.ndarray:
 
 # An angle this large keeps no precision in its orientation (its spacing passes 1e-12 rad near 6e3 rad).
 MAX_ANGLE_DEG = 360000.0
+# The C++ core's bound on every coordinate and radius (kMaxCoordinate in capsule.hpp): beyond it the
+# distance queries could overflow, so the core refuses it; the loader names the field first.
+MAX_COORDINATE_M = 2.0**101
+
+
+def _metres(value: Any, where: str, length: Optional[int] = 3) -> np.ndarray:
+    """A vector of metres (_vector) within MAX_COORDINATE_M of the origin in every coordinate."""
+    array = _vector(value, where, length)
+    _check_coordinates(array, where)
+    return array
+
+
+def _check_coordinates(values: Any, where: str) -> None:
+    big = np.nonzero(np.abs(np.atleast_1d(np.asarray(values, dtype=float))) >= MAX_COORDINATE_M)[0]
+    if big.size:
+        raise ScenarioError(f"{where}: {np.atleast_1d(values)[big[0]]:g} m is beyond 2^101 m (about 2.5e30), the "
+                            "bound of every coordinate and radius")
 
 
 def _angles_deg(value: Any, where: str, length: Optional[int] = None) -> np.ndarray:
@@ -283,7 +300,7 @@ def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -
         q = _vector(spec["joints_rad"], f"{where}.joints_rad", n)
         _check_angles(q, f"{where}.joints_rad", math.radians(MAX_ANGLE_DEG), "rad")
     elif "position_m" in spec:
-        position = _vector(spec["position_m"], f"{where}.position_m", 3)
+        position = _metres(spec["position_m"], f"{where}.position_m")
         tool = spec.get("tool", "down")
         if not isinstance(tool, str) or tool != "down":
             raise ScenarioError(f"{where}.tool: only 'down' is supported, got {tool!r}")
@@ -411,7 +428,7 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
         robot_name = _string(table.get("name", f"robot{index}"), f"{where}.name")
         where = f"robots[{index}] ('{robot_name}')"
         model_name = _string(_require(table, "model", where), f"{where}.model")
-        position = _vector(table.get("base_position_m", [0, 0, 0]), f"{where}.base_position_m", 3)
+        position = _metres(table.get("base_position_m", [0, 0, 0]), f"{where}.base_position_m")
         rpy = _angles_deg(table.get("base_rpy_deg", [0, 0, 0]), f"{where}.base_rpy_deg", 3)
         base_pose = pose_matrix(position, rpy_matrix(*rpy))
         model_path = model_name
@@ -426,10 +443,11 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
         if tool is not None:
             tool = _table(tool, f"{where}.tool_capsule")
             _known_keys(tool, ("p0_m", "p1_m", "radius_m"), f"{where}.tool_capsule")
-            p0 = _vector(_require(tool, "p0_m", f"{where}.tool_capsule"), f"{where}.tool_capsule.p0_m", 3)
-            p1 = _vector(_require(tool, "p1_m", f"{where}.tool_capsule"), f"{where}.tool_capsule.p1_m", 3)
+            p0 = _metres(_require(tool, "p0_m", f"{where}.tool_capsule"), f"{where}.tool_capsule.p0_m")
+            p1 = _metres(_require(tool, "p1_m", f"{where}.tool_capsule"), f"{where}.tool_capsule.p1_m")
             radius = _number(_require(tool, "radius_m", f"{where}.tool_capsule"), f"{where}.tool_capsule.radius_m",
                              non_negative=True)
+            _check_coordinates(radius, f"{where}.tool_capsule.radius_m")
             model.set_tool_capsule(p0, p1, radius)
         n = model.num_joints
         v_max = _limits(table.get("v_max_rad_s"), f"{where}.v_max_rad_s", model, model.v_max, model.v_max)
@@ -510,26 +528,28 @@ def _obstacles(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
         entry: Dict[str, Any] = {"name": name, "type": kind}
         try:
             if kind == "plane":
-                point = _vector(_require(table, "point_m", where), f"{where}.point_m", 3)
+                point = _metres(_require(table, "point_m", where), f"{where}.point_m")
                 normal = _vector(_require(table, "normal", where), f"{where}.normal", 3)
                 if not np.linalg.norm(normal) > 1e-12:
                     raise ScenarioError(f"{where}.normal: must not be the zero vector")
                 out.append(_core.Obstacle.plane(point, normal, name=name))
                 entry.update(point_m=point.tolist(), normal=(normal / np.linalg.norm(normal)).tolist())
             elif kind == "sphere":
-                center = _vector(_require(table, "center_m", where), f"{where}.center_m", 3)
+                center = _metres(_require(table, "center_m", where), f"{where}.center_m")
                 radius = _number(_require(table, "radius_m", where), f"{where}.radius_m", non_negative=True)
+                _check_coordinates(radius, f"{where}.radius_m")
                 out.append(_core.Obstacle.sphere(center, radius, name=name))
                 entry.update(center_m=center.tolist(), radius_m=radius)
             elif kind == "capsule":
-                p0 = _vector(_require(table, "p0_m", where), f"{where}.p0_m", 3)
-                p1 = _vector(_require(table, "p1_m", where), f"{where}.p1_m", 3)
+                p0 = _metres(_require(table, "p0_m", where), f"{where}.p0_m")
+                p1 = _metres(_require(table, "p1_m", where), f"{where}.p1_m")
                 radius = _number(_require(table, "radius_m", where), f"{where}.radius_m", non_negative=True)
+                _check_coordinates(radius, f"{where}.radius_m")
                 out.append(_core.Obstacle.capsule(p0, p1, radius, name=name))
                 entry.update(p0_m=p0.tolist(), p1_m=p1.tolist(), radius_m=radius)
             else:
-                center = _vector(_require(table, "center_m", where), f"{where}.center_m", 3)
-                size = _vector(_require(table, "size_m", where), f"{where}.size_m", 3)
+                center = _metres(_require(table, "center_m", where), f"{where}.center_m")
+                size = _metres(_require(table, "size_m", where), f"{where}.size_m")
                 if np.any(size <= 0):
                     raise ScenarioError(f"{where}.size_m: every edge length must be > 0, got {size.tolist()}")
                 rpy = _vector(table.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg", 3)

@@ -523,6 +523,15 @@ TEST(Program, SetupErrorsNameRobotEntryAndField) {
       message(RobotProgram{{t}, 1}, {{"z", Obstacle::box(Eigen::Vector3d::Zero(), Eigen::Vector3d(0.1, 0.0, 0.1))}})
           .find("zone 0 'z'.size_m"),
       std::string::npos);
+  // Beyond kMaxCoordinate: the field is named, not the rotation.
+  EXPECT_NE(message(RobotProgram{{t}, 1},
+                    {{"z", Obstacle::box(Eigen::Vector3d(0x1p101, 0.0, 0.0), Eigen::Vector3d(0.1, 0.1, 0.1))}})
+                .find("zone 0 'z'.center_m: a coordinate beyond 2^101 m"),
+            std::string::npos);
+  EXPECT_NE(
+      message(RobotProgram{{t}, 1}, {{"z", Obstacle::box(Eigen::Vector3d::Zero(), Eigen::Vector3d(0x1p103, 0.1, 0.1))}})
+          .find("zone 0 'z'.size_m: half an edge beyond 2^101 m"),
+      std::string::npos);
 }
 
 // With the guard, a robot comes to rest no closer to an obstacle than guard_margin_m + guard_escape_m, so a

@@ -180,3 +180,34 @@ def test_an_index_out_of_range_is_a_value_error_and_an_index_error_naming_the_ra
         cell.zone_holder(7)
     with pytest.raises(IndexError, match=r"robot: expected 0..1, got 3"):
         cell.zones_held(3)
+
+
+def _first_program_entry_with(data, key):
+    return next(e for r in data["robots"] for e in r.get("program", []) if key in e)
+
+
+@pytest.mark.parametrize("scenario, field, edit", [
+    ("paper_kr6r700.toml", r"robots\[0\] \('A'\)\.tool_capsule\.p0_m",
+     lambda d: d["robots"][0].__setitem__("tool_capsule", {"p0_m": [2.6e30, 0, 0], "p1_m": [0, 0, 0.1],
+                                                           "radius_m": 0.04})),
+    ("paper_kr6r700.toml", r"robots\[0\] \('A'\)\.tool_capsule\.radius_m",
+     lambda d: d["robots"][0].__setitem__("tool_capsule", {"p0_m": [0, 0, 0], "p1_m": [0, 0, 0.1],
+                                                           "radius_m": 2.6e30})),
+    ("paper_kr6r700.toml", r"robots\[0\] \('A'\)\.base_position_m",
+     lambda d: d["robots"][0].__setitem__("base_position_m", [0, -2.6e30, 0])),
+    ("pick_place_2kr6.toml", r"program\[\d+\]\.attach\.p1_m",
+     lambda d: _first_program_entry_with(d, "attach")["attach"].__setitem__("p1_m", [0, 0, 2.6e30])),
+    ("pick_place_2kr6.toml", r"zones\[0\] \('exchange'\)\.center_m",
+     lambda d: d["zones"][0].__setitem__("center_m", [2.6e30, 0, 0])),
+    ("cell_table_fence.toml", r"obstacles\[\d+\] \('[^']*'\)\.\w+_m",
+     lambda d: next(o for o in d["obstacles"] if o["type"] == "box").__setitem__("center_m", [0, 0, 2.6e30])),
+])
+def test_a_coordinate_beyond_the_cores_bound_is_a_scenario_error_naming_the_field(scenario, field, edit):
+    """The C++ core refuses |x| >= 2^101 m (kMaxCoordinate); the loader names the field first (a tool
+    capsule beyond it was a bare ValueError, found by scripts/fuzz_scenarios.py; a base position was
+    blamed on the model, a workpiece on the entry's target, a zone's centre on its rotation)."""
+    path = ROOT / "scenarios" / scenario
+    data = tomllib.loads(path.read_text())
+    edit(data)
+    with pytest.raises(ScenarioError, match=field + r": .* beyond 2\^101 m"):
+        scenario_from_dict(data, path)
