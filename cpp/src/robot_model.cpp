@@ -288,7 +288,14 @@ RobotModel RobotModel::from_description_file(const std::string& toml_path, const
   if (urdf_path.is_relative()) urdf_path = std::filesystem::path(toml_path).parent_path() / urdf_path;
 
   const std::vector<CapsuleSpec> specs = capsules_from_table(root, toml_path);
-  const std::string xml = detail::read_text_file(urdf_path.string(), "URDF");
+  // A URDF that cannot be read is named with the description's field that names it.
+  const std::string xml = [&] {
+    try {
+      return detail::read_text_file(urdf_path.string(), "URDF");
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error(field(toml_path, "robot.urdf") + ": " + e.what());
+    }
+  }();
   RobotModel model = [&] {
     try {
       return from_urdf_xml(xml, urdf_path.string(), name, base_link, tip_link, specs, base_pose);

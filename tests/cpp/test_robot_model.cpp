@@ -712,6 +712,6 @@ TEST(LoadErrors, BadDescriptionFiles) {
         RobotModel::from_description_file(
             write("nourdf.toml", "[robot]\nurdf = \"absent.urdf\"\nbase_link = \"a\"\ntip_link = \"b\"\n"));
       },
-      {"absent.urdf", "cannot open"});
+      {"nourdf.toml", "robot.urdf", "absent.urdf", "cannot open"});
   std::filesystem::remove_all(dir);
 }

@@ -4,6 +4,7 @@ without zones, too long joint vectors, an a_max the filter cannot keep exact."""
 from __future__ import annotations
 
 import copy
+import re
 import tomllib
 from pathlib import Path
 
@@ -211,3 +212,13 @@ def test_a_coordinate_beyond_the_cores_bound_is_a_scenario_error_naming_the_fiel
     edit(data)
     with pytest.raises(ScenarioError, match=field + r": .* beyond 2\^101 m"):
         scenario_from_dict(data, path)
+
+
+def test_a_description_whose_urdf_cannot_be_opened_names_the_description_and_the_field(tmp_path):
+    """Found by scripts/fuzz_loaders.py --seed 4242: the error named only the URDF path."""
+    text = (ssvplan.robot_data_dir() / "kr6r700sixx.toml").read_text()
+    for urdf in ("__tool__", "../nope.urdf"):
+        path = tmp_path / "robot.toml"
+        path.write_text(re.sub(r'(?m)^urdf = .*$', f'urdf = "{urdf}"', text))
+        with pytest.raises(ValueError, match=r"robot\.toml: robot\.urdf: URDF '.*': cannot open file"):
+            ssvplan.load_robot(path)
