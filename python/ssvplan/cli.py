@@ -47,7 +47,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _overrides(items: Sequence[str]) -> dict:
-    """--set KEY=VALUE planner overrides; VALUE is read as TOML (numbers, true/false, "strings", lists)."""
+    """--set KEY=VALUE planner overrides; VALUE is read as TOML (numbers, true/false, "strings", lists).
+    KEY may be written as in the scenario file's table, planner.KEY."""
     import tomllib
 
     out = {}
@@ -55,6 +56,7 @@ def _overrides(items: Sequence[str]) -> dict:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise ValueError(f"--set: expected KEY=VALUE, got '{item}'")
+        key = key.strip().removeprefix("planner.")
         try:
             out[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:

@@ -222,3 +222,13 @@ def test_a_description_whose_urdf_cannot_be_opened_names_the_description_and_the
         path.write_text(re.sub(r'(?m)^urdf = .*$', f'urdf = "{urdf}"', text))
         with pytest.raises(ValueError, match=r"robot\.toml: robot\.urdf: URDF '.*': cannot open file"):
             ssvplan.load_robot(path)
+
+
+def test_set_takes_a_key_as_the_scenario_table_writes_it():
+    """`--set planner.guard_margin_m=0.01` (as in the file's [planner] table) was 'unknown planner setting'."""
+    from ssvplan.cli import _overrides
+
+    assert _overrides(["planner.guard_margin_m=0.01", "lookahead_s = 0"]) == {"guard_margin_m": 0.01,
+                                                                              "lookahead_s": 0}
+    with pytest.raises(ValueError, match=r"--set: expected KEY=VALUE"):
+        _overrides(["planner.guard_margin_m"])
