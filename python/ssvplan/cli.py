@@ -308,7 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
         "obstacles, the closest pair coloured by clearance, play/pause, a time slider, speed and the "
         "clearance curve.",
     )
-    replay.add_argument("out_dir", help="a directory written by `ssvplan run` (holding trajectory.npz)")
+    replay.add_argument("out_dir", help="a directory written by `ssvplan run` (holding trajectory.npz), or that file")
     replay.add_argument("--max-frames", type=int, default=2000,
                         help="at most this many 3-D frames; longer runs are subsampled (default 2000)")
     replay.add_argument("--quiet", action="store_true", help="do not print the path")

@@ -268,9 +268,12 @@ def write_replay(log: Any, path: Union[str, Path], title: str = "",
 
 
 def write_replay_from_npz(out_dir: Union[str, Path], max_frames: int = DEFAULT_MAX_FRAMES) -> Path:
-    """Rebuilds OUT_DIR/replay.html from OUT_DIR/trajectory.npz alone (``ssvplan replay OUT_DIR``)."""
+    """Rebuilds OUT_DIR/replay.html from OUT_DIR/trajectory.npz alone (``ssvplan replay OUT_DIR``). An
+    .npz file given in place of the directory is read, and the replay written beside it."""
     out_dir = Path(out_dir)
     npz = out_dir / "trajectory.npz"
+    if out_dir.suffix == ".npz" and out_dir.is_file():
+        npz, out_dir = out_dir, out_dir.parent
     if not npz.is_file():
         raise ReplayError(f"{npz}: no such file (run `ssvplan run SCENARIO --out {out_dir}` first)")
     if not (isinstance(max_frames, int) and max_frames >= 2):

@@ -130,6 +130,10 @@ def test_cli_replay_rebuilds_from_the_npz_alone(paper_run, tmp_path, capsys):
     assert READY in page and "MeshCat" in page
     assert main(["replay", str(tmp_path / "nothing")]) == 2
     assert "trajectory.npz: no such file" in capsys.readouterr().err
+    # The file itself, as a user may pass it: the replay is written beside it.
+    (copy / "replay.html").unlink()
+    assert main(["replay", str(copy / "trajectory.npz"), "--quiet"]) == 0
+    assert READY in (copy / "replay.html").read_text()
 
 
 def test_no_replay_skips_the_file(tmp_path):
