@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
@@ -66,6 +66,17 @@ def _overrides(items: Sequence[str]) -> dict:
     return out
 
 
+def _refused(scenario: Any, modes: Sequence[Optional[str]]) -> bool:
+    """Whether some mode's setup refuses the scenario as its file gives it."""
+    from .scenario import check_modes
+
+    try:
+        check_modes(scenario, modes)
+    except ValueError:
+        return True
+    return False
+
+
 def _run(args: argparse.Namespace) -> int:
     from .programs import cell_modes
     from .scenario import check_modes, load_scenario, run_scenario
@@ -73,8 +84,15 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     modes = cell_modes(scenario) if args.mode == "all" else [args.mode] if args.mode else [None]
     overrides = _overrides(args.set)
-    # Every mode's setup errors before any output is written.
-    check_modes(scenario.with_overrides(overrides) if overrides else scenario, modes)
+    # Every mode's setup errors before any output is written. One that the file alone does not cause is
+    # reported as the overrides', not as the file's (an override may also fix what the file alone refuses).
+    try:
+        check_modes(scenario.with_overrides(overrides) if overrides else scenario, modes)
+    except ValueError as error:
+        if not overrides or _refused(scenario, modes):
+            raise
+        given = " ".join(f"{key}={value!r}" for key, value in overrides.items())
+        raise ValueError(f"--set {given}: {str(error).removeprefix(f'{scenario.path}: ')}") from None
     out = Path(args.out)
     summaries = {}
     for mode in modes:

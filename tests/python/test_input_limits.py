@@ -232,3 +232,19 @@ def test_set_takes_a_key_as_the_scenario_table_writes_it():
                                                                               "lookahead_s": 0}
     with pytest.raises(ValueError, match=r"--set: expected KEY=VALUE"):
         _overrides(["planner.guard_margin_m"])
+
+
+def test_a_setup_error_only_an_override_causes_is_named_as_the_overrides(tmp_path, capsys):
+    from ssvplan.cli import main
+
+    paper = ROOT / "scenarios" / "paper_kr6r700.toml"
+    assert main(["run", str(paper), "--set", "guard_margin_m=-1", "--out", str(tmp_path / "a"), "--quiet"]) == 2
+    assert "--set guard_margin_m=-1: planner: guard_margin_m must be finite and >= 0" in capsys.readouterr().err
+    # The file's own error stays the file's; an override may fix it.
+    bad = tmp_path / "bad.toml"
+    bad.write_text(paper.read_text().replace("[planner]\n", "[planner]\nguard_margin_m = -1\n", 1)
+                   .replace("duration_s = 8.0", "duration_s = 0.1", 1))
+    assert main(["run", str(bad), "--out", str(tmp_path / "b"), "--quiet"]) == 2
+    assert "bad.toml: planner: guard_margin_m must be" in capsys.readouterr().err
+    assert main(["run", str(bad), "--set", "guard_margin_m=0.005", "--out", str(tmp_path / "c"), "--quiet",
+                 "--no-figures", "--no-replay"]) == 0
