@@ -66,20 +66,20 @@ def _overrides(items: Sequence[str]) -> dict:
     return out
 
 
-def _refused(scenario: Any, modes: Sequence[Optional[str]]) -> bool:
-    """Whether some mode's setup refuses the scenario as its file gives it."""
+def _file_error(scenario: Any, modes: Sequence[Optional[str]]) -> Optional[str]:
+    """The error of the first mode whose setup refuses the scenario as its file gives it, if any."""
     from .scenario import check_modes
 
     try:
         check_modes(scenario, modes)
-    except ValueError:
-        return True
-    return False
+    except ValueError as error:
+        return str(error)
+    return None
 
 
 def _run(args: argparse.Namespace) -> int:
     from .programs import cell_modes
-    from .scenario import check_modes, load_scenario, run_scenario
+    from .scenario import ScenarioError, check_modes, load_scenario, run_scenario
 
     scenario = load_scenario(args.scenario)
     modes = cell_modes(scenario) if args.mode == "all" else [args.mode] if args.mode else [None]
@@ -89,10 +89,10 @@ def _run(args: argparse.Namespace) -> int:
     try:
         check_modes(scenario.with_overrides(overrides) if overrides else scenario, modes)
     except ValueError as error:
-        if not overrides or _refused(scenario, modes):
+        if not overrides or _file_error(scenario, modes) == str(error):
             raise
         given = " ".join(f"{key}={value!r}" for key, value in overrides.items())
-        raise ValueError(f"--set {given}: {str(error).removeprefix(f'{scenario.path}: ')}") from None
+        raise ScenarioError(f"--set {given}: {str(error).removeprefix(f'{scenario.path}: ')}") from None
     out = Path(args.out)
     summaries = {}
     for mode in modes:

@@ -48,6 +48,7 @@ def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
         MAX_ANGLE_DEG,
         ScenarioError,
         _check_angles,
+        _edges,
         _known_keys,
         _metres,
         _vector,
@@ -63,7 +64,7 @@ def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
             if key not in table:
                 raise ScenarioError(f"{where}: missing required field '{key}'")
         center = _metres(table["center_m"], f"{where}.center_m")
-        size = _metres(table["size_m"], f"{where}.size_m")
+        size = _edges(table["size_m"], f"{where}.size_m")
         if np.any(size <= 0):
             raise ScenarioError(f"{where}.size_m: every edge length must be > 0, got {size.tolist()}")
         rpy = _vector(table.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg", 3)

@@ -272,7 +272,7 @@ def write_replay_from_npz(out_dir: Union[str, Path], max_frames: int = DEFAULT_M
     .npz file given in place of the directory is read, and the replay written beside it."""
     out_dir = Path(out_dir)
     npz = out_dir / "trajectory.npz"
-    if out_dir.suffix == ".npz" and out_dir.is_file():
+    if out_dir.suffix == ".npz" and not out_dir.is_dir():
         npz, out_dir = out_dir, out_dir.parent
     if not npz.is_file():
         raise ReplayError(f"{npz}: no such file (run `ssvplan run SCENARIO --out {out_dir}` first)")

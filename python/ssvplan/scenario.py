@@ -239,6 +239,17 @@ def _check_coordinates(values: Any, where: str) -> None:
                             "bound of every coordinate and radius")
 
 
+def _edges(value: Any, where: str) -> np.ndarray:
+    """A box's edge lengths (m): half of each within MAX_COORDINATE_M, as the core bounds a box's half
+    extents."""
+    size = _vector(value, where, 3)
+    big = np.nonzero(np.abs(size) / 2 >= MAX_COORDINATE_M)[0]
+    if big.size:
+        raise ScenarioError(f"{where}: half the edge {size[big[0]]:g} m is beyond 2^101 m (about 2.5e30), the "
+                            "bound of every coordinate and radius")
+    return size
+
+
 def _angles_deg(value: Any, where: str, length: Optional[int] = None) -> np.ndarray:
     """Angles given in degrees, returned in radians; each within +-MAX_ANGLE_DEG (1000 turns)."""
     degrees = _vector(value, where, length)
@@ -549,7 +560,7 @@ def _obstacles(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
                 entry.update(p0_m=p0.tolist(), p1_m=p1.tolist(), radius_m=radius)
             else:
                 center = _metres(_require(table, "center_m", where), f"{where}.center_m")
-                size = _metres(_require(table, "size_m", where), f"{where}.size_m")
+                size = _edges(_require(table, "size_m", where), f"{where}.size_m")
                 if np.any(size <= 0):
                     raise ScenarioError(f"{where}.size_m: every edge length must be > 0, got {size.tolist()}")
                 rpy = _vector(table.get("rpy_deg", [0, 0, 0]), f"{where}.rpy_deg", 3)

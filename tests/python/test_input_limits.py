@@ -202,6 +202,11 @@ def _first_program_entry_with(data, key):
      lambda d: d["zones"][0].__setitem__("center_m", [2.6e30, 0, 0])),
     ("cell_table_fence.toml", r"obstacles\[\d+\] \('[^']*'\)\.\w+_m",
      lambda d: next(o for o in d["obstacles"] if o["type"] == "box").__setitem__("center_m", [0, 0, 2.6e30])),
+    # An edge: half of it is bounded, as the core bounds a box's half extents (2.6e30 loads, 5.1e30 not).
+    ("cell_table_fence.toml", r"obstacles\[\d+\] \('[^']*'\)\.size_m: half the edge",
+     lambda d: next(o for o in d["obstacles"] if o["type"] == "box").__setitem__("size_m", [1, 5.1e30, 1])),
+    ("pick_place_2kr6.toml", r"zones\[0\] \('exchange'\)\.size_m: half the edge",
+     lambda d: d["zones"][0].__setitem__("size_m", [5.1e30, 0.2, 0.2])),
 ])
 def test_a_coordinate_beyond_the_cores_bound_is_a_scenario_error_naming_the_field(scenario, field, edit):
     """The C++ core refuses |x| >= 2^101 m (kMaxCoordinate); the loader names the field first (a tool
@@ -210,7 +215,7 @@ def test_a_coordinate_beyond_the_cores_bound_is_a_scenario_error_naming_the_fiel
     path = ROOT / "scenarios" / scenario
     data = tomllib.loads(path.read_text())
     edit(data)
-    with pytest.raises(ScenarioError, match=field + r": .* beyond 2\^101 m"):
+    with pytest.raises(ScenarioError, match=field + r"[: ].* beyond 2\^101 m"):
         scenario_from_dict(data, path)
 
 
@@ -248,3 +253,7 @@ def test_a_setup_error_only_an_override_causes_is_named_as_the_overrides(tmp_pat
     assert "bad.toml: planner: guard_margin_m must be" in capsys.readouterr().err
     assert main(["run", str(bad), "--set", "guard_margin_m=0.005", "--out", str(tmp_path / "c"), "--quiet",
                  "--no-figures", "--no-replay"]) == 0
+    # An override that fixes the file's error but makes another: that one is the override's.
+    assert main(["run", str(bad), "--set", "guard_margin_m=0.005", "--set", "lookahead_s=-3", "--out",
+                 str(tmp_path / "d"), "--quiet"]) == 2
+    assert "--set guard_margin_m=0.005 lookahead_s=-3: planner: lookahead_s must be" in capsys.readouterr().err

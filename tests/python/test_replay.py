@@ -134,6 +134,8 @@ def test_cli_replay_rebuilds_from_the_npz_alone(paper_run, tmp_path, capsys):
     (copy / "replay.html").unlink()
     assert main(["replay", str(copy / "trajectory.npz"), "--quiet"]) == 0
     assert READY in (copy / "replay.html").read_text()
+    assert main(["replay", str(tmp_path / "nothing" / "trajectory.npz")]) == 2
+    assert f"{tmp_path / 'nothing' / 'trajectory.npz'}: no such file (run" in capsys.readouterr().err
 
 
 def test_no_replay_skips_the_file(tmp_path):
