@@ -27,7 +27,7 @@ JointVector to_joint_vector(const std::vector<double>& v) {
 
 void check_pose(const Eigen::Isometry3d& pose, const std::string& what) {
   if (!pose.matrix().allFinite()) throw std::invalid_argument(what + ": contains NaN or infinite values");
-  if (!(pose.translation().cwiseAbs().maxCoeff() < kMaxCoordinate))
+  if (!within_max_coordinate(pose.translation()))
     throw std::invalid_argument(what + ": translation beyond 2^101 m (kMaxCoordinate, about 2.5e30)");
   const Eigen::Matrix3d r = pose.linear();
   if (!((r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-9) || !(r.determinant() > 0.0))

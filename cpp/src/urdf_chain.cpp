@@ -133,7 +133,7 @@ KDL::Chain kdl_chain_from_urdf(const urdf::ModelInterface& model, const std::str
     if (!finite(o.position) || !std::isfinite(o.rotation.x) || !std::isfinite(o.rotation.y) ||
         !std::isfinite(o.rotation.z) || !std::isfinite(o.rotation.w))
       throw std::invalid_argument(where + ": origin has a NaN or infinite value");
-    if (!(std::max({std::abs(o.position.x), std::abs(o.position.y), std::abs(o.position.z)}) < kMaxCoordinate))
+    if (!within_max_coordinate(Eigen::Vector3d(o.position.x, o.position.y, o.position.z)))
       throw std::invalid_argument(where + ": origin xyz beyond 2^101 m (kMaxCoordinate, about 2.5e30)");
     const KDL::Frame origin(KDL::Rotation::Quaternion(o.rotation.x, o.rotation.y, o.rotation.z, o.rotation.w),
                             KDL::Vector(o.position.x, o.position.y, o.position.z));

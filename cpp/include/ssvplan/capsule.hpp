@@ -47,12 +47,17 @@ struct ClearanceResult {
 /// their finiteness test: x * 2^923 overflows exactly when |x| >= 2^101.
 constexpr double kMaxCoordinate = 0x1p101;
 
+/// True when every coordinate of v is below kMaxCoordinate in magnitude (the shared test of the setup
+/// checks; finiteness is tested on its own where a message tells the two apart).
+inline bool within_max_coordinate(const Eigen::Vector3d& v) noexcept {
+  return v.cwiseAbs().maxCoeff() < kMaxCoordinate;
+}
+
 /// True when every coordinate is finite and the radius is finite and non-negative, all of them below
 /// kMaxCoordinate in magnitude.
 inline bool is_valid(const Capsule& c) noexcept {
   return c.p0.allFinite() && c.p1.allFinite() && std::isfinite(c.radius) && c.radius >= 0.0 &&
-         c.p0.cwiseAbs().maxCoeff() < kMaxCoordinate && c.p1.cwiseAbs().maxCoeff() < kMaxCoordinate &&
-         c.radius < kMaxCoordinate;
+         within_max_coordinate(c.p0) && within_max_coordinate(c.p1) && c.radius < kMaxCoordinate;
 }
 
 namespace internal {

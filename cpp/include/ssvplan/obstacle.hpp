@@ -87,7 +87,7 @@ struct Obstacle {
 /// length and a box's rotation is orthonormal with determinant +1; coordinates, radii and sizes within
 /// kMaxCoordinate in magnitude (capsule.hpp: beyond it the distance queries could overflow).
 inline bool is_valid(const Obstacle& o) noexcept {
-  auto within = [](const Eigen::Vector3d& v) { return v.allFinite() && v.cwiseAbs().maxCoeff() < kMaxCoordinate; };
+  auto within = [](const Eigen::Vector3d& v) { return v.allFinite() && within_max_coordinate(v); };
   auto radius_ok = [](double r) { return std::isfinite(r) && r >= 0.0 && r < kMaxCoordinate; };
   if (!within(o.center)) return false;
   switch (o.type) {

@@ -95,9 +95,9 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
     if (b.type != ObstacleType::Box) throw std::invalid_argument(at + ": must be a box");
     if (!(b.half_size.minCoeff() > 0.0) || !b.half_size.allFinite() || !b.center.allFinite())
       throw std::invalid_argument(at + ".size_m: every edge length must be > 0 and finite");
-    if (!(b.center.cwiseAbs().maxCoeff() < kMaxCoordinate))
+    if (!within_max_coordinate(b.center))
       throw std::invalid_argument(at + ".center_m: a coordinate beyond 2^101 m (kMaxCoordinate, about 2.5e30)");
-    if (!(b.half_size.maxCoeff() < kMaxCoordinate))
+    if (!within_max_coordinate(b.half_size))
       throw std::invalid_argument(at + ".size_m: half an edge beyond 2^101 m (kMaxCoordinate, about 2.5e30)");
     if (!is_valid(b)) throw std::invalid_argument(at + ".rpy_deg: the rotation is not orthonormal");
   }
