@@ -199,6 +199,10 @@ void bind_cell(pyb::module_& m) {
           "motion_zones",
           [](const Cell& c, int robot, int target, bool first_cycle) {
             check_robot_index(c, robot);
+            if (target < 0 || target >= c.target_count(robot))
+              throw_index_error("target: index " + std::to_string(target) + " out of range (robot " +
+                                std::to_string(robot) + " has " + std::to_string(c.target_count(robot)) +
+                                " program targets)");
             return zone_list(c.motion_zones(robot, target, first_cycle));
           },
           pyb::arg("robot"), pyb::arg("target"), pyb::arg("first_cycle") = false,
@@ -210,6 +214,13 @@ void bind_cell(pyb::module_& m) {
             return std::string(to_string(c.state(robot)));
           },
           pyb::arg("robot"), "moving, dwelling, waiting_for_zone, waiting_for_target, done or no_program.")
+      .def(
+          "target_count",
+          [](const Cell& c, int robot) {
+            check_robot_index(c, robot);
+            return c.target_count(robot);
+          },
+          pyb::arg("robot"), "Targets in the robot's program (0 without a program).")
       .def(
           "has_program",
           [](const Cell& c, int robot) {

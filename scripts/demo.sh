@@ -36,6 +36,8 @@ for name in ["ssv", "none", "zone_blocking", "stop_and_wait"]:
     print(f"| {name} | {1000 * s['min_clearance_m']:.1f} mm | {1000 * s['min_obstacle_clearance_m']:.1f} mm | "
           f"{' / '.join(s['min_obstacle_clearance_pair'])} | {'yes' if s['collision'] else 'no'} / "
           f"{'yes' if s['obstacle_collision'] else 'no'} | {makespan} |")
+print("\nThe baselines (none, zone_blocking, stop_and_wait) do not avoid obstacles: their robot motions, and so\n"
+      "their robot clearances and makespans, are the paper scenario's above.")
 print("\nFigures, logs and replays: out/cell/<mode>/")
 PY
 # Robot programs: two KR6 exchanging parts through a shared fixture, three program cycles, every mode

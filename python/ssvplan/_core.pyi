@@ -993,6 +993,10 @@ class Cell:
         """
         One cycle with ideal tracking: the planner's cycle, then the programs and the interlock.
         """
+    def target_count(self, robot: typing.SupportsInt | typing.SupportsIndex) -> int:
+        """
+        Targets in the robot's program (0 without a program).
+        """
     def target_index(self, robot: typing.SupportsInt | typing.SupportsIndex) -> int:
         ...
     def waiting_s(self, robot: typing.SupportsInt | typing.SupportsIndex) -> float:

@@ -208,6 +208,9 @@ TEST(Interlock, NoCapsuleInAZoneItDoesNotHold) {
       programs[static_cast<std::size_t>(i)].targets.push_back(home);
     }
     Cell cell(std::move(planner), programs, zones, CellSettings{true});
+    ASSERT_EQ(cell.target_count(0), static_cast<int>(programs[0].targets.size()));
+    EXPECT_EQ(cell.target_count(2), 0);
+    EXPECT_EQ(cell.motion_zones(0, cell.target_count(0), false), 0u);  // out of range: no bits, no read past
     std::vector<RobotData> data;
     for (int i = 0; i < 2; ++i) data.emplace_back(cell.planner().model(i));
     long allocations = 0;

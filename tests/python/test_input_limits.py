@@ -181,6 +181,14 @@ def test_an_index_out_of_range_is_a_value_error_and_an_index_error_naming_the_ra
         cell.zone_holder(7)
     with pytest.raises(IndexError, match=r"robot: expected 0..1, got 3"):
         cell.zones_held(3)
+    # A program target out of range was an empty list: no zone, read as "this motion needs none".
+    count = cell.target_count(0)
+    assert count == len(scenario.robots[0].program) > 0
+    cell.motion_zones(0, count - 1)
+    for target in (count, -1):
+        with pytest.raises(ssvplan.IndexOutOfRangeError, match=rf"target: index {target} out of range \(robot 0 has "
+                           rf"{count} program targets\)"):
+            cell.motion_zones(0, target)
 
 
 def _first_program_entry_with(data, key):

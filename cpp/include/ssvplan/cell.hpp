@@ -130,6 +130,8 @@ class Cell {
   /// first motion of the program from the start).
   std::uint32_t motion_zones(int robot, int target, bool first_cycle) const noexcept;
   bool has_program(int robot) const noexcept;
+  /// Targets in the robot's program (0 without a program, or for a robot index out of range).
+  int target_count(int robot) const noexcept;
   CellRobotState state(int robot) const noexcept;
   int target_index(int robot) const noexcept;  ///< the target it heads for or rests at
   int cycles_completed(int robot) const noexcept;

@@ -222,6 +222,11 @@ std::uint32_t Cell::motion_zones(int robot, int target, bool first_cycle) const 
   return first_cycle ? il.first_mask[static_cast<std::size_t>(target)]
                      : il.steady_mask[static_cast<std::size_t>(target)];
 }
+int Cell::target_count(int robot) const noexcept {
+  if (robot < 0 || robot >= robot_count()) return 0;
+  const Impl::Run& run = impl_->runs[static_cast<std::size_t>(robot)];
+  return run.has_program ? static_cast<int>(run.program.targets.size()) : 0;
+}
 bool Cell::has_program(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].has_program; }
 CellRobotState Cell::state(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].state; }
 int Cell::target_index(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].target; }
