@@ -74,6 +74,39 @@ TEST(ZoneTable, GrantsInRequestOrderAndAtomically) {
   EXPECT_EQ(table.holder(2), 3);
 }
 
+TEST(ZoneTable, AHolderIsNotQueuedBehindAWaiterThatNeedsItsZone) {
+  // Robot 1 rests inside zone 1 (its target, or its home) and holds it. Robot 0 asks first for zones 0 and 1;
+  // robot 1 then asks for zone 0. Robot 0 cannot be granted before robot 1 has moved on and released zone
+  // 1, so zone 0 goes to robot 1 (before: both waited for ever).
+  ZoneTable table(3);
+  table.request(1, 0b010, 0, 0);
+  EXPECT_EQ(table.grant(), 0b10u);
+  table.request(0, 0b011, 0, 1);
+  table.request(1, 0b001, 0, 2);
+  EXPECT_EQ(table.grant(), 0b10u);
+  EXPECT_EQ(table.holder(0), 1);
+  // Through a chain: robot 2 (between them) asks for zone 2, which robot 0 wants too. Robot 2 waits for
+  // robot 0, which waits for robot 1: robot 1 is not held behind either.
+  ZoneTable chain(3);
+  chain.request(1, 0b010, 0, 0);
+  EXPECT_EQ(chain.grant(), 0b10u);
+  chain.request(0, 0b111, 0, 1);
+  chain.request(2, 0b100, 0, 2);
+  chain.request(1, 0b101, 0, 3);
+  EXPECT_EQ(chain.grant(), 0b10u);
+  EXPECT_EQ(chain.holder(2), 1);
+  // Robot 0 is still first among the others: once robot 1 releases everything, robot 0 (not 2) is granted.
+  for (int z = 0; z < 3; ++z) chain.release(1, z);
+  EXPECT_EQ(chain.grant(), 0b1u);
+  // A robot that holds nothing an earlier waiter needs keeps its place behind it.
+  ZoneTable fair(2);
+  fair.request(1, 0b10, 0, 0);
+  EXPECT_EQ(fair.grant(), 0b10u);
+  fair.request(0, 0b11, 0, 1);
+  fair.request(2, 0b01, 0, 2);
+  EXPECT_EQ(fair.grant(), 0u);
+}
+
 TEST(ZoneTable, TiesOfOneCycleByPriorityThenIndex) {
   ZoneTable table(1);
   table.request(0, 1, 0, 7);

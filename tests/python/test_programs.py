@@ -63,6 +63,23 @@ def test_bad_programs_and_zones_name_robot_entry_and_field(table, edit, expected
     assert expected in _error(data)
 
 
+def test_a_program_that_ends_inside_a_zone_another_robot_needs_is_refused(table):
+    # B's home (where its program ends) inside a second zone that A's motions pass through: B keeps that zone
+    # once done, and A then waited for it for ever (found by a blind test of hand-drawn zones).
+    data = copy.deepcopy(table)
+    data["zones"].append({"name": "overlap", "center_m": [0.5, 0.1, 0.6], "size_m": [0.2, 0.3, 0.6],
+                          "rpy_deg": [0.0, 0.0, 30.0]})
+    scenario = scenario_from_dict(data)
+    with pytest.raises(ScenarioError, match=r"robots\[1\] \('B'\)\.program\[6\]\.position_m: the program ends inside "
+                       r"zone 'overlap' .*robot 0 'A' need"):
+        ssvplan.programs.build_cell(scenario, "interference_zones")
+    ssvplan.programs.build_cell(scenario, "ssv")  # the zones are the interlock's alone
+    # A zone that only the robot resting in it needs is no one's wait.
+    data["zones"][-1]["center_m"] = [0.85, 0.0, 0.6]
+    data["zones"][-1]["size_m"] = [0.1, 0.1, 0.3]
+    ssvplan.programs.build_cell(scenario_from_dict(data), "interference_zones")
+
+
 def test_contact_message_names_the_obstacle(table):
     data = copy.deepcopy(table)
     data["robots"][1]["program"][4]["position_m"] = [0.64, -0.32, 0.30]

@@ -170,8 +170,10 @@ inline void motion_capsule_bounds(const RobotModel& model, RobotData& scratch, c
 /// the same cycle by task priority (higher first), then robot index. A request is granted atomically (all
 /// its zones or none: no robot holds some zones while it waits for others, so two robots cannot wait for
 /// each other's zones unless one already rests inside a zone the other needs), and a zone an earlier
-/// waiter wants is not given to a later one (a released zone is granted in request order).
-/// noexcept, no allocation.
+/// waiter wants is not given to a later one (a released zone is granted in request order), unless the
+/// later one holds a zone the earlier waiter needs: that waiter cannot be granted before the later one has
+/// moved on and released it (a robot resting inside a zone at its target, its home for instance, would
+/// otherwise wait behind a robot that waits for it, for ever). noexcept, no allocation.
 class ZoneTable {
  public:
   explicit ZoneTable(int zone_count = 0) noexcept { reset(zone_count); }
@@ -220,18 +222,31 @@ class ZoneTable {
   /// Grants every request that can be granted, in queue order; returns a bit per robot granted now.
   std::uint32_t grant() noexcept {
     std::uint32_t granted = 0;
-    std::uint32_t wanted_earlier = 0;
+    // The waiters before the current request: the zones each wants, and the robots it waits for (the
+    // holders of those zones, and whom the waiters it yields to wait for).
+    std::array<std::uint32_t, kMaxRobots> waiter_mask{};
+    std::array<std::uint32_t, kMaxRobots> waiter_blockers{};
+    int waiters = 0;
     int k = 0;
     while (k < queue_size_) {
       const Request r = queue_[static_cast<std::size_t>(k)];
       const std::uint32_t own = held(r.robot);
-      bool free = (r.mask & wanted_earlier & ~own) == 0;
-      for (int z = 0; free && z < zone_count_; ++z)
-        if ((r.mask >> z & 1u) && holder_[static_cast<std::size_t>(z)] != -1 &&
-            holder_[static_cast<std::size_t>(z)] != r.robot)
-          free = false;
+      std::uint32_t blockers = 0;
+      for (int z = 0; z < zone_count_; ++z) {
+        const int h = holder_[static_cast<std::size_t>(z)];
+        if ((r.mask >> z & 1u) && h != -1 && h != r.robot) blockers |= std::uint32_t{1} << h;
+      }
+      bool free = blockers == 0;
+      for (int w = 0; w < waiters; ++w) {
+        const std::size_t at = static_cast<std::size_t>(w);
+        if ((waiter_blockers[at] >> r.robot & 1u) || (r.mask & waiter_mask[at] & ~own) == 0) continue;
+        free = false;
+        blockers |= waiter_blockers[at];
+      }
       if (!free) {
-        wanted_earlier |= r.mask;
+        waiter_mask[static_cast<std::size_t>(waiters)] = r.mask;
+        waiter_blockers[static_cast<std::size_t>(waiters)] = blockers;
+        ++waiters;
         ++k;
         continue;
       }

@@ -49,6 +49,7 @@ struct Cell::Impl {
   struct Interlock {
     std::vector<std::uint32_t> first_mask{};   // motion to target i in the first cycle
     std::vector<std::uint32_t> steady_mask{};  // ... in later cycles
+    std::uint32_t end_mask{0};                 // bit z: the robot rests inside zone z where its program ends
     RobotData data;                            // FK of the current command
     RobotData scratch;                         // the release check's workspace
     explicit Interlock(const RobotModel& model) : data(model), scratch(model) {}

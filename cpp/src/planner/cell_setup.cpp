@@ -176,6 +176,29 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
           apply_tool(model, run.program.targets[e], run.has_tool, run.tool);
         }
       }
+      // Where the program ends the robot rests, and a robot resting inside a zone keeps it for good.
+      RobotData data(model);
+      forward_kinematics(model, data, run.program.targets[m - 1].joints);
+      for (std::size_t z = 0; z < impl.zones.size(); ++z)
+        if (robot_in_zone(data, impl.zones[z].box, impl.settings.zone_margin_m)) il.end_mask |= 1u << z;
+    }
+    for (int i = 0; i < n; ++i) {
+      const std::uint32_t end = impl.interlocks[static_cast<std::size_t>(i)].end_mask;
+      for (int j = 0; j < n && end != 0; ++j) {
+        const Impl::Interlock& other = impl.interlocks[static_cast<std::size_t>(j)];
+        std::uint32_t needed = 0;
+        for (std::size_t e = 0; e < other.first_mask.size(); ++e) needed |= other.first_mask[e] | other.steady_mask[e];
+        const std::uint32_t shared = j == i ? 0u : end & needed;
+        if (shared == 0) continue;
+        int z = 0;
+        while (!(shared >> z & 1u)) ++z;
+        const std::size_t last = impl.runs[static_cast<std::size_t>(i)].program.targets.size() - 1;
+        throw std::invalid_argument(
+            "robot " + std::to_string(i) + " '" + p.robot_name(i) + "' program[" + std::to_string(last) +
+            "].joints: the program ends inside zone '" + impl.zones[static_cast<std::size_t>(z)].name +
+            "' (a robot resting in a zone keeps it), which the motions of robot " + std::to_string(j) + " '" +
+            p.robot_name(j) + "' need: '" + p.robot_name(j) + "' could wait for it for ever");
+      }
     }
   }
   // A robot that starts inside a zone holds it from the start (two robots starting in one zone: an error).
