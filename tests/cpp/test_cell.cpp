@@ -352,6 +352,75 @@ TEST(Cell, AFrozenDriveIsATrackingErrorAndTheOthersKeepTheirMargin) {
   EXPECT_EQ(run.allocations, 0);
 }
 
+TEST(Cell, ATrackingErrorWithLatencyBrakesWithinTheLimitsAndEnablingResumes) {
+  // One measurement of B 10 mrad off (tolerance 2 mrad), drives otherwise ideal. The command then follows
+  // the measurements while B is brought to rest. With latency, a measurement answers an older command:
+  // setting the command to it every cycle undid the last latency_cycles commands each time, and the command
+  // swung between old and new states for ever (972 rad/s^2 at latency 1, found by a blind test); enabling
+  // B again gave a new tracking error at once.
+  for (int latency : {0, 1, 2}) {
+    std::vector<JointVector> commands;
+    bool faulted = false;
+    int errors_after_enable = 0;
+    const FaultRun run =
+        run_with_plant(0.002, latency, 0.0, 900, [&](int k, Planner& planner, Plant& plant, CycleInput& in) {
+          if (k > 0) commands.push_back(plant.sent[1].back());
+          if (k == 100) in.robots[1].position[0] += 0.01;
+          if (k == 101) faulted = planner.robot_status(1) == RobotStatus::TrackingError;
+          if (k == 400) {
+            EXPECT_EQ(planner.robot_status(1), RobotStatus::TrackingError) << "latency " << latency;
+            EXPECT_EQ(planner.velocity(1), JointVector::Zero(6)) << "latency " << latency;  // brought to rest
+            EXPECT_EQ(planner.set_enabled(1, true), PlannerStatus::Ok);
+          }
+          if (k > 400) errors_after_enable += planner.robot_status(1) == RobotStatus::TrackingError;
+        });
+    EXPECT_TRUE(faulted) << "latency " << latency;
+    // From two cycles after the bad measurement (the command moves by its offset and back), every command
+    // is within v_max and a_max of the previous ones (the planner's own bound, with rounding).
+    const double t = recommended().cycle_time_s;
+    for (std::size_t k = 103; k + 1 < 400; ++k) {
+      for (int j = 0; j < 6; ++j) {
+        const double v = (commands[k][j] - commands[k - 1][j]) / t;
+        const double a = (commands[k + 1][j] - 2.0 * commands[k][j] + commands[k - 1][j]) / (t * t);
+        ASSERT_LE(std::abs(v), 3.0 * (1.0 + 1e-9)) << "latency " << latency << " cycle " << k << " joint " << j;
+        ASSERT_LE(std::abs(a), 15.0 * (1.0 + 1e-6) + 1e-6) << "latency " << latency << " cycle " << k << " joint " << j;
+      }
+    }
+    EXPECT_EQ(errors_after_enable, 0) << "latency " << latency;
+    EXPECT_EQ(run.last, PlannerStatus::Finished) << "latency " << latency;
+    EXPECT_GE(run.worst.robots, 0.005 - 1e-9) << "latency " << latency;
+    EXPECT_EQ(run.allocations, 0);
+  }
+}
+
+TEST(Cell, EnablingADisabledRobotWithNoisyLatentMeasurementsIsNoTrackingError) {
+  // Drives within 0.99 of the tolerance, fresh noise each cycle. Enabling synchronised the command with a
+  // measurement that, with latency, is an old and noisy one; the next comparisons then saw up to twice the
+  // noise (28 of 30 seeds faulted at latency 1). A noisy first measurement did the same at start-up.
+  for (int latency : {0, 1, 2}) {
+    for (unsigned seed = 0; seed < 10; ++seed) {
+      int errors = 0;
+      const FaultRun run =
+          run_with_plant(0.002, latency, 0.00198, 700, [&](int k, Planner& planner, Plant& plant, CycleInput& in) {
+            if (k == 0) {
+              plant.rng.seed(seed);
+              in.robots[0].position[1] += 0.00198;
+            }
+            if (k == 50) {
+              EXPECT_EQ(planner.set_enabled(1, false), PlannerStatus::Ok);
+            }
+            if (k == 150) {
+              EXPECT_EQ(planner.set_enabled(1, true), PlannerStatus::Ok);
+            }
+            for (int i = 0; i < 2; ++i) errors += planner.robot_status(i) == RobotStatus::TrackingError;
+          });
+      EXPECT_EQ(errors, 0) << "latency " << latency << " seed " << seed;
+      EXPECT_EQ(run.last, PlannerStatus::Finished) << "latency " << latency << " seed " << seed;
+      EXPECT_GE(run.worst.robots, 0.005 - 1e-9);
+    }
+  }
+}
+
 TEST(Cell, ARobotDisabledMidMotionHoldsAndTheOtherAvoidsIt) {
   std::vector<JointVector> held;
   const FaultRun run = run_with_plant(0.002, 0, 0.0, 700, [&](int k, Planner& planner, Plant& plant, CycleInput&) {

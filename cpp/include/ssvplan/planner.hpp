@@ -416,7 +416,8 @@ class Planner {
   /// Speed override in [0, 1]: scales v_max (a_max stays, so braking is unchanged); 0 holds the robot.
   PlannerStatus set_speed_override(int robot, double fraction) noexcept;
   /// Disabled: the robot brakes to rest and holds there; the others avoid it. Enabling clears a
-  /// tracking error and synchronises the robot with its next measurement.
+  /// tracking error and synchronises the robot with its next measurement (so does enabling a robot with
+  /// a joint of tracking tolerance 0); a robot that was only disabled goes on from its command.
   PlannerStatus set_enabled(int robot, bool enabled) noexcept;
   /// Hands a coordination result to the next cycle (e.g. from an external coordinator); the planner's
   /// own worker uses the same path. ErrorInvalidInput (nothing changed) for a bad index, size, NaN,

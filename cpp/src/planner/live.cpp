@@ -114,8 +114,13 @@ PlannerStatus Planner::set_enabled(int robot, bool enabled) noexcept {
   Impl::Motion& r = impl.robots[static_cast<std::size_t>(robot)];
   Impl::Tracking& tr = impl.tracking[static_cast<std::size_t>(robot)];
   if (enabled && (!r.enabled || tr.fault)) {
+    // After a tracking error, or where a joint's tracking is not checked (tolerance 0: the robot may have
+    // been moved while disabled), the next measurement is where the robot really is. A robot that was only
+    // disabled and kept within the tolerance goes on from its command: synchronising it with a measurement
+    // (noisy, and with latency an old one) would move the command off the robot instead.
+    const JointVector& tolerance = impl.boxes[static_cast<std::size_t>(robot)].tolerance;
+    if (tr.fault || (tolerance.array() <= 0.0).any()) tr.synchronise = true;
     tr.fault = false;
-    tr.synchronise = true;  // the next measurement is where the robot really is
     impl.progress[static_cast<std::size_t>(robot)] = Impl::Progress{};
   }
   r.enabled = enabled;

@@ -192,6 +192,7 @@ struct Planner::Impl {
     bool synchronise{true};
     bool fault{false};    // latched tracking error, cleared by set_enabled(true)
     bool invalid{false};  // this cycle's measurement was invalid
+    int unchecked{0};     // measurements to come that answer commands from before the last sync or correction
     double error_rad{0.0};
   };
 
@@ -353,6 +354,9 @@ struct Planner::Impl {
   // tracking.cpp
   void read_measurement(int i, const RobotMeasurement* measurement) noexcept;
   void record_command(int i) noexcept;
+  /// A faulted robot's command moves by what its measurement says it is off from the command it answers.
+  void follow_measurement(int i, const JointVector& measured, const JointVector& sent,
+                          const JointVector* velocity) noexcept;
 
   // sensing.cpp
   void extrapolate(int i) noexcept;

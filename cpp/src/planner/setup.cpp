@@ -439,6 +439,7 @@ void Planner::Impl::reset() noexcept {
     tr.synchronise = true;
     tr.fault = false;
     tr.invalid = false;
+    tr.unchecked = 0;
     tr.error_rad = 0.0;
   }
   zone_holder = -1;

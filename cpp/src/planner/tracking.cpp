@@ -40,15 +40,22 @@ void Planner::Impl::read_measurement(int i, const RobotMeasurement* measurement)
     robot.filter.reset(q, has_velocity ? qd : robot.zero);
     for (JointVector& sent : tr.sent) sent = q;
     tr.synchronise = false;
+    // The next latency_cycles measurements show the robot before a command from this state reached it: the
+    // history filled with q is no command it was given, so they are not compared with it.
+    tr.unchecked = settings.latency_cycles;
     obstacle_cache[static_cast<std::size_t>(i)].valid = false;  // the state jumped
     return;
   }
-  if (tr.fault) {  // the command follows the measured state while the robot is brought to rest
-    robot.filter.reset(q, has_velocity ? qd : robot.filter.velocity());
+  if (tr.unchecked > 0) {
+    --tr.unchecked;
     return;
   }
   const int index = (tr.head - settings.latency_cycles + internal::kHistory) % internal::kHistory;
   const JointVector& sent = tr.sent[static_cast<std::size_t>(index)];
+  if (tr.fault) {  // the command follows the measured state while the robot is brought to rest
+    follow_measurement(i, q, sent, has_velocity ? &qd : nullptr);
+    return;
+  }
   bool outside = false;
   for (int j = 0; j < n; ++j) {
     const double error = std::abs(q[j] - sent[j]);
@@ -58,7 +65,23 @@ void Planner::Impl::read_measurement(int i, const RobotMeasurement* measurement)
   }
   if (!outside) return;
   tr.fault = true;
-  robot.filter.reset(q, has_velocity ? qd : robot.filter.velocity());
+  follow_measurement(i, q, sent, has_velocity ? &qd : nullptr);
+}
+
+void Planner::Impl::follow_measurement(int i, const JointVector& measured, const JointVector& sent,
+                                       const JointVector* velocity) noexcept {
+  Motion& robot = robots[static_cast<std::size_t>(i)];
+  if (settings.latency_cycles == 0) {  // the measurement answers the newest command: it is the state now
+    robot.filter.reset(measured, velocity != nullptr ? *velocity : robot.filter.velocity());
+    return;
+  }
+  // With latency the measurement answers an older command, and the commands since then were sent as they
+  // are: the command moves by the robot's offset from the one it answers, keeping the motion since (set to
+  // the measured state itself, it went back by latency_cycles of motion every cycle and swung between old
+  // and new states for as long as the fault lasted). The next latency_cycles measurements answer commands
+  // formed before this correction, so they are not read (one would count the same offset twice).
+  robot.filter.reset(robot.filter.position() + (measured - sent), robot.filter.velocity());
+  tracking[static_cast<std::size_t>(i)].unchecked = settings.latency_cycles;
 }
 
 void Planner::Impl::record_command(int i) noexcept {
