@@ -4,7 +4,9 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -110,11 +112,25 @@ KDL::Chain kdl_chain_from_urdf(const urdf::ModelInterface& model, const std::str
   if (base_link == tip_link)
     throw std::invalid_argument(source + ": tip link '" + tip_link + "' is the base link: empty chain");
 
+  // A URDF is a tree: urdfdom keeps one of a link's parent joints and does not look for loops.
+  std::map<std::string, std::string> parent_of;  // child link -> joint
+  for (const auto& [name, joint] : model.joints_) {
+    if (!joint) continue;
+    const auto [at, inserted] = parent_of.emplace(joint->child_link_name, name);
+    if (!inserted)
+      throw std::invalid_argument(source + ": joint '" + name + "'.child: link '" + joint->child_link_name +
+                                  "' has two parent joints ('" + at->second + "' and '" + name + "')");
+  }
   // Walk up from the tip; the joints met on the way, reversed, are the chain.
   std::vector<urdf::JointConstSharedPtr> joints;
+  std::set<std::string> visited;
   for (urdf::LinkConstSharedPtr link = tip; link->name != base_link;) {
     if (!link->parent_joint)
       throw std::invalid_argument(source + ": tip link '" + tip_link + "' is not below base link '" + base_link + "'");
+    if (!visited.insert(link->name).second)
+      throw std::invalid_argument(source + ": joint '" + link->parent_joint->name + "': the links above tip link '" +
+                                  tip_link + "' form a loop through link '" + link->name +
+                                  "' (a URDF is a tree), and base link '" + base_link + "' is not on the way");
     joints.push_back(link->parent_joint);
     const auto parent = model.getLink(link->parent_joint->parent_link_name);
     if (!parent)

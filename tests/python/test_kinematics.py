@@ -4,6 +4,9 @@ points, IK round trips, capsules, and a ValueError naming the culprit for every 
 from __future__ import annotations
 
 import gc
+import re
+import subprocess
+import sys
 import math
 from pathlib import Path
 
@@ -381,3 +384,38 @@ def test_model_owns_what_it_depends_on():
     del robot
     gc.collect()
     assert segments.shape == (0, 2, 3) and radii.shape == (0,)
+
+
+_LOOP_URDF = """<?xml version="1.0"?>
+<robot name="loop">
+  <link name="a"/>
+  <link name="b"><collision><geometry><sphere radius="0.1"/></geometry></collision></link>
+  <link name="c"><collision><geometry><sphere radius="0.1"/></geometry></collision></link>
+  <joint name="j0" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j1" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="c"/><child link="b"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("urdf, tip, message", [
+    # Two parent joints of one link (urdfdom kept one of them: the robot loaded as if the other were not there).
+    (_LOOP_URDF, "c", r"joint 'j2'\.child: link 'b' has two parent joints \('j0' and 'j2'\)"),
+    # A loop with no second parent: b -> c -> b, beside the root a (the walk up from the tip never ended and
+    # its memory grew without bound, found by a blind test).
+    (_LOOP_URDF.replace('<joint name="j0" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>\n'
+                        '    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>\n', ""),
+     "c", r"the links above tip link 'c' form a loop through link 'c'"),
+])
+def test_a_urdf_whose_links_loop_is_refused_naming_the_joint(tmp_path, urdf, tip, message):
+    path = tmp_path / "loop.urdf"
+    path.write_text(urdf)
+    code = ("import ssvplan, sys\n"
+            f"try:\n    ssvplan.RobotModel.from_urdf({str(path)!r}, 'a', {tip!r})\n"
+            "except ValueError as e:\n    print(e)\n    sys.exit(0)\nsys.exit(3)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert str(path) in done.stdout and re.search(message, done.stdout), done.stdout
