@@ -4,10 +4,10 @@ points, IK round trips, capsules, and a ValueError naming the culprit for every 
 from __future__ import annotations
 
 import gc
+import math
 import re
 import subprocess
 import sys
-import math
 from pathlib import Path
 
 import numpy as np
