@@ -79,7 +79,7 @@ def _file_error(scenario: Any, modes: Sequence[Optional[str]]) -> Optional[str]:
 
 def _run(args: argparse.Namespace) -> int:
     from .programs import cell_modes
-    from .scenario import ScenarioError, check_modes, load_scenario, run_scenario
+    from .scenario import ScenarioError, check_modes, json_safe, load_scenario, run_scenario
 
     scenario = load_scenario(args.scenario)
     modes = cell_modes(scenario) if args.mode == "all" else [args.mode] if args.mode else [None]
@@ -103,6 +103,9 @@ def _run(args: argparse.Namespace) -> int:
         summaries[summary["mode"]] = summary
         if not args.quiet:
             reached = "all goals reached" if all(summary["goal_reached"]) else "goal NOT reached"
+            programs = [c for c in summary.get("program_completed", []) if c is not None]
+            if programs:  # a cell: the programs are the goals (a robot at its last target may be a done one)
+                reached = "every program completed" if all(programs) else "a program NOT completed"
             makespan = f"{summary['makespan_s']:.3f} s" if summary["makespan_s"] is not None else "-"
             print(
                 f"{summary['mode']:>14}: min clearance {1000 * summary['min_clearance_m']:7.1f} mm "
@@ -110,12 +113,11 @@ def _run(args: argparse.Namespace) -> int:
                 f"{reached}, makespan {makespan} -> {target}"
             )
             if "throughput_per_hour" in summary:
-                done = sum(bool(c) for c in summary["program_completed"] if c is not None)
-                print(f"{'':>14}  programs completed {done}/{len(summary['program_completed'])}, throughput "
+                print(f"{'':>14}  programs completed {sum(programs)}/{len(programs)}, throughput "
                       f"{summary['throughput_per_hour']:.0f} cycles/h, waiting "
                       f"{' / '.join(f'{w:.2f}' for w in summary['waiting_s'])} s")
     if len(modes) > 1:
-        (out / "modes.json").write_text(json.dumps(summaries, indent=2) + "\n")
+        (out / "modes.json").write_text(json.dumps(json_safe(summaries), indent=2, allow_nan=False) + "\n")
     return 0
 
 

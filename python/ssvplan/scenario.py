@@ -900,6 +900,18 @@ def capsule_log(run: Run) -> Dict[str, np.ndarray]:
     return arrays
 
 
+def json_safe(value: Any) -> Any:
+    """`value` with every infinite or NaN float as None (null): JSON has no such numbers, and strict
+    parsers refuse Python's `Infinity` (a single robot's `min_clearance_m`, for instance, has no pair)."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
 def run_scenario(path: "str | Path", out: "str | Path", mode: Optional[str] = None, figures: bool = True,
                  progress: bool = False, overrides: Optional[Dict[str, Any]] = None,
                  replay: Optional[bool] = None) -> Dict[str, Any]:
@@ -922,13 +934,14 @@ def run_scenario(path: "str | Path", out: "str | Path", mode: Optional[str] = No
     if bar:
         bar.done(time.perf_counter() - started)
     summary = summarize(run, reference)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n")
     write_log(run, out / "trajectory.npz")
     if figures:
         from . import plots
 
         plots.trajectory(run, reference, out / "trajectory.png")
-        plots.distance(run, out / "distance.png")
+        if run.pair_clearance:  # a robot pair to draw (one robot alone has none)
+            plots.distance(run, out / "distance.png")
         plots.profiles(run, out / "profiles.png")
         plots.snapshots(run, out / "snapshots.png")
         if run.cell is not None:

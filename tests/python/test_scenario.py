@@ -266,3 +266,19 @@ def test_a_number_for_v_max_and_a_max_leaves_a_prismatic_joint_at_its_own_limits
     # A list gives every joint in its own unit.
     table["robots"][0]["v_max_rad_s"] = [0.5] + [2.0] * 6
     np.testing.assert_array_equal(scenario_from_dict(table).robots[0].v_max, [0.5] + [2.0] * 6)
+
+
+def test_a_single_robot_scenario_writes_its_figures_and_strict_json(tmp_path):
+    """One robot has no robot pair: the distance figure crashed on it (IndexError, the run half written) and
+    summary.json held `Infinity`, which strict JSON parsers refuse (found by blind tests)."""
+    text = (ROOT / "scenarios" / "paper_kr6r700.toml").read_text()
+    second = [i for i in range(len(text)) if text.startswith("[[robots]]", i)][1]
+    path = tmp_path / "one.toml"
+    path.write_text(text[:second])
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--mode", "ssv", "--no-replay", "--quiet"]) == 0
+    raw = (tmp_path / "out" / "summary.json").read_text()
+    summary = json.loads(raw, parse_constant=lambda name: pytest.fail(f"summary.json holds {name}"))
+    assert summary["min_clearance_m"] is None and summary["min_clearance_pair"] is None
+    assert all(summary["goal_reached"])
+    for figure in ("trajectory.png", "profiles.png", "snapshots.png"):
+        assert (tmp_path / "out" / figure).stat().st_size > 0
