@@ -80,6 +80,17 @@ def test_a_program_that_ends_inside_a_zone_another_robot_needs_is_refused(table)
     ssvplan.programs.build_cell(scenario_from_dict(data), "interference_zones")
 
 
+@pytest.mark.parametrize("mode", ["none", "ssv", "interference_zones"])
+def test_a_workpiece_in_contact_at_its_own_pick_place_is_refused(table, mode):
+    # The workpiece held from the pick on, reaching into the fixture below: it was checked only at the next
+    # targets, so the robot dwelled at the pick for ever (a blind test).
+    data = copy.deepcopy(table)
+    data["robots"][0]["program"][1]["attach"]["p1_m"] = [0.0, 0.0, 0.5]
+    with pytest.raises(ScenarioError, match=r"robots\[0\] \('A'\)\.program\[1\]\.attach: capsule 'tool' is in "
+                       r"contact with obstacle '\w+'"):
+        ssvplan.programs.build_cell(scenario_from_dict(data), mode)
+
+
 def test_contact_message_names_the_obstacle(table):
     data = copy.deepcopy(table)
     data["robots"][1]["program"][4]["position_m"] = [0.64, -0.32, 0.30]
@@ -312,6 +323,7 @@ def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table, 
     clearance = _obstacle_clearance(scenario, 0, scenario.robots[0].program[1]["q"], tool)  # to the fixture below
     data = copy.deepcopy(table)
     lowered = data["robots"][0]["program"][1]
+    del lowered["attach"]  # the workpiece, longer than the tool, would reach into the fixture there
     lowered["position_m"] = [pick["position_m"][0], pick["position_m"][1], pick["position_m"][2] - clearance + 0.003]
     scenario = scenario_from_dict(data)
     assert 0.0 < _obstacle_clearance(scenario, 0, scenario.robots[0].program[1]["q"]) < 0.005
@@ -323,7 +335,11 @@ def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table, 
     text = PICK_PLACE.read_text()
     assert text.count("position_m = [0.36, 0.32, 0.475]") == 1
     path = tmp_path / "lowered.toml"
-    path.write_text(text.replace("position_m = [0.36, 0.32, 0.475]", f"position_m = {lowered['position_m']}"))
+    attach = "attach = { p0_m = [0.0, 0.0, 0.0], p1_m = [0.0, 0.0, 0.12], radius_m = 0.045 }\n"
+    text = text.replace("position_m = [0.36, 0.32, 0.475]\nyaw_deg = 41.6\ndwell_s = 0.25\n" + attach,
+                        f"position_m = {lowered['position_m']}\nyaw_deg = 41.6\ndwell_s = 0.25\n")
+    assert attach in text and f"position_m = {lowered['position_m']}" in text
+    path.write_text(text)
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--mode", "all", "--quiet"]) == 2
     assert "robots[0] ('A').program[1].position_m: capsule" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()

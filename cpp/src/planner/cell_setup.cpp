@@ -17,6 +17,8 @@ std::string where(const Planner& planner, int robot, int entry) {
   return out.str();
 }
 
+void check_rest(const Planner& planner, const std::string& at, const RobotData& data, const RobotModel& model);
+
 void check_target(const Planner& planner, int robot, int entry, const ProgramTarget& t, RobotData& data,
                   RobotModel& model) {
   const std::string at = where(planner, robot, entry);
@@ -35,20 +37,25 @@ void check_target(const Planner& planner, int robot, int entry, const ProgramTar
                                 "(kMaxCoordinate)");
   if (t.attach && t.detach) throw std::invalid_argument(at + ": attach and detach in one entry");
   forward_kinematics(model, data, t.joints);
-  // A target closer than the guard lets a robot rest would be waited for for ever.
+  check_rest(planner, at + ".joints", data, model);
+}
+
+/// The capsules at `data` (a resting place of the program) against the obstacles: a target closer than the
+/// guard lets a robot rest would be waited for for ever.
+void check_rest(const Planner& planner, const std::string& at, const RobotData& data, const RobotModel& model) {
   const double need = internal::guard_rest_margin(planner.settings());
   for (int o = 0; o < planner.obstacle_count(); ++o)
     for (int k = 0; k < data.capsule_count(); ++k) {
       if (model.capsule_fixed(k)) continue;  // fixed capsules rest on their mounting
       const double clearance = capsule_obstacle_clearance(data.capsules()[k], planner.obstacle(o)).clearance;
       if (!(clearance >= 0.0))
-        throw std::invalid_argument(at + ".joints: capsule '" + model.capsule_name(k) +
-                                    "' is in contact with obstacle '" + planner.obstacle_name(o) + "'");
+        throw std::invalid_argument(at + ": capsule '" + model.capsule_name(k) + "' is in contact with obstacle '" +
+                                    planner.obstacle_name(o) + "'");
       if (clearance < need) {
         std::ostringstream out;
-        out << at << ".joints: capsule '" << model.capsule_name(k) << "' is " << clearance * 1000.0
-            << " mm from obstacle '" << planner.obstacle_name(o) << "', closer than guard_margin_m + guard_escape_m ("
-            << need * 1000.0 << " mm): the guard cannot let the robot reach it";
+        out << at << ": capsule '" << model.capsule_name(k) << "' is " << clearance * 1000.0 << " mm from obstacle '"
+            << planner.obstacle_name(o) << "', closer than guard_margin_m + guard_escape_m (" << need * 1000.0
+            << " mm): the guard cannot let the robot rest there";
         throw std::invalid_argument(out.str());
       }
     }
@@ -138,6 +145,11 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
       }
       apply_tool(scratch_model, targets[e], has_tool, tool);
       data = RobotData(scratch_model);
+      if (targets[e].attach || targets[e].detach) {  // the robot rests there with the new tool too
+        forward_kinematics(scratch_model, data, targets[e].joints);
+        check_rest(p, where(p, i, static_cast<int>(e)) + (targets[e].attach ? ".attach" : ".detach"), data,
+                   scratch_model);
+      }
     }
     if (guarded && run.program.cycles > 1)  // the next cycle starts from the last target
       check_way(p, i, 0, "program[" + std::to_string(targets.size() - 1) + "] (the next cycle)", targets.back().joints,
