@@ -281,6 +281,7 @@ void bind_cell(pyb::module_& m) {
             const int zones = cell.zone_count();
             RunLog log(p, pair_clearances, /*pad_tool=*/true);
             std::vector<int> cell_state, target, holder, priority;
+            std::vector<double> tool;  // per state and robot: the tool capsule in the flange frame, NaN if none
             // Its own kinematics: the planner's are those of the cycle's commanded positions.
             std::vector<RobotData> data;
             for (int i = 0; i < robots; ++i) data.emplace_back(p.model(i));
@@ -291,6 +292,13 @@ void bind_cell(pyb::module_& m) {
                 cell_state.push_back(static_cast<int>(cell.state(i)));
                 target.push_back(cell.target_index(i));
                 priority.push_back(p.task_priority(i));
+                const RobotModel& model = p.model(i);
+                const bool has_tool = model.has_tool_capsule();
+                const Capsule c = has_tool ? model.capsule_local(model.link_capsule_count()) : Capsule{};
+                const double nan = std::numeric_limits<double>::quiet_NaN();
+                for (int a = 0; a < 3; ++a) tool.push_back(has_tool ? c.p0[a] : nan);
+                for (int a = 0; a < 3; ++a) tool.push_back(has_tool ? c.p1[a] : nan);
+                tool.push_back(has_tool ? c.radius : nan);
               }
               for (int z = 0; z < zones; ++z) holder.push_back(cell.zone_holder(z));
               log.record_state(p, data_of, time_s);
@@ -313,6 +321,7 @@ void bind_cell(pyb::module_& m) {
             out["target"] = to_array<int>(target, {states, r});
             out["task_priority"] = to_array<int>(priority, {states, r});
             out["zone_holder"] = to_array<int>(holder, {states, static_cast<pyb::ssize_t>(zones)});
+            out["tool_capsule"] = to_array<double>(tool, {states, r, 7});
             return out;
           },
           pyb::arg("max_cycles"), pyb::arg("stop_when_finished") = true, pyb::arg("pair_clearances") = true,
@@ -321,8 +330,10 @@ void bind_cell(pyb::module_& m) {
           "pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without "
           "pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 "
           "moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program, 5 waiting_for_target), target, task_priority "
-          "(K, robots) and "
-          "zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).");
+          "(K, robots), "
+          "tool_capsule (K, robots, 7: p0, p1 in the flange frame and the radius, NaN without a tool; the "
+          "workpiece while one is held) and zone_holder (K, zones; -1 free). Stops when every program is done "
+          "(stop_when_finished).");
 }
 
 }  // namespace ssvplan::py

@@ -983,7 +983,7 @@ class Cell:
         ...
     def run(self, max_cycles: typing.SupportsInt | typing.SupportsIndex, stop_when_finished: bool = True, pair_clearances: bool = True) -> dict:
         """
-        Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program, 5 waiting_for_target), target, task_priority (K, robots) and zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).
+        Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program, 5 waiting_for_target), target, task_priority (K, robots), tool_capsule (K, robots, 7: p0, p1 in the flange frame and the radius, NaN without a tool; the workpiece while one is held) and zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).
         """
     def state(self, robot: typing.SupportsInt | typing.SupportsIndex) -> str:
         """

@@ -6,6 +6,7 @@ plotting never selects or changes the caller's matplotlib backend, and opens no 
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, List, Optional
 
@@ -117,7 +118,9 @@ def distance(run: "Run", path: Path, links=("L4", "L5")) -> None:
     names_a, names_b = list(links), list(links)
     if not all(name in list(caps_a) and name in list(caps_b) for name in links):
         # Another robot than the paper's: the two capsules of each robot that come closest in the run.
-        lowest = np.nanmin(matrix, axis=0)
+        with warnings.catch_warnings():  # a tool slot that stays empty is all NaN
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lowest = np.nanmin(matrix, axis=0)
         order = np.dstack(np.unravel_index(np.argsort(np.nan_to_num(lowest, nan=np.inf), axis=None), lowest.shape))[0]
         names_a = list(dict.fromkeys(str(caps_a[i]) for i, _ in order))[:2]
         names_b = list(dict.fromkeys(str(caps_b[j]) for _, j in order))[:2]

@@ -327,6 +327,7 @@ def simulate_cell(scenario: Any, mode: Optional[str] = None, progress: Optional[
     result["target"] = log["target"].T
     result["task_priority"] = log["task_priority"].T
     result["zone_holder"] = log["zone_holder"].T
+    result["tool_capsule"] = np.transpose(log["tool_capsule"], (1, 0, 2))  # (R, K, 7), the flange frame
     held = log["waiting"] | log["braking"]  # per cycle; state k + 1 ends cycle k
     result["planner_waiting"] = np.vstack([np.zeros((1, R), dtype=bool), held]).T
     values["mode"] = mode

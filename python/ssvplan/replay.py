@@ -437,7 +437,8 @@ _PLAYER = r"""
   // (x, z, -y) there)
   const box = new THREE.Box3();
   robots.forEach(function (r) {
-    for (let i = 0; i + 2 < r.caps.length; i += 7) {
+    for (let i = 0; i + 6 < r.caps.length; i += 7) {
+      if (!isFinite(r.caps[i + 6])) continue;  // a tool slot while no tool is held
       box.expandByPoint(new THREE.Vector3(r.caps[i], r.caps[i + 1], r.caps[i + 2]));
       box.expandByPoint(new THREE.Vector3(r.caps[i + 3], r.caps[i + 4], r.caps[i + 5]));
     }
@@ -462,7 +463,9 @@ _PLAYER = r"""
     robots.forEach(function (r) {
       const o = frame * r.C * 7;
       for (let c = 0; c < r.C; c++) {
-        const k = o + 7 * c, m = r.meshes[c];
+        const k = o + 7 * c, m = r.meshes[c], held = isFinite(r.caps[k + 6]);
+        m.forEach(function (mesh) { mesh.visible = held; });  // NaN: a tool slot while no tool is held
+        if (!held) continue;
         a.set(r.caps[k], r.caps[k + 1], r.caps[k + 2]); b.set(r.caps[k + 3], r.caps[k + 4], r.caps[k + 5]);
         place(m[0], m[1], m[2], a, b, r.caps[k + 6]);
       }

@@ -883,18 +883,35 @@ def write_log(run: Run, path: Path) -> None:
 def capsule_log(run: Run) -> Dict[str, np.ndarray]:
     """Per robot, every capsule (tool included) at every logged cycle, for the replay:
     ``capsules_<name>`` float32 (K, C, 7) = [p0 xyz, p1 xyz, radius] in metres, world frame, and
-    ``capsule_names_<name>`` (C,)."""
+    ``capsule_names_<name>`` (C,). In a cell the tool slot is the tool held at that state (a workpiece
+    between attach and detach); NaN while a robot that has a tool slot holds none."""
     arrays: Dict[str, np.ndarray] = {}
     K = len(run.t)
+    tools = run.cell.get("tool_capsule") if run.cell is not None else None  # (R, K, 7) flange frame
     for i, robot in enumerate(run.scenario.robots):
         model = robot.model
         n = model.num_joints
         names = list(model.capsule_names)
-        out = np.empty((K, len(names), 7), dtype=np.float32)
+        has_tool = bool(names) and names[-1] == "tool"  # the core names the tool capsule 'tool'
+        links = len(names) - 1 if has_tool else len(names)
+        held = tools[i] if tools is not None else None
+        if held is not None and not has_tool:
+            names.append("tool")  # the cell log's tool slot (NaN while none is held), as in its pair matrices
+        out = np.full((K, len(names), 7), np.nan, dtype=np.float32)
         for k in range(K):
-            segments, radii = model.capsules(run.q[i, k, :n])
-            out[k, :, 0:6] = np.asarray(segments).reshape(len(names), 6)
-            out[k, :, 6] = radii
+            q = run.q[i, k, :n]
+            segments, radii = model.capsules(q)
+            out[k, :links, 0:6] = np.asarray(segments)[:links].reshape(links, 6)
+            out[k, :links, 6] = radii[:links]
+            if held is None:
+                if links < len(names):
+                    out[k, links, 0:6] = np.asarray(segments)[links].reshape(6)
+                    out[k, links, 6] = radii[links]
+            elif links < len(names) and np.isfinite(held[k, 6]):
+                pose = model.fk(q)
+                out[k, links, 0:3] = pose[:3, :3] @ held[k, 0:3] + pose[:3, 3]
+                out[k, links, 3:6] = pose[:3, :3] @ held[k, 3:6] + pose[:3, 3]
+                out[k, links, 6] = held[k, 6]
         arrays[f"capsules_{robot.name}"] = out
         arrays[f"capsule_names_{robot.name}"] = np.array(names)
     return arrays

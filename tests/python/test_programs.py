@@ -343,3 +343,44 @@ def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table, 
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--mode", "all", "--quiet"]) == 2
     assert "robots[0] ('A').program[1].position_m: capsule" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_logged_capsules_carry_the_workpiece_and_a_robot_without_a_tool_replays(table, tmp_path):
+    """trajectory.npz (and so the replay) drew the scenario's tool all run long, not the workpiece held
+    between attach and detach, and a robot without a tool capsule that picked one up broke the replay
+    ('tool' is not in list); both found by a blind test."""
+    from ssvplan.replay import replay_data
+    from ssvplan.scenario import simulate, write_log
+
+    data = _short(table)
+    del data["robots"][1]["tool_capsule"]  # B: no tool of its own, the workpiece only
+    run = simulate(scenario_from_dict(data), "ssv")
+    write_log(run, tmp_path / "trajectory.npz")
+    log = np.load(tmp_path / "trajectory.npz")
+    tools = run.cell["tool_capsule"]  # (R, K, 7) in the flange frame
+    for i, name in enumerate(("A", "B")):
+        names = [str(n) for n in log[f"capsule_names_{name}"]]
+        assert names[-1] == "tool"
+        caps = log[f"capsules_{name}"][:, -1].astype(float)
+        radius = tools[i, :, 6]
+        held = np.isfinite(radius)
+        assert np.array_equal(np.isfinite(caps[:, 6]), held), name
+        assert np.allclose(caps[held, 6], radius[held], rtol=1e-6), name
+        lengths = np.linalg.norm(caps[held, 3:6] - caps[held, 0:3], axis=1)
+        assert np.allclose(lengths, np.linalg.norm(tools[i, held, 3:6] - tools[i, held, 0:3], axis=1), atol=1e-6)
+        assert {round(r, 3) for r in radius[held]} >= {0.045}, name  # the workpiece was held
+    assert not np.isfinite(tools[1, 0, 6])  # B starts without a tool
+    # The logged clearance of the closest pair equals the distance of the logged capsules at that state.
+    matrix = log["clearance_A_B"]
+    k = int(np.nanargmin(np.nanmin(matrix.reshape(len(matrix), -1), axis=1)))
+    x, y = np.unravel_index(int(np.nanargmin(matrix[k])), matrix[k].shape)
+    index_a = [str(n) for n in log["capsule_names_A"]].index(str(log["clearance_A_B_capsules_a"][x]))
+    index_b = [str(n) for n in log["capsule_names_B"]].index(str(log["clearance_A_B_capsules_b"][y]))
+    a, b = log["capsules_A"][k, index_a].astype(float), log["capsules_B"][k, index_b].astype(float)
+    ts = np.linspace(0.0, 1.0, 401)
+    pa = a[0:3] + ts[:, None] * (a[3:6] - a[0:3])
+    pb = b[0:3] + ts[:, None] * (b[3:6] - b[0:3])
+    brute = np.min(np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)) - a[6] - b[6]
+    assert abs(brute - matrix[k, x, y]) < 2e-3
+    replay = replay_data(dict(log))
+    assert replay["robots"][1]["capsule_names"][-1] == "tool"

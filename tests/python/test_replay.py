@@ -210,3 +210,24 @@ def test_obstacles_and_eight_robots_in_headless_chromium(tmp_path):
     assert '"ZYX")' in replay._PLAYER  # the page turns boxes with the order checked above
     for colour in replay.ROBOT_COLOURS:
         assert _colour_pixels(shot, colour) > 300, colour
+
+
+def test_an_empty_tool_slot_is_hidden_in_headless_chromium(tmp_path):
+    """A cell's tool slot is NaN while a robot holds no tool: the page hides it, and the camera's box leaves
+    it out (a NaN in the box turned the whole view blank)."""
+    log = _synthetic_log(K=50)
+    for name in ("A", "B"):
+        caps = log[f"capsules_{name}"]
+        tool = np.full((len(caps), 1, 7), np.nan, dtype=np.float32)
+        tool[25:, 0] = caps[25:, 0] + np.array([0, 0, 0.5, 0, 0, 0.6, 0.0], dtype=np.float32)  # held from 25 on
+        log[f"capsules_{name}"] = np.concatenate([caps, tool], axis=1)
+        log[f"capsule_names_{name}"] = np.array(["L1", "tool"])
+    page = replay.write_replay(log, tmp_path / "replay.html", title="tool slot")
+    with Chromium(width=1000, height=700) as browser:
+        browser.open(page, ready_text=READY)
+        shown = browser.evaluate("new Promise(r => requestAnimationFrame(() => r(ssvplanReplay.frame)))")
+        shot = browser.screenshot(tmp_path / "empty.png")
+        errors = browser.errors()
+    assert errors == [] and shown == 0
+    for colour in replay.ROBOT_COLOURS[:2]:
+        assert _colour_pixels(shot, colour) > 300, colour
