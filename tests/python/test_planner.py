@@ -187,3 +187,25 @@ def test_a_live_goal_at_an_obstacle_raises_naming_capsule_and_obstacle():
         assert "goal unchanged" in str(raised.value)
         assert np.array_equal(planner.goal(0), before)
         planner.set_goal(0, planner.position(0))  # holding where the command is: always taken
+
+
+def test_reset_restores_the_construction_time_goals_and_tools():
+    """reset() kept a goal set live, although it documents the construction-time goals (a blind test of the
+    controller's cycle); its tools, priorities and overrides it restored already."""
+    table = ssvplan.Obstacle.box([0.55, 0.0, 0.1], [0.3, 0.6, 0.2], name="table")
+    planner = ssvplan.Planner(robots(base(4.0, 0, 180)), ssvplan.PlannerSettings("recommended"), [table])
+    built = [np.array(planner.goal(i)) for i in range(2)]
+    planner.run(400)
+    reference = [np.array(planner.position(i)) for i in range(2)]
+    planner.reset()
+    live = np.array(planner.position(1)) + np.radians([10, 0, 0, 0, 0, 0])
+    planner.set_goal(1, live)
+    planner.set_tool_capsule(0, [0, 0, 0], [0, 0, 0.05], 0.02)
+    planner.run(400)
+    assert np.allclose(planner.position(1), live)
+    planner.reset()
+    for i in range(2):
+        assert np.array_equal(planner.goal(i), built[i])
+    planner.run(400)
+    for i in range(2):  # the same run as before the live changes, bit for bit
+        assert np.array_equal(planner.position(i), reference[i]), i

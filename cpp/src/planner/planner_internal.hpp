@@ -88,6 +88,7 @@ struct Planner::Impl {
     DynamicNonlinearFilter predicted;  // prediction and goal-blocking simulation
     JointVector start{};
     JointVector goal{};
+    JointVector setup_goal{};  // the construction-time goal, which reset() restores
     JointVector reference{};
     JointVector last_valid_reference{};
     JointVector via{};

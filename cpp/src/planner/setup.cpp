@@ -140,6 +140,7 @@ Planner::Impl::Motion::Motion(PlannerRobot&& setup, const JointVector& v, const 
       predicted(filter),
       start(setup.start),
       goal(setup.goal),
+      setup_goal(setup.goal),
       reference(setup.goal),
       last_valid_reference(setup.goal),
       via(setup.start),
@@ -424,10 +425,28 @@ void Planner::Impl::reset() noexcept {
     robot.speed_override = 1.0;
     robot.enabled = true;
     robot.forced_brake = false;
+    const int tool_index = robot.model.link_capsule_count();
+    const Capsule tool = robot.model.capsule_local(tool_index);
+    const bool tool_changed =
+        robot.model.has_tool_capsule() != robot.setup_has_tool ||
+        (robot.setup_has_tool &&
+         (tool.p0 != robot.setup_tool.p0 || tool.p1 != robot.setup_tool.p1 || tool.radius != robot.setup_tool.radius));
     if (robot.setup_has_tool)
       robot.model.try_set_tool_capsule(robot.setup_tool);
     else
       robot.model.clear_tool_capsule();
+    if (robot.goal != robot.setup_goal || tool_changed) {
+      // A live set_goal() or tool change since: the construction-time goal, its tool pose and its obstacle
+      // clearances with the construction-time tool (as the constructor formed them).
+      robot.goal = robot.setup_goal;
+      robot.reference = robot.goal;
+      robot.last_valid_reference = robot.goal;
+      ++coordination_robots[static_cast<std::size_t>(i)].goal_version;
+      forward_kinematics(robot.model, robot.scratch, robot.goal);
+      robot.goal_position = robot.scratch.tool_pose().translation();
+      robot.goal_rotation = robot.scratch.tool_pose().linear();
+      measure_goal_obstacles(i);
+    }
     Zone& zone = zones[static_cast<std::size_t>(i)];
     zone.zone_done = false;
     zone.entered_zone = false;
