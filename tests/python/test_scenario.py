@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -282,3 +283,48 @@ def test_a_single_robot_scenario_writes_its_figures_and_strict_json(tmp_path):
     assert all(summary["goal_reached"])
     for figure in ("trajectory.png", "profiles.png", "snapshots.png"):
         assert (tmp_path / "out" / figure).stat().st_size > 0
+
+
+_CEILING = """
+name = "ceiling"
+cycle_time_s = 0.004
+duration_s = 5.0
+[planner]
+preset = "recommended"
+[[robots]]
+name = "CEIL"
+model = "irb120"
+base_position_m = [0.55, 0.45, 1.30]
+base_rpy_deg = [180.0, 0.0, 0.0]
+v_max_rad_s = 3.0
+a_max_rad_s2 = 15.0
+start = { joints_deg = [0, 0, 0, 0, 30, 0] }
+goal = { position_m = [0.55, 0.30, 0.55], tool = "down", yaw_deg = 90.0 }
+[[robots]]
+name = "FAR"
+model = "kr6r700sixx"
+base_position_m = [3.0, 0.0, 0.0]
+v_max_rad_s = 3.0
+a_max_rad_s2 = 15.0
+start = { joints_deg = [0, -75, 100, 0, 65, 0] }
+goal = { joints_deg = [10, -75, 100, 0, 65, 0] }
+"""
+
+
+def test_a_pose_target_of_a_ceiling_arm_takes_the_closed_form_ik():
+    """A tool-down pose below an arm on the ceiling: the numeric IK from zeros and from the (floor robot's)
+    tool-down seed did not converge, and the loader called the pose out of reach, although the closed-form IK
+    has solutions within the limits (a blind test): it now takes the one nearest to the seed."""
+    scenario = ssvplan.scenario.scenario_from_dict(tomllib.loads(_CEILING))
+    robot = scenario.robots[0]
+    pose = np.asarray(robot.model.fk(robot.goal))
+    assert np.allclose(pose[:3, 3], [0.55, 0.30, 0.55], atol=1e-9)
+    assert np.allclose(pose[:3, 2], [0, 0, -1], atol=1e-9)  # tool down
+    solutions = robot.model.ik_solutions(pose, np.zeros(6))
+    assert np.allclose(robot.goal, solutions[0])
+    # Out of reach stays an error, and says that the closed form has no solution either.
+    data = tomllib.loads(_CEILING)
+    data["robots"][0]["goal"]["position_m"] = [0.55, 0.30, -2.0]
+    with pytest.raises(ssvplan.scenario.ScenarioError, match=r"robots\[0\] \('CEIL'\)\.goal: goal out of reach: .*"
+                       r"closed-form IK has no solution within the joint limits"):
+        ssvplan.scenario.scenario_from_dict(data)
