@@ -336,7 +336,7 @@ def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -
                 retry = None
             if retry is not None:
                 q, ok, residual = model.ik(target, retry)
-        if not ok and model.ik_kind == "opw":
+        if not ok and "seed_deg" not in spec and model.ik_kind == "opw":
             # The numeric IK started where no descent leads (an arm on a ceiling or a wall, whose tool-down
             # seed is a floor robot's): the closed-form solution within the limits nearest to the seed.
             solutions = model.ik_solutions(target, seed)
@@ -347,8 +347,8 @@ def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -
             if "seed_deg" in spec:
                 hint = (f" from seed_deg {np.round(np.degrees(seed), 1).tolist()} (without seed_deg the robot's "
                         "tool-down seed is tried too)")
-            if model.ik_kind == "opw":
-                hint += ", and the closed-form IK has no solution within the joint limits"
+            elif model.ik_kind == "opw":
+                hint = ", and the closed-form IK has no solution within the joint limits"
             raise ScenarioError(
                 f"{where}: goal out of reach: IK of position {position.tolist()} m (tool down, yaw "
                 f"{math.degrees(yaw):.1f} deg) did not converge{hint} (residual {residual})"

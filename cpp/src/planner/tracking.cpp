@@ -80,7 +80,12 @@ void Planner::Impl::follow_measurement(int i, const JointVector& measured, const
   // the measured state itself, it went back by latency_cycles of motion every cycle and swung between old
   // and new states for as long as the fault lasted). The next latency_cycles measurements answer commands
   // formed before this correction, so they are not read (one would count the same offset twice).
-  robot.filter.reset(robot.filter.position() + (measured - sent), robot.filter.velocity());
+  // Kept within the band a measurement may lie in (the limits widened by the tolerance).
+  const JointVector& tolerance = boxes[static_cast<std::size_t>(i)].tolerance;
+  const JointVector moved = (robot.filter.position() + (measured - sent))
+                                .cwiseMax(robot.model.lower() - tolerance)
+                                .cwiseMin(robot.model.upper() + tolerance);
+  robot.filter.reset(moved, robot.filter.velocity());
   tracking[static_cast<std::size_t>(i)].unchecked = settings.latency_cycles;
 }
 
