@@ -405,6 +405,10 @@ def _load_mesh(path: Path, where: str) -> Tuple[np.ndarray, Optional[np.ndarray]
             warnings.simplefilter("ignore")
             loaded = trimesh.load(str(path), force="mesh")
             vertices = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=float).reshape(-1, 3)
+            # trimesh drops the faces of a NaN or infinite vertex when it processes a mesh: read the file as
+            # written too, so that such a vertex is an error and not a silently smaller link.
+            raw = trimesh.load(str(path), force="mesh", process=False)
+            finite = bool(np.isfinite(np.asarray(getattr(raw, "vertices", np.zeros((0, 3))), dtype=float)).all())
             faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
     except BaseException as error:  # trimesh raises many types (and numpy errors) on bad files
         if isinstance(error, (KeyboardInterrupt, SystemExit)):
@@ -418,7 +422,7 @@ def _load_mesh(path: Path, where: str) -> Tuple[np.ndarray, Optional[np.ndarray]
         raise ValueError(f"{path}: cannot read the mesh of {where}: {type(error).__name__}: {error}{hint}") from None
     if len(vertices) == 0:
         raise ValueError(f"{path}: the mesh of {where} has no vertices (unreadable or empty file)")
-    if not np.isfinite(vertices).all():
+    if not finite or not np.isfinite(vertices).all():
         raise ValueError(f"{path}: the mesh of {where} has NaN or infinite vertices")
     if len(faces) and (faces.min() < 0 or faces.max() >= len(vertices)):
         faces = None

@@ -260,6 +260,13 @@ def test_cli_prints_the_table_and_the_check(robot_dir, capsys):
         (lambda d: (d / "pkg" / "meshes" / "arm.stl").unlink(), "arm.stl' not found"),
         (lambda d: (d / "pkg" / "meshes" / "arm.stl").write_bytes(b"solid x\nfacet nonsense\n" * 3), "arm.stl"),
         (lambda d: (d / "meshes" / "elbow.obj").write_text("v 1 2\nf 1 2 3\n"), "elbow.obj"),
+        # trimesh drops a face with a NaN vertex: the link was fitted without it, silently (blind test).
+        (lambda d: (d / "meshes" / "elbow.obj").write_text("v 0 0 0\nv nan 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 3 4\n"),
+         "elbow.obj: the mesh of .* has NaN or infinite vertices"),
+        (lambda d: (d / "pkg" / "meshes" / "arm.stl").write_text(
+            "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex inf 0 0\nvertex 0 1 0\nendloop\n"
+            "endfacet\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0 1 0\nvertex 0 0 1\nendloop\n"
+            "endfacet\nendsolid x\n"), "arm.stl: the mesh of .* has NaN or infinite vertices"),
         (lambda d: (d / "robot.urdf").write_text(URDF.replace('radius="0.06"', 'radius="-1"')), "sphere.radius"),
         (lambda d: (d / "robot.urdf").write_text(URDF.replace('size="0.08 0.1 0.2"', 'size="0.08 x"')), "box.size"),
         (
