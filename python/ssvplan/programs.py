@@ -75,14 +75,6 @@ def parse_zones(tables: Any) -> "tuple[List[Any], List[Dict[str, Any]]]":
     return out, raw
 
 
-def _moving_capsules(model: Any, q: np.ndarray) -> "tuple[np.ndarray, np.ndarray, np.ndarray]":
-    """World capsules at q and which of them are checked against obstacles: all but the fixed ones
-    (RobotModel.capsule_fixed, the planner's definition: they rest on the robot's mounting)."""
-    segments, radii = model.capsules(q)
-    moving = ~np.asarray(model.capsule_fixed, dtype=bool)
-    return np.asarray(segments), np.asarray(radii), moving
-
-
 def parse_program(table: Dict[str, Any], model: Any, where: str, start: np.ndarray,
                   obstacles: Sequence[Any]) -> "tuple[Optional[List[Dict[str, Any]]], int]":
     """A robot's ``program`` and ``cycles`` -> (entries, cycles); entries None without a program. Every
@@ -96,6 +88,7 @@ def parse_program(table: Dict[str, Any], model: Any, where: str, start: np.ndarr
         _metres,
         _number,
         _table,
+        obstacle_contact,
     )
 
     cycles = 1
@@ -121,7 +114,7 @@ def parse_program(table: Dict[str, Any], model: Any, where: str, start: np.ndarr
         if field is None:
             raise ScenarioError(f"{at}: a target is required: joints_deg, joints_rad or position_m")
         try:
-            q = _joint_target(target, model, at, seed)
+            q = _joint_target(target, model, at, seed, obstacles)
         except ScenarioError as error:
             message = str(error)
             if message.startswith(f"{at}: "):  # name the field of the target
@@ -150,17 +143,25 @@ def parse_program(table: Dict[str, Any], model: Any, where: str, start: np.ndarr
         priority = None
         if "task_priority" in entry_table:
             priority = _integer(entry_table["task_priority"], f"{at}.task_priority")
-        segments, radii, moving = _moving_capsules(model, q)
-        names = list(model.capsule_names)
-        for obstacle in obstacles:
-            for c in np.nonzero(moving)[0]:
-                clearance = obstacle.clearance(segments[c, 0], segments[c, 1], float(radii[c])).clearance
-                if clearance < 0.0:
-                    raise ScenarioError(
-                        f"{at}.{field}: capsule '{names[c]}' is in contact with obstacle '{obstacle.name}' "
-                        f"(clearance {1000 * clearance:.1f} mm)")
+        contact = obstacle_contact(model, q, obstacles)
+        if contact is not None:
+            raise ScenarioError(f"{at}.{field}: {contact}")
         entries.append({"q": q, "dwell_s": dwell, "attach": attach, "detach": detach, "task_priority": priority,
                         "speed": speed})
+    # A detach that never has a workpiece to put down: none is held there in the first cycle, nor (with
+    # cycles > 1) in the cycles after, which start from the last entry's state.
+    held, empty_detach = False, [True] * len(entries)
+    for _ in range(2 if cycles > 1 else 1):
+        for k, e in enumerate(entries):
+            if e["detach"]:
+                empty_detach[k] = empty_detach[k] and not held
+                held = False
+            elif e["attach"] is not None:
+                held = True
+    k = next((k for k, e in enumerate(entries) if e["detach"] and empty_detach[k]), None)
+    if k is not None:
+        raise ScenarioError(f"{where}.program[{k}].detach: the robot holds no workpiece there (no attach = {{ p0_m, "
+                            "p1_m, radius_m } before it, in any cycle), so there is nothing to detach")
     return entries, cycles
 
 

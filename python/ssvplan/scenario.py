@@ -75,6 +75,9 @@ _OBSTACLE_KEYS = {
 }
 
 
+#: Longest cycle_time_s a scenario may give: a robot controller's cycle is 0.4-12 ms, and a value above this
+#: is a unit mistake (milliseconds written as seconds).
+MAX_CYCLE_TIME_S = 0.1
 #: Most cycles one scenario run may take (duration_s / cycle_time_s): 11.1 h at 4 ms. The run keeps every
 #: cycle's state in its log (about 0.5 kB a cycle for two robots), and the C++ loop counts cycles in an int.
 MAX_SCENARIO_CYCLES = 10_000_000
@@ -297,16 +300,64 @@ def _limits(value: Any, where: str, model: Any, own: Any, fallback: np.ndarray) 
         raise ScenarioError(str(error)) from None
 
 
-def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -> np.ndarray:
-    """A joint vector from {joints_deg|joints_rad} or from a tool pose solved by IK."""
+def _joints_deg(value: Any, model: Any, where: str) -> np.ndarray:
+    """A joint vector in the units a pendant shows (joints_deg, seed_deg): degrees for a revolute joint,
+    metres for a prismatic one (a track); returned in radians and metres."""
+    values = _vector(value, where, model.num_joints)
+    prismatic = np.array([kind == "prismatic" for kind in model.joint_types], dtype=bool)
+    _check_angles(np.where(prismatic, 0.0, values), where, MAX_ANGLE_DEG, "deg")
+    _check_coordinates(np.where(prismatic, values, 0.0), where)
+    return np.where(prismatic, values, np.radians(values))
+
+
+def _joint_text(model: Any, j: int, value: float) -> str:
+    """A joint's value with its unit: degrees for a revolute joint, metres for a prismatic one."""
+    if model.joint_types[j] == "prismatic":
+        return f"{value:.4f} m"
+    return f"{math.degrees(value):.2f} deg"
+
+
+def obstacle_contact(model: Any, q: np.ndarray, obstacles: Sequence[Any]) -> Optional[str]:
+    """The first moving capsule of `model` at q in contact with an obstacle ("capsule 'c' is in contact with
+    obstacle 'o' (clearance -3.0 mm)"), or None. Fixed capsules rest on the robot's mounting
+    (RobotModel.capsule_fixed, as the planner reads them)."""
+    if not obstacles:
+        return None
+    segments, radii = model.capsules(q)
+    segments, radii = np.asarray(segments), np.asarray(radii)
+    moving = np.nonzero(~np.asarray(model.capsule_fixed, dtype=bool))[0]
+    names = list(model.capsule_names)
+    for obstacle in obstacles:
+        for c in moving:
+            clearance = obstacle.clearance(segments[c, 0], segments[c, 1], float(radii[c])).clearance
+            if clearance < 0.0:
+                return (f"capsule '{names[c]}' is in contact with obstacle '{obstacle.name}' "
+                        f"(clearance {1000 * clearance:.1f} mm)")
+    return None
+
+
+def _within_limits(model: Any, q: np.ndarray) -> bool:
+    return bool(np.all(q >= np.asarray(model.lower) - 1e-9) and np.all(q <= np.asarray(model.upper) + 1e-9))
+
+
+def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray,
+                  obstacles: Sequence[Any] = ()) -> np.ndarray:
+    """A joint vector from {joints_deg|joints_rad} or from a tool pose solved by IK. Without seed_deg, a
+    pose whose first IK solution puts a capsule in contact with one of `obstacles` takes the first other
+    solution found that does not (the tool-down seed's, then the closed-form solutions nearest the seed)."""
     if not isinstance(spec, dict):
         raise ScenarioError(f"{where}: expected a table such as {{ joints_deg = [...] }} or {{ position_m = [...] }}")
     _known_keys(spec, _TARGET_KEYS, where)
     if sum(key in spec for key in ("joints_deg", "joints_rad", "position_m")) > 1:
         raise ScenarioError(f"{where}: give one of joints_deg, joints_rad or position_m")
+    if "position_m" not in spec:
+        extra = next((key for key in ("tool", "yaw_deg", "seed_deg") if key in spec), None)
+        if extra is not None:
+            raise ScenarioError(f"{where}.{extra}: only with a position_m target (a joint target is exact: it would "
+                                "be ignored)")
     n = model.num_joints
     if "joints_deg" in spec:
-        q = _angles_deg(spec["joints_deg"], f"{where}.joints_deg", n)
+        q = _joints_deg(spec["joints_deg"], model, f"{where}.joints_deg")
     elif "joints_rad" in spec:
         q = _vector(spec["joints_rad"], f"{where}.joints_rad", n)
         _check_angles(q, f"{where}.joints_rad", math.radians(MAX_ANGLE_DEG), "rad")
@@ -319,14 +370,15 @@ def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -
         _check_angles(np.array([yaw_deg]), f"{where}.yaw_deg", MAX_ANGLE_DEG, "deg")
         yaw = math.radians(yaw_deg)
         if "seed_deg" in spec:
-            seed = _angles_deg(spec["seed_deg"], f"{where}.seed_deg", n)
+            seed = _joints_deg(spec["seed_deg"], model, f"{where}.seed_deg")
         else:
             seed = seed_default
         target = pose_matrix(position, tool_down(yaw))
         q, ok, residual = model.ik(target, seed)
-        if not ok and "seed_deg" not in spec:
-            # The default seed (zeros, or the previous target) failed: the robot's elbow-up tool-down seed
-            # turned towards the point, which any robot has (robots.tool_down_seed), before giving up.
+        retry = None
+        if "seed_deg" not in spec and (not ok or obstacle_contact(model, q, obstacles) is not None):
+            # The default seed (zeros, or the previous target) failed or ended in contact: the robot's
+            # elbow-up tool-down seed turned towards the point, which any robot has (robots.tool_down_seed).
             from .robots import tool_down_seed
 
             local = np.linalg.inv(np.asarray(model.base_pose)) @ np.append(position, 1.0)
@@ -334,14 +386,21 @@ def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -
                 retry = tool_down_seed(model, local[:3])
             except ValueError:
                 retry = None
-            if retry is not None:
-                q, ok, residual = model.ik(target, retry)
-        if not ok and "seed_deg" not in spec and model.ik_kind == "opw":
+        if retry is not None and not ok:
+            q, ok, residual = model.ik(target, retry)
+        elif retry is not None:
+            q_retry, ok_retry, _ = model.ik(target, retry)
+            if ok_retry and _within_limits(model, q_retry) and obstacle_contact(model, q_retry, obstacles) is None:
+                q = q_retry
+        if "seed_deg" not in spec and model.ik_kind == "opw" and (
+                not ok or obstacle_contact(model, q, obstacles) is not None):
             # The numeric IK started where no descent leads (an arm on a ceiling or a wall, whose tool-down
-            # seed is a floor robot's): the closed-form solution within the limits nearest to the seed.
-            solutions = model.ik_solutions(target, seed)
-            if len(solutions):
-                q, ok = np.asarray(solutions[0], dtype=float), True
+            # seed is a floor robot's), or its solution is in contact: the closed-form solution within the
+            # limits nearest to the seed, the first one clear of the obstacles if any is.
+            solutions = [np.asarray(row, dtype=float) for row in model.ik_solutions(target, seed)]
+            clear = [row for row in solutions if obstacle_contact(model, row, obstacles) is None]
+            if clear or (solutions and not ok):
+                q, ok = (clear or solutions)[0], True
         if not ok:
             hint = ""
             if "seed_deg" in spec:
@@ -360,8 +419,8 @@ def _joint_target(spec: Any, model: Any, where: str, seed_default: np.ndarray) -
     if bad.size:
         j = int(bad[0])
         raise ScenarioError(
-            f"{where}: joint {model.joint_names[j]} = {math.degrees(q[j]):.2f} deg is outside its limits "
-            f"[{math.degrees(lower[j]):.1f}, {math.degrees(upper[j]):.1f}] deg"
+            f"{where}: joint {model.joint_names[j]} = {_joint_text(model, j, q[j])} is outside its limits "
+            f"[{_joint_text(model, j, lower[j])}, {_joint_text(model, j, upper[j])}]"
         )
     return np.asarray(q, dtype=float)
 
@@ -402,7 +461,12 @@ def scenario_from_dict(data: Dict[str, Any], path: "Optional[str | Path]" = None
 def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: Callable[..., Any]) -> Scenario:
     _known_keys(data, _SCENARIO_KEYS, "scenario")
     cycle_time_s = _number(_require(data, "cycle_time_s", "scenario"), "cycle_time_s", positive=True)
+    if cycle_time_s > MAX_CYCLE_TIME_S:
+        raise ScenarioError(f"cycle_time_s: {cycle_time_s:g} s is longer than a controller's cycle (at most "
+                            f"{MAX_CYCLE_TIME_S:g} s); it is in seconds: 0.004 for 4 ms")
     duration_s = _number(data.get("duration_s", 20.0), "duration_s", positive=True)
+    if duration_s < cycle_time_s:
+        raise ScenarioError(f"duration_s: {duration_s:g} s is shorter than one cycle (cycle_time_s {cycle_time_s:g} s)")
     cycles = math.ceil(duration_s / cycle_time_s)
     if cycles > MAX_SCENARIO_CYCLES:
         raise ScenarioError(
@@ -443,6 +507,9 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
         table = _table(table, where)
         _known_keys(table, _ROBOT_KEYS, where)
         robot_name = _string(table.get("name", f"robot{index}"), f"{where}.name")
+        if "." in robot_name:
+            raise ScenarioError(f"{where}.name: {robot_name!r} contains a '.', which separates a robot's name from its "
+                                "capsule's in the summaries (\"A.link_2\")")
         where = f"robots[{index}] ('{robot_name}')"
         model_name = _string(_require(table, "model", where), f"{where}.model")
         position = _metres(table.get("base_position_m", [0, 0, 0]), f"{where}.base_position_m")
@@ -473,12 +540,12 @@ def _scenario_from_dict(data: Dict[str, Any], path: Optional[Path], load_robot: 
         if not np.all(np.isfinite(a_max)):
             raise ScenarioError(f"{where}.a_max_rad_s2: required (the URDF has no acceleration limits)")
         seed = np.zeros(n)
-        start = _joint_target(_require(table, "start", where), model, f"{where}.start", seed)
+        start = _joint_target(_require(table, "start", where), model, f"{where}.start", seed, obstacles)
         from .programs import parse_program
 
         program, cycles = parse_program(table, model, where, start, obstacles)
         if program is None:
-            goal = _joint_target(_require(table, "goal", where), model, f"{where}.goal", start)
+            goal = _joint_target(_require(table, "goal", where), model, f"{where}.goal", start, obstacles)
         else:
             if "goal" in table:
                 raise ScenarioError(f"{where}.goal: a robot with a program has no goal")

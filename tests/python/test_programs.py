@@ -324,6 +324,7 @@ def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table, 
     data = copy.deepcopy(table)
     lowered = data["robots"][0]["program"][1]
     del lowered["attach"]  # the workpiece, longer than the tool, would reach into the fixture there
+    del data["robots"][0]["program"][4]["detach"]  # and nothing is put down
     lowered["position_m"] = [pick["position_m"][0], pick["position_m"][1], pick["position_m"][2] - clearance + 0.003]
     scenario = scenario_from_dict(data)
     assert 0.0 < _obstacle_clearance(scenario, 0, scenario.robots[0].program[1]["q"]) < 0.005
@@ -338,6 +339,9 @@ def test_a_target_the_guard_cannot_reach_is_refused_in_the_guarded_modes(table, 
     attach = "attach = { p0_m = [0.0, 0.0, 0.0], p1_m = [0.0, 0.0, 0.12], radius_m = 0.045 }\n"
     text = text.replace("position_m = [0.36, 0.32, 0.475]\nyaw_deg = 41.6\ndwell_s = 0.25\n" + attach,
                         f"position_m = {lowered['position_m']}\nyaw_deg = 41.6\ndwell_s = 0.25\n")
+    place = "position_m = [0.5, 0.0, 0.475]\nyaw_deg = 0.0\ndwell_s = 0.25\n"
+    assert text.count(place + "detach = true\n") == 1
+    text = text.replace(place + "detach = true\n", place)
     assert attach in text and f"position_m = {lowered['position_m']}" in text
     path.write_text(text)
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--mode", "all", "--quiet"]) == 2
@@ -384,3 +388,38 @@ def test_the_logged_capsules_carry_the_workpiece_and_a_robot_without_a_tool_repl
     assert abs(brute - matrix[k, x, y]) < 2e-3
     replay = replay_data(dict(log))
     assert replay["robots"][1]["capsule_names"][-1] == "tool"
+
+
+def _as_joint_target(entry: dict) -> None:
+    """A program entry's pose target replaced by a joint target, its yaw_deg left in place."""
+    del entry["position_m"]
+    entry["joints_deg"] = [0, -90, 90, 0, 45, 0]
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        # A detach where the robot never holds anything (before the pick in the first cycle, after the
+        # place in the others): it put nothing down, silently (blind test).
+        (lambda t: t["robots"][0]["program"][0].update(detach=True),
+         r"robots\[0\] \('A'\)\.program\[0\]\.detach: the robot holds no workpiece there"),
+        (lambda t: t["robots"][1]["program"][1].pop("attach"),
+         r"robots\[1\] \('B'\)\.program\[4\]\.detach: the robot holds no workpiece there"),
+        # Pose options with a joint target were ignored.
+        (lambda t: _as_joint_target(t["robots"][0]["program"][0]),
+         r"robots\[0\] \('A'\)\.program\[0\]\.yaw_deg: only with a position_m target"),
+        (lambda t: t["robots"][1].update(start={"joints_deg": [0, -90, 90, 0, 45, 0], "seed_deg": [0] * 6}),
+         r"robots\[1\] \('B'\)\.start\.seed_deg: only with a position_m target"),
+        # Units: milliseconds as seconds, a run shorter than a cycle, a name that splits the capsule names.
+        (lambda t: t.update(cycle_time_s=4), r"cycle_time_s: 4 s is longer than a controller's cycle"),
+        (lambda t: t.update(duration_s=0.001), r"duration_s: 0.001 s is shorter than one cycle"),
+        (lambda t: t["robots"][0].update(name="A.1"), r"robots\[0\]\.name: 'A\.1' contains a '\.'"),
+    ],
+)
+def test_mistakes_that_were_accepted_silently_are_refused(table, edit, expected):
+    data = copy.deepcopy(table)
+    edit(data)
+    with pytest.raises(ScenarioError, match=expected):
+        scenario_from_dict(data)
+    # The pick-and-place scenario itself, whose detaches follow its attaches, loads.
+    scenario_from_dict(table)

@@ -328,3 +328,52 @@ def test_a_pose_target_of_a_ceiling_arm_takes_the_closed_form_ik():
     with pytest.raises(ssvplan.scenario.ScenarioError, match=r"robots\[0\] \('CEIL'\)\.goal: goal out of reach: .*"
                        r"closed-form IK has no solution within the joint limits"):
         ssvplan.scenario.scenario_from_dict(data)
+
+
+def test_joints_deg_gives_a_prismatic_joint_in_metres(tmp_path):
+    """joints_deg in the units a pendant shows: degrees for the arm's joints, metres for the track it rides
+    on. A track position of 0.5 was read as 0.5 deg (8.7 mm), and its limits were printed in degrees (found
+    by a blind test)."""
+    import tomllib
+
+    from ssvplan.scenario import ScenarioError, scenario_from_dict
+
+    _track_robot(tmp_path, 4.0)
+    table = tomllib.loads(PAPER.read_text())
+    table["robots"][0]["model"] = str(tmp_path / "track.toml")
+    table["robots"][0]["start"] = {"joints_deg": [0.3, 0, -75, 100, 0, 65, 0]}
+    table["robots"][0]["goal"] = {"joints_rad": [-0.2, 0, -1.3, 1.7, 0, 1.1, 0]}
+    robot = scenario_from_dict(table).robots[0]
+    np.testing.assert_allclose(robot.start, [0.3, *np.radians([0, -75, 100, 0, 65, 0])], rtol=0, atol=1e-15)
+    assert robot.goal[0] == -0.2
+    table["robots"][0]["start"]["joints_deg"][0] = 50.0
+    with pytest.raises(ScenarioError, match=r"robots\[0\] \('A'\)\.start: joint rail = 50\.0000 m is outside its "
+                       r"limits \[-0\.6000 m, 0\.6000 m\]"):
+        scenario_from_dict(table)
+
+
+def test_a_pose_target_whose_first_ik_solution_is_in_contact_takes_another():
+    """Without seed_deg, the solution the IK found first was kept even when it put a link into an obstacle,
+    and the scenario was refused although another solution was clear (a UR5e in a ring of robots needed a
+    seed_deg; found by a blind test). Now the tool-down seed's solution and the closed-form ones are tried,
+    and the first clear one is taken; an explicit seed_deg is kept as given."""
+    import tomllib
+
+    from ssvplan.scenario import obstacle_contact, scenario_from_dict
+
+    table = tomllib.loads(PAPER.read_text())
+    robot = table["robots"][0]
+    robot["goal"] = {"position_m": [0.40, 0.10, 0.35], "tool": "down"}
+    first = scenario_from_dict(table).robots[0]
+    elbow = np.asarray(first.model.capsules(first.goal)[0])[2, 1]  # the far end of L2
+    post = {"name": "post", "type": "sphere", "center_m": (elbow + [0.0, 0.0, 0.25]).tolist(), "radius_m": 0.12}
+    table["obstacles"] = [post]
+    scenario = scenario_from_dict(table)
+    obstacle = scenario.obstacles[0]
+    assert "capsule 'L2' is in contact with obstacle 'post'" in obstacle_contact(first.model, first.goal, [obstacle])
+    goal = scenario.robots[0].goal
+    assert obstacle_contact(scenario.robots[0].model, goal, [obstacle]) is None
+    np.testing.assert_allclose(scenario.robots[0].model.fk(goal)[:3, 3], [0.40, 0.10, 0.35], atol=1e-9)
+    # A seed_deg that leads to the first solution keeps it (the planner's setup then names the contact).
+    robot["goal"]["seed_deg"] = np.degrees(first.goal).tolist()
+    np.testing.assert_allclose(scenario_from_dict(table).robots[0].goal, first.goal, rtol=0, atol=1e-12)
