@@ -539,6 +539,10 @@ def read_urdf_links(
         joint_type[c] = joint.get("type", "")
         children[p].append(c)
     roots = [name for name in links if name not in parent_of]
+    if len(roots) > 1:
+        # --base-link would fit one tree, but the description would name a URDF that load_robot refuses.
+        raise ValueError(f"{urdf}: {len(roots)} root links ({', '.join(roots)}): a URDF has one root (urdfdom, which "
+                         "load_robot reads it with, refuses more); join them with a fixed joint")
     if base_link is None:
         if len(roots) != 1:
             raise ValueError(f"{urdf}: {len(roots)} root links ({', '.join(roots)}): give --base-link")

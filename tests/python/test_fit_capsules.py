@@ -274,6 +274,9 @@ def test_cli_prints_the_table_and_the_check(robot_dir, capsys):
             "unknown link 'nope'",
         ),
         (lambda d: (d / "robot.urdf").write_text(URDF[:300]), "malformed URDF"),
+        # Two trees: --base-link fitted one, into a description naming a URDF that load_robot refuses.
+        (lambda d: (d / "robot.urdf").write_text(URDF.replace("</robot>", '<link name="stray"/></robot>')),
+         "2 root links .*: a URDF has one root .* join them with a fixed joint"),
         (
             lambda d: (d / "robot.urdf").write_text(
                 URDF.replace("<robot ", '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" ', 1).replace(
