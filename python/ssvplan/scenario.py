@@ -52,6 +52,7 @@ is Planner.step(measured=...).
 from __future__ import annotations
 
 import math
+import re
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -704,7 +705,18 @@ def build_planner(scenario: Scenario, mode: Optional[str] = None) -> "_core.Plan
         return _core.Planner(robots, settings, obstacles=scenario.obstacles)
     except ValueError as error:
         where = f"{scenario.path}: " if scenario.path is not None else ""
-        raise ScenarioError(f"{where}{error}") from None
+        raise ScenarioError(f"{where}{_scenario_fields(str(error))}") from None
+
+
+def _scenario_fields(message: str) -> str:
+    """A planner setup message in the scenario's names: "robot 0 'A': a_max[2] = ..." names the robot's
+    table and its fields, "robots[0] ('A'): a_max_rad_s2[2] = ..."."""
+    match = re.match(r"robot (\d+) '([^']*)': (.*)", message, re.S)
+    if match is None:
+        return message
+    rest = re.sub(r"\bv_max\[", "v_max_rad_s[", match.group(3))
+    rest = re.sub(r"\ba_max\[", "a_max_rad_s2[", rest)
+    return f"robots[{match.group(1)}] ('{match.group(2)}'): {rest}"
 
 
 @dataclass

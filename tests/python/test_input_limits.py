@@ -85,8 +85,15 @@ def test_limits_the_filter_cannot_keep_exact_are_refused():
         if ok:
             _core.Planner([robot], _core.PlannerSettings())
         else:
-            with pytest.raises(ValueError, match=r"a_max\[0\] = 1e\+12 is beyond what the filter keeps exact"):
+            with pytest.raises(ValueError, match=r"a_max\[0\] = 1e\+12 with v_max\[0\] = 3 is beyond what the filter "
+                               r"keeps exact"):
                 _core.Planner([robot], _core.PlannerSettings())
+    # A tiny v_max is named with a_max (it was blamed on a_max alone), and in a scenario by its fields.
+    table = tomllib.loads((Path(__file__).resolve().parents[2] / "scenarios" / "paper_kr6r700.toml").read_text())
+    table["robots"][1]["v_max_rad_s"] = 1e-300
+    with pytest.raises(ScenarioError, match=r"robots\[1\] \('B'\): a_max_rad_s2\[0\] = 15 with v_max_rad_s\[0\] = "
+                       r"1e-300 is beyond what the filter keeps exact.*v_max too small or a_max too large"):
+        ssvplan.build_planner(scenario_from_dict(table))
     with pytest.raises(ValueError, match="zone_precompute_max_cycles must be >= 1"):
         robot = _core.PlannerRobot(model, q, q, v_max=np.full(6, 3.0), a_max=np.full(6, 15.0), name="A")
         _core.Planner([robot], _core.PlannerSettings(zone_precompute_max_cycles=0))

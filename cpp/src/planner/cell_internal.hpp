@@ -1,8 +1,9 @@
 // What the cell's rule files share: Cell::Impl, its per-robot state split by rule, and the rules' entry
 // points. Each rule lives in its own file under cpp/src/planner/:
-//   cell_setup.cpp  construction, validation, the motion checks of every program motion, accessors
+//   cell_setup.cpp  construction, validation of programs and zones, accessors
 //   program.cpp     the program runner: arrival, dwell, attach/detach, task priority, next target, timing
-//   interlock.cpp   the interference-zone interlock: release, request, grant, start of a motion
+//   interlock.cpp   the interference-zone interlock: its setup (the zone masks of every program motion,
+//                   checked over the whole motion), release, request, grant, start of a motion
 //   target_clearance.cpp  the program target clearance: which ready robot may head for its next target
 //   cell_cycle.cpp  the cycle that composes them
 // Nothing here allocates after construction; every rule is noexcept.
@@ -72,6 +73,10 @@ struct Cell::Impl {
   std::uint32_t motion_mask(int robot) const noexcept;
 
   // ---- interlock.cpp
+  /// Setup (throws std::invalid_argument naming robot, entry and zone): the zone masks of every program
+  /// motion, the zones each program ends in (refused where another robot's motions need them), and the
+  /// zones robots start in, which they hold from the start.
+  void setup_interlock();
   /// Releases the zones the robot no longer occupies and will not touch on the rest of its motion.
   void release_zones(int robot) noexcept;
   /// Requests, grants and starts the next motions of every ready robot.
@@ -86,6 +91,10 @@ struct Cell::Impl {
   /// the setting is 0).
   std::uint32_t target_blockers(int robot, double& closest) noexcept;
 };
+
+/// The tool capsule of `model` after program entry t (attach/detach; has_tool and tool: the robot's
+/// construction-time tool).
+void apply_program_tool(RobotModel& model, const ProgramTarget& t, bool has_tool, const Capsule& tool);
 
 /// Of the `waiting` robots (bits), those whose wait cannot end: each is blocked (blockers[i], from
 /// Cell::Impl::target_blockers) only by other such robots or by `fixed` ones, whose goals no program will

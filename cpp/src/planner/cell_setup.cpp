@@ -1,5 +1,5 @@
-// Cell setup: validation of programs and zones (errors name robot, entry and field), the zone masks of
-// every program motion (motion_touches_zone over the whole motion), and the accessors.
+// Cell setup: validation of programs and zones (errors name robot, entry and field), then the interlock's
+// setup (interlock.cpp), and the accessors.
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -71,8 +71,10 @@ void check_way(const Planner& planner, int robot, int entry, const std::string& 
     throw std::invalid_argument(where(planner, robot, entry) + ".joints: on the way from " + from + ", " + blocked);
 }
 
+}  // namespace
+
 /// The tool capsule of the model after entry t of a program (attach/detach).
-void apply_tool(RobotModel& model, const ProgramTarget& t, bool has_tool, const Capsule& tool) {
+void apply_program_tool(RobotModel& model, const ProgramTarget& t, bool has_tool, const Capsule& tool) {
   if (t.detach) {
     if (has_tool)
       model.try_set_tool_capsule(tool);
@@ -81,8 +83,6 @@ void apply_tool(RobotModel& model, const ProgramTarget& t, bool has_tool, const 
   }
   if (t.attach) model.try_set_tool_capsule(t.workpiece);
 }
-
-}  // namespace
 
 Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<InterferenceZone> zones,
            CellSettings settings)
@@ -143,7 +143,7 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
         check_way(p, i, static_cast<int>(e), from, e == 0 ? p.position(i) : targets[e - 1].joints, targets[e].joints,
                   need, scratch_model);
       }
-      apply_tool(scratch_model, targets[e], has_tool, tool);
+      apply_program_tool(scratch_model, targets[e], has_tool, tool);
       data = RobotData(scratch_model);
       if (targets[e].attach || targets[e].detach) {  // the robot rests there with the new tool too
         forward_kinematics(scratch_model, data, targets[e].joints);
@@ -159,76 +159,7 @@ Cell::Cell(Planner planner, std::vector<RobotProgram> programs, std::vector<Inte
     run.state = CellRobotState::WaitingForZone;
     run.cycle_end_s.reserve(static_cast<std::size_t>(run.program.cycles));
   }
-  if (impl.settings.interlock) {
-    MotionCheckOptions options;
-    options.synchronized = p.settings().synchronized;
-    options.max_evaluations = impl.settings.motion_check_max_evaluations;
-    options.margin_m = impl.settings.zone_margin_m;
-    for (int i = 0; i < n; ++i) {
-      impl.interlocks.emplace_back(p.model(i));
-      Impl::Interlock& il = impl.interlocks.back();
-      const Impl::Run& run = impl.runs[static_cast<std::size_t>(i)];
-      if (!run.has_program) continue;
-      const std::size_t m = run.program.targets.size();
-      il.first_mask.assign(m, 0);
-      il.steady_mask.assign(m, 0);
-      // The tool capsule changes along the program: each motion is checked with the capsules it carries.
-      RobotModel model = p.model(i);
-      for (int pass = 0; pass < 2; ++pass) {
-        for (std::size_t e = 0; e < m; ++e) {
-          const JointVector& from = e > 0 ? run.program.targets[e - 1].joints
-                                          : (pass == 0 ? p.position(i) : run.program.targets[m - 1].joints);
-          RobotData data(model);
-          std::uint32_t mask = 0;
-          for (std::size_t z = 0; z < impl.zones.size(); ++z)
-            if (motion_touches_zone(model, data, from, run.program.targets[e].joints, impl.zones[z].box, options)
-                    .touches)
-              mask |= 1u << z;
-          (pass == 0 ? il.first_mask : il.steady_mask)[e] = mask;
-          apply_tool(model, run.program.targets[e], run.has_tool, run.tool);
-        }
-      }
-      // Where the program ends the robot rests, and a robot resting inside a zone keeps it for good.
-      RobotData data(model);
-      forward_kinematics(model, data, run.program.targets[m - 1].joints);
-      for (std::size_t z = 0; z < impl.zones.size(); ++z)
-        if (robot_in_zone(data, impl.zones[z].box, impl.settings.zone_margin_m)) il.end_mask |= 1u << z;
-    }
-    for (int i = 0; i < n; ++i) {
-      const std::uint32_t end = impl.interlocks[static_cast<std::size_t>(i)].end_mask;
-      for (int j = 0; j < n && end != 0; ++j) {
-        const Impl::Interlock& other = impl.interlocks[static_cast<std::size_t>(j)];
-        std::uint32_t needed = 0;
-        for (std::size_t e = 0; e < other.first_mask.size(); ++e) needed |= other.first_mask[e] | other.steady_mask[e];
-        const std::uint32_t shared = j == i ? 0u : end & needed;
-        if (shared == 0) continue;
-        int z = 0;
-        while (!(shared >> z & 1u)) ++z;
-        const std::size_t last = impl.runs[static_cast<std::size_t>(i)].program.targets.size() - 1;
-        throw std::invalid_argument(
-            "robot " + std::to_string(i) + " '" + p.robot_name(i) + "' program[" + std::to_string(last) +
-            "].joints: the program ends inside zone '" + impl.zones[static_cast<std::size_t>(z)].name +
-            "' (a robot resting in a zone keeps it), which the motions of robot " + std::to_string(j) + " '" +
-            p.robot_name(j) + "' need: '" + p.robot_name(j) + "' could wait for it for ever");
-      }
-    }
-  }
-  // A robot that starts inside a zone holds it from the start (two robots starting in one zone: an error).
-  if (impl.settings.interlock) {
-    for (int i = 0; i < n; ++i) {
-      Impl::Interlock& il = impl.interlocks[static_cast<std::size_t>(i)];
-      forward_kinematics(p.model(i), il.data, p.position(i));
-      for (std::size_t z = 0; z < impl.zones.size(); ++z) {
-        if (!robot_in_zone(il.data, impl.zones[z].box, impl.settings.zone_margin_m)) continue;
-        const int other = impl.table.holder(static_cast<int>(z));
-        if (other >= 0)
-          throw std::invalid_argument("robot " + std::to_string(i) + " '" + p.robot_name(i) + "' start: inside zone '" +
-                                      impl.zones[z].name + "' where robot '" + p.robot_name(other) + "' starts too");
-        impl.table.request(i, 1u << z, 0, -1);
-        impl.table.grant();
-      }
-    }
-  }
+  if (impl.settings.interlock) impl.setup_interlock();
   impl.goal_data.reserve(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) impl.goal_data.emplace_back(p.model(i));
   // Every program robot holds where it is until its first motion starts.

@@ -544,10 +544,7 @@ void Planner::Impl::load_snapshot(const Snapshot& s) noexcept {
     const SnapshotRobot& r = s.robots[u];
     if (robot.goal != r.goal) {
       robot.goal = r.goal;
-      forward_kinematics(robot.model, robot.scratch, robot.goal);
-      robot.goal_position = robot.scratch.tool_pose().translation();
-      robot.goal_rotation = robot.scratch.tool_pose().linear();
-      measure_goal_obstacles(i);
+      form_goal(i);
     }
     robot.speed_override = r.speed_override;
     robot.filter.set_limits((r.speed_override > 0.0 ? r.speed_override : 1.0) * robot.v_max, robot.filter.a_max());

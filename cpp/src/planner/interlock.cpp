@@ -4,10 +4,82 @@
 // the interlock, a ready robot starts once its next target is clear of the other robots' goals
 // (target_clearance.cpp); with it, the zones alone sequence the robots.
 #include <array>
+#include <stdexcept>
+#include <string>
 
 #include "cell_internal.hpp"
 
 namespace ssvplan {
+
+void Cell::Impl::setup_interlock() {
+  const int n = planner.robot_count();
+  MotionCheckOptions options;
+  options.synchronized = planner.settings().synchronized;
+  options.max_evaluations = settings.motion_check_max_evaluations;
+  options.margin_m = settings.zone_margin_m;
+  for (int i = 0; i < n; ++i) {
+    interlocks.emplace_back(planner.model(i));
+    Interlock& il = interlocks.back();
+    const Run& run = runs[static_cast<std::size_t>(i)];
+    if (!run.has_program) continue;
+    const std::size_t m = run.program.targets.size();
+    il.first_mask.assign(m, 0);
+    il.steady_mask.assign(m, 0);
+    // The tool capsule changes along the program: each motion is checked with the capsules it carries.
+    RobotModel model = planner.model(i);
+    for (int pass = 0; pass < 2; ++pass) {
+      for (std::size_t e = 0; e < m; ++e) {
+        const JointVector& from = e > 0 ? run.program.targets[e - 1].joints
+                                        : (pass == 0 ? planner.position(i) : run.program.targets[m - 1].joints);
+        RobotData data(model);
+        std::uint32_t mask = 0;
+        for (std::size_t z = 0; z < zones.size(); ++z)
+          if (motion_touches_zone(model, data, from, run.program.targets[e].joints, zones[z].box, options).touches)
+            mask |= 1u << z;
+        (pass == 0 ? il.first_mask : il.steady_mask)[e] = mask;
+        apply_program_tool(model, run.program.targets[e], run.has_tool, run.tool);
+      }
+    }
+    // Where the program ends the robot rests, and a robot resting inside a zone keeps it for good.
+    RobotData data(model);
+    forward_kinematics(model, data, run.program.targets[m - 1].joints);
+    for (std::size_t z = 0; z < zones.size(); ++z)
+      if (robot_in_zone(data, zones[z].box, settings.zone_margin_m)) il.end_mask |= 1u << z;
+  }
+  for (int i = 0; i < n; ++i) {
+    const std::uint32_t end = interlocks[static_cast<std::size_t>(i)].end_mask;
+    for (int j = 0; j < n && end != 0; ++j) {
+      const Interlock& other = interlocks[static_cast<std::size_t>(j)];
+      std::uint32_t needed = 0;
+      for (std::size_t e = 0; e < other.first_mask.size(); ++e) needed |= other.first_mask[e] | other.steady_mask[e];
+      const std::uint32_t shared = j == i ? 0u : end & needed;
+      if (shared == 0) continue;
+      int z = 0;
+      while (!(shared >> z & 1u)) ++z;
+      const std::size_t last = runs[static_cast<std::size_t>(i)].program.targets.size() - 1;
+      throw std::invalid_argument(
+          "robot " + std::to_string(i) + " '" + planner.robot_name(i) + "' program[" + std::to_string(last) +
+          "].joints: the program ends inside zone '" + zones[static_cast<std::size_t>(z)].name +
+          "' (a robot resting in a zone keeps it), which the motions of robot " + std::to_string(j) + " '" +
+          planner.robot_name(j) + "' need: '" + planner.robot_name(j) + "' could wait for it for ever");
+    }
+  }
+  // A robot that starts inside a zone holds it from the start (two robots starting in one zone: an error).
+  for (int i = 0; i < n; ++i) {
+    Interlock& il = interlocks[static_cast<std::size_t>(i)];
+    forward_kinematics(planner.model(i), il.data, planner.position(i));
+    for (std::size_t z = 0; z < zones.size(); ++z) {
+      if (!robot_in_zone(il.data, zones[z].box, settings.zone_margin_m)) continue;
+      const int other = table.holder(static_cast<int>(z));
+      if (other >= 0)
+        throw std::invalid_argument("robot " + std::to_string(i) + " '" + planner.robot_name(i) +
+                                    "' start: inside zone '" + zones[z].name + "' where robot '" +
+                                    planner.robot_name(other) + "' starts too");
+      table.request(i, 1u << z, 0, -1);
+      table.grant();
+    }
+  }
+}
 
 void Cell::Impl::release_zones(int robot) noexcept {
   if (!settings.interlock) return;

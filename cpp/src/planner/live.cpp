@@ -29,9 +29,7 @@ PlannerStatus Planner::set_goal(int robot, const JointVector& goal) noexcept {
   r.last_valid_reference = goal;
   ++impl.coordination_robots[static_cast<std::size_t>(robot)].goal_version;  // a result in flight is stale
   impl.coordination.goal_request = impl.settings.coordination && impl.settings.coordination_on_goal;
-  r.goal_position = r.scratch.tool_pose().translation();
-  r.goal_rotation = r.scratch.tool_pose().linear();
-  impl.measure_goal_obstacles(robot);
+  impl.form_goal(robot);
   // A new goal is a new task: no stall carried over (it would trigger a false deadlock boost).
   Impl::Progress& pr = impl.progress[static_cast<std::size_t>(robot)];
   pr = Impl::Progress{};

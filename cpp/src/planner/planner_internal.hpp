@@ -369,6 +369,9 @@ struct Planner::Impl {
   void advance_obstacle_cache(int i) noexcept;  // the current state (data), before obstacle_clearances
   double obstacle_activation(int i, int o) const noexcept;
   void measure_goal_obstacles(int i) noexcept;
+  /// Robot i's goal pose (FK of robot.goal) and its obstacle clearances (measure_goal_obstacles): what
+  /// every change of goal (construction, set_goal, reset, a coordination snapshot) forms.
+  void form_goal(int i) noexcept;
   /// Whether a moving capsule of robot i's FK `at` is closer to an obstacle than guard_rest_margin(): a
   /// goal there is Rejected by set_goal (the construction refuses it).
   bool goal_near_obstacle(int i, const RobotData& at) const noexcept;

@@ -254,6 +254,14 @@ double Planner::Impl::obstacle_activation(int i, int o) const noexcept {
   return contacts[static_cast<std::size_t>(i)].activation[static_cast<std::size_t>(o)];
 }
 
+void Planner::Impl::form_goal(int i) noexcept {
+  Motion& robot = robots[static_cast<std::size_t>(i)];
+  forward_kinematics(robot.model, robot.scratch, robot.goal);
+  robot.goal_position = robot.scratch.tool_pose().translation();
+  robot.goal_rotation = robot.scratch.tool_pose().linear();
+  measure_goal_obstacles(i);
+}
+
 void Planner::Impl::measure_goal_obstacles(int i) noexcept {
   // A robot's own motion may run close to an obstacle (a pick on a table, the way off a fixture): the ssv
   // rule must not push the robot off the motion it was given, only keep it from being pushed (by other

@@ -285,10 +285,12 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
     // velocity limit (at a_max Ts = 1e9 v_max a 1 rad step ran 1.8 v_max), so a_max is bounded well before.
     for (int j = 0; j < v_max.size(); ++j)
       if (a_max[j] * settings.cycle_time_s > 1e6 * v_max[j])
-        throw std::invalid_argument(label + ": a_max[" + std::to_string(j) + "] = " + fmt(a_max[j]) +
+        throw std::invalid_argument(label + ": a_max[" + std::to_string(j) + "] = " + fmt(a_max[j]) + " with v_max[" +
+                                    std::to_string(j) + "] = " + fmt(v_max[j]) +
                                     " is beyond what the filter keeps exact: a_max cycle_time_s must be at most 1e6 "
-                                    "v_max (here " +
-                                    fmt(1e6 * v_max[j] / settings.cycle_time_s) + ")");
+                                    "v_max (so a_max at most " +
+                                    fmt(1e6 * v_max[j] / settings.cycle_time_s) +
+                                    " here): v_max too small or a_max too large");
     if (settings.guard)
       for (int j = 0; j < v_max.size(); ++j)
         if (v_max[j] / (a_max[j] * settings.cycle_time_s) >= static_cast<double>(kMaxBrakeCycles - 1))
@@ -328,13 +330,7 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
   impl.pair_matrix_ready.fill(true);  // the infinities until the first cycle
   impl.obstacles = std::move(obstacles);
   impl.settings = std::move(settings);
-  for (int i = 0; i < impl.robot_count(); ++i) {
-    Impl::Motion& robot = impl.robots[static_cast<std::size_t>(i)];
-    forward_kinematics(robot.model, robot.scratch, robot.goal);
-    robot.goal_position = robot.scratch.tool_pose().translation();
-    robot.goal_rotation = robot.scratch.tool_pose().linear();
-    impl.measure_goal_obstacles(i);
-  }
+  for (int i = 0; i < impl.robot_count(); ++i) impl.form_goal(i);
   impl.validate_configurations();
   if (impl.settings.mode == PlannerMode::ZoneBlocking) impl.precompute_zone_borders();
   reset();
@@ -442,10 +438,7 @@ void Planner::Impl::reset() noexcept {
       robot.reference = robot.goal;
       robot.last_valid_reference = robot.goal;
       ++coordination_robots[static_cast<std::size_t>(i)].goal_version;
-      forward_kinematics(robot.model, robot.scratch, robot.goal);
-      robot.goal_position = robot.scratch.tool_pose().translation();
-      robot.goal_rotation = robot.scratch.tool_pose().linear();
-      measure_goal_obstacles(i);
+      form_goal(i);
     }
     Zone& zone = zones[static_cast<std::size_t>(i)];
     zone.zone_done = false;
