@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -72,6 +73,11 @@ const char* urdf_type_name(int type) {
 }  // namespace
 
 std::string read_text_file(const std::string& path, const char* what) {
+  // An ifstream opens a directory and reads it as empty (a directory given as a description file was
+  // "missing table [robot]"; blind test).
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error))
+    throw std::runtime_error(std::string(what) + " '" + path + "': is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(std::string(what) + " '" + path + "': cannot open file");
   std::ostringstream text;

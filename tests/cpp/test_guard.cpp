@@ -570,7 +570,7 @@ RobotModel random_chain(std::mt19937& rng, const Eigen::Isometry3d& base_pose, b
                                             vec(0.3), 0.05, true});
   }
   const int dof = static_cast<int>(joints.size());
-  JointVector lower(dof), upper(dof), v_max = JointVector::Constant(dof, 1.0);
+  JointVector lower(dof), upper(dof), v_max = JointVector::Constant(dof, 3.0);  // above the 2 rad/s the tests run at
   for (int j = 0; j < dof; ++j) {
     lower[j] = lo[static_cast<std::size_t>(j)];
     upper[j] = hi[static_cast<std::size_t>(j)];

@@ -2,6 +2,7 @@
 // both-modify prediction, the IK-failure path, N = 3, bad configurations, and an allocation-free step.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -307,6 +308,40 @@ TEST(Planner, InvalidConfigurationsAreRefusedWithClearMessages) {
   zone.zone.min = Eigen::Vector3d(1, 1, 1);
   expect_invalid(head_on(1, 0), zone, "zone box");
   expect_invalid({}, PlannerSettings{}, "at least one robot");
+  // Found by a blind test of the C++ API: each was accepted.
+  auto fast = head_on(1, 0);
+  fast[0].v_max[1] = 20.0;  // the KR6's A2 runs at most 300 deg/s (5.236 rad/s)
+  expect_invalid(std::move(fast), PlannerSettings{},
+                 "robot 0 'A': v_max[1] = 20 is above joint 'joint_a2''s own limit");
+  PlannerSettings long_rollouts = PlannerSettings::preset("recommended");
+  long_rollouts.coordination_horizon_s = 1e9;  // a simulated run never ended
+  expect_invalid(head_on(1, 0), long_rollouts, "coordination_horizon_s must be at most 10 s");
+  PlannerSettings unknown_mode;
+  unknown_mode.mode = static_cast<PlannerMode>(9);
+  expect_invalid(head_on(1, 0), unknown_mode, "planner: mode: unknown value 9");
+  // Two goals 3 mm apart, closer than the guard lets robots rest (6 mm): they could never both arrive.
+  const auto goal_clearance = [](double x) {
+    const PlannerRobot a = robot("A", base(0, 0, 0), kAside, kForward);
+    const PlannerRobot b = robot("B", base(x, 0.1, 180), kAside, kForward);
+    ssvplan::RobotData da(a.model), db(b.model);
+    ssvplan::forward_kinematics(a.model, da, a.goal);
+    ssvplan::forward_kinematics(b.model, db, b.goal);
+    double c = 0.0;
+    ssvplan::min_clearance_value(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
+                                 static_cast<std::size_t>(db.capsule_count()), c);
+    return c;
+  };
+  double near_x = 0.5, far_x = kApart;  // in contact at 0.5 m, apart at kApart: bisect to 3 mm
+  for (int k = 0; k < 60; ++k)
+    (goal_clearance(0.5 * (near_x + far_x)) < 0.003 ? near_x : far_x) = 0.5 * (near_x + far_x);
+  ASSERT_NEAR(goal_clearance(far_x), 0.003, 1e-6);
+  std::vector<PlannerRobot> touching{robot("A", base(0, 0, 0), kAside, kForward),
+                                     robot("B", base(far_x, 0.1, 180), kAside, kForward)};
+  PlannerSettings guarded = PlannerSettings::preset("recommended");
+  guarded.coordination = false;
+  expect_invalid(touching, guarded, "rest at their goals");
+  expect_invalid(touching, guarded, "the guard cannot let both rest there");
+  Planner without_guard(touching, PlannerSettings{});  // contact only
 }
 
 TEST(Planner, StepAllocatesNothing) {
@@ -485,6 +520,53 @@ TEST(Planner, RankingWithGoalBlocking) {
     EXPECT_TRUE(ssvplan::ranks_higher(r, ordered, 1, second, 0));
     EXPECT_TRUE(ssvplan::ranks_higher(r, second, 1, far_clear, 0));
     EXPECT_TRUE(ssvplan::ranks_higher(r, boosted, 1, ordered, 0));
+  }
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Planner, WithATrackingToleranceEveryStateWithinItOfTheStartKeepsTheMargin) {
+  // A start 6.5 mm from a wall keeps the guard's 5 mm margin itself, but a real robot 5 mrad off it on
+  // each joint came 1.7 mm into a table (blind test): with a tolerance, setup checks the start's whole
+  // tolerance box, and a first measurement within the tolerance leaves the command at the start.
+  const PlannerRobot a = robot("A", base(0, 0, 0), kAside, kAside);
+  ssvplan::RobotData d(a.model);
+  ssvplan::forward_kinematics(a.model, d, a.start);
+  double x_max = -1e9;
+  for (int k = 0; k < d.capsule_count(); ++k)
+    x_max = std::max(
+        {x_max, d.capsules()[k].p0.x() + d.capsules()[k].radius, d.capsules()[k].p1.x() + d.capsules()[k].radius});
+  const std::vector<ssvplan::NamedObstacle> wall{
+      {"wall", ssvplan::Obstacle::plane(Eigen::Vector3d(x_max + 0.0065, 0, 0), Eigen::Vector3d(-1, 0, 0))}};
+  PlannerSettings settings = PlannerSettings::preset("recommended");
+  settings.coordination = false;
+  Planner exact({a}, settings, wall);  // tolerance 0: the start alone is checked
+  settings.tracking_tolerance_rad = 0.005;
+  try {
+    Planner refused({a}, settings, wall);
+    ADD_FAILURE() << "a start whose tolerance box reaches into the margin was accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("robot 0 'A': start: within tracking_tolerance_rad of the start"),
+              std::string::npos)
+        << error.what();
+    EXPECT_NE(std::string(error.what()).find("obstacle 'wall'"), std::string::npos) << error.what();
+  }
+  // Away from the wall: a first measurement within the tolerance keeps the command at the start, one
+  // outside it is synchronised to.
+  settings.tracking_tolerance_rad = 0.005;
+  for (const double offset : {0.004, 0.02}) {
+    Planner planner({a}, settings);
+    ssvplan::CycleInput input;
+    ssvplan::CycleOutput output;
+    input.robots[0].position = a.start + JointVector::Constant(6, offset);
+    planner.update(input, output);
+    if (offset < settings.tracking_tolerance_rad)
+      EXPECT_LT((planner.position(0) - a.start).cwiseAbs().maxCoeff(), 1e-12) << "moved off the start";
+    else  // synchronised, then one cycle towards the goal (the start): 15 rad/s^2 (4 ms)^2 / 2 = 0.12 mrad
+      EXPECT_LT((planner.position(0) - input.robots[0].position).cwiseAbs().maxCoeff(), 2e-4) << "not synchronised";
+    EXPECT_FALSE(ssvplan::is_error(planner.robot_status(0))) << ssvplan::to_string(planner.robot_status(0));
   }
 }
 

@@ -626,6 +626,10 @@ TEST(LoadErrors, MissingLinksAndTipNotBelowBase) {
                                       {"tip link 'link_1' is not below base link 'link_3'"});
   expect_error<std::runtime_error>([] { RobotModel::from_urdf_file("/no/such/file.urdf", "a", "b"); },
                                    {"/no/such/file.urdf", "cannot open"});
+  // A directory opened as an empty file: its description was "missing table [robot]" (blind test).
+  const std::string directory = data_dir();
+  expect_error<std::runtime_error>([&] { RobotModel::from_description_file(directory); },
+                                   {directory.c_str(), "is a directory, not a file"});
 }
 
 TEST(LoadErrors, UnsupportedJointTypes) {

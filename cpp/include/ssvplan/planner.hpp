@@ -146,6 +146,10 @@ constexpr int kMaxGuardEvaluations = 64;
 constexpr int kMaxObstacles = 32;
 /// Largest PlannerSettings::latency_cycles.
 constexpr int kMaxLatencyCycles = 15;
+/// Longest rollout of the coordination layer (s of simulated time): coordination_horizon_s and
+/// coordination_order_horizon_s. The worker simulates the whole planner that long for every candidate.
+constexpr double kMaxCoordinationHorizonS = 10.0;
+constexpr double kMaxCoordinationOrderHorizonS = 60.0;
 
 struct PlannerSettings {
   double cycle_time_s{0.004};  ///< Ts, the control period
@@ -223,7 +227,7 @@ struct PlannerSettings {
   /// time. Off = the paper.
   bool coordination{false};
   double coordination_stall_s{0.25};   ///< stall time (s) after which a request is made, > 0
-  double coordination_horizon_s{1.5};  ///< simulated time (s) of each rollout, > 0
+  double coordination_horizon_s{1.5};  ///< simulated time (s) of each rollout, in (0, kMaxCoordinationHorizonS]
   /// Wall-clock time (s) after which the worker stops, > 0; real-time mode only (latency 0): with a
   /// fixed latency every candidate is evaluated, so that runs are reproducible.
   double coordination_budget_s{0.05};
@@ -237,7 +241,8 @@ struct PlannerSettings {
   /// (every order of up to 4 robots, rank by rank for more); the order that brings every robot to its
   /// goal first is handed to the cycle and holds until they are there. Needs coordination.
   bool coordination_on_goal{false};
-  double coordination_order_horizon_s{6.0};  ///< simulated time (s) of each order rollout, > 0
+  /// Simulated time (s) of each order rollout, in (0, kMaxCoordinationOrderHorizonS].
+  double coordination_order_horizon_s{6.0};
   /// As coordination_latency_s, for the orders found when goals change (they take longer to compute: up
   /// to 24 rollouts to the goals): > 0 takes effect this long after the snapshot and every order is
   /// evaluated; 0 = as soon as the worker is done, cut at coordination_budget_s.
@@ -427,6 +432,10 @@ class Planner {
   /// How often and how long the coordination layer worked.
   const CoordinationStats& coordination_stats() const noexcept;
 
+  /// Accessors. Precondition: an index is in [0, robot_count()) (pair_count(), obstacle_count() for pairs
+  /// and obstacles), as for std::vector::operator[]: out of range is undefined behaviour, stopped by an
+  /// assert in builds without NDEBUG. The live changes above check their index instead (ErrorInvalidInput),
+  /// and the Python bindings check every index (IndexOutOfRangeError).
   int robot_count() const noexcept;
   int pair_count() const noexcept;
   int obstacle_count() const noexcept;

@@ -191,6 +191,10 @@ struct Planner::Impl {
     std::array<JointVector, internal::kHistory> sent{};
     int head{0};  // index of the newest command
     bool synchronise{true};
+    // Start-up with a tolerance on every joint: the first measurement synchronises only if it lies outside
+    // the tolerance of the start (within it, the command stays at the start, where the construction checked
+    // every state within the tolerance against the margin).
+    bool synchronise_if_outside{false};
     bool fault{false};    // latched tracking error, cleared by set_enabled(true)
     bool invalid{false};  // this cycle's measurement was invalid
     int unchecked{0};     // measurements to come that answer commands from before the last sync or correction

@@ -1,8 +1,10 @@
 // Setup: validation of robots, settings and obstacles, the presets, reset().
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 
 #include "planner_internal.hpp"
@@ -47,6 +49,14 @@ JointVector limits_or_model(const JointVector& given, const JointVector& from_mo
       throw std::invalid_argument(label + ": " + field + "[" + std::to_string(j) + "] must be finite and > 0, got " +
                                   fmt(values[j]) +
                                   (given.size() == 0 ? " (taken from the robot model; give it explicitly)" : ""));
+  // Above the robot's own limit the planner would command the joint beyond what its drive allows (a C++
+  // embedder's v_max of 20 rad/s ran a KR6 joint at 2.3 times its URDF velocity; blind test).
+  for (int j = 0; j < values.size() && given.size() != 0; ++j)
+    if (from_model.size() == values.size() && std::isfinite(from_model[j]) && from_model[j] > 0.0 &&
+        values[j] > from_model[j])
+      throw std::invalid_argument(label + ": " + field + "[" + std::to_string(j) + "] = " + fmt(values[j]) +
+                                  " is above joint '" + model.joint_names()[static_cast<std::size_t>(j)] +
+                                  "''s own limit " + fmt(from_model[j]) + " (the robot model's)");
   return values;
 }
 
@@ -238,10 +248,24 @@ Planner::Planner(std::vector<PlannerRobot> robots, PlannerSettings settings, std
                                     std::pair{settings.coordination_order_horizon_s, "coordination_order_horizon_s"}})
     if (!(std::isfinite(value) && value > 0.0))
       throw std::invalid_argument(std::string("planner: ") + name + " must be finite and > 0, got " + fmt(value));
+  // A rollout simulates the whole planner for its horizon, and the worker runs dozens of them per request: a
+  // horizon of 20 s made a simulated run 9x slower, 1e9 s never ended (blind test).
+  for (const auto& [value, name, most] :
+       {std::tuple{settings.coordination_horizon_s, "coordination_horizon_s", kMaxCoordinationHorizonS},
+        std::tuple{settings.coordination_order_horizon_s, "coordination_order_horizon_s",
+                   kMaxCoordinationOrderHorizonS}})
+    if (value > most)
+      throw std::invalid_argument(std::string("planner: ") + name + " must be at most " + fmt(most) +
+                                  " s (each rollout simulates the planner that long), got " + fmt(value));
   for (const auto& [value, name] : {std::pair{settings.coordination_latency_s, "coordination_latency_s"},
                                     std::pair{settings.coordination_order_latency_s, "coordination_order_latency_s"}})
     if (!(std::isfinite(value) && value >= 0.0))
       throw std::invalid_argument(std::string("planner: ") + name + " must be finite and >= 0, got " + fmt(value));
+  if (static_cast<int>(settings.mode) < 0 || static_cast<int>(settings.mode) > 3)
+    throw std::invalid_argument("planner: mode: unknown value " + std::to_string(static_cast<int>(settings.mode)));
+  if (static_cast<int>(settings.priority_rule) < 0 || static_cast<int>(settings.priority_rule) > 2)
+    throw std::invalid_argument("planner: priority_rule: unknown value " +
+                                std::to_string(static_cast<int>(settings.priority_rule)));
   if (settings.coordination_strategy != CoordinationStrategy::Rollouts && !coordination_has_ompl())
     throw std::invalid_argument(std::string("planner: coordination_strategy '") +
                                 (settings.coordination_strategy == CoordinationStrategy::Ompl ? "ompl" : "best") +
@@ -385,6 +409,57 @@ void Planner::Impl::validate_configurations() const {
       if (!blocked.empty()) throw std::invalid_argument(label + ": goal: on the way from the start, " + blocked);
     }
   }
+  // With the guard and a tracking tolerance, the real robot is anywhere within the tolerance of its start
+  // (a first measurement within it leaves the command at the start): every such state keeps the margin. A
+  // start 5.3 mm from a table was accepted, and states 5 mrad off it touched the table (blind test).
+  if (settings.guard) {
+    std::vector<std::array<double, kMaxCapsules>> sweep(robots.size());
+    bool any = false;
+    for (std::size_t i = 0; i < robots.size(); ++i) {
+      const JointVector& tolerance = boxes[i].tolerance;
+      for (int k = 0; k < at_start[i].capsule_count(); ++k)
+        sweep[i][static_cast<std::size_t>(k)] = capsule_sweep_bound(robots[i].model, at_start[i], k, tolerance);
+      any = any || (tolerance.array() > 0.0).any();
+    }
+    const std::string within = " within tracking_tolerance_rad of the start, ";
+    for (int i = 0; i < robot_count() && any; ++i) {
+      const Motion& robot = robots[static_cast<std::size_t>(i)];
+      const RobotData& d = at_start[static_cast<std::size_t>(i)];
+      for (int k = 0; k < d.capsule_count(); ++k) {
+        if (!robot.capsule_moves(k)) continue;
+        for (int o = 0; o < obstacle_count(); ++o) {
+          const double c =
+              capsule_obstacle_clearance(d.capsules()[k], obstacles[static_cast<std::size_t>(o)].shape).clearance -
+              sweep[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)];
+          if (c < margin)
+            throw std::invalid_argument(robot_label(robot.name, static_cast<std::size_t>(i)) + ": start:" + within +
+                                        capsule_label(robot.model, k) + " can come " + fmt(c) + " m from obstacle '" +
+                                        obstacles[static_cast<std::size_t>(o)].name + "', closer than " + fmt(margin) +
+                                        " m (guard_margin_m)");
+        }
+      }
+    }
+    for (const auto& [a, b] : pairs) {
+      if (!any) break;
+      const RobotData& da = at_start[static_cast<std::size_t>(a)];
+      const RobotData& db = at_start[static_cast<std::size_t>(b)];
+      for (int ka = 0; ka < da.capsule_count(); ++ka)
+        for (int kb = 0; kb < db.capsule_count(); ++kb) {
+          const double c = capsule_clearance_value(da.capsules()[ka], db.capsules()[kb]) -
+                           sweep[static_cast<std::size_t>(a)][static_cast<std::size_t>(ka)] -
+                           sweep[static_cast<std::size_t>(b)][static_cast<std::size_t>(kb)];
+          if (c < margin) {
+            const Motion& ra = robots[static_cast<std::size_t>(a)];
+            const Motion& rb = robots[static_cast<std::size_t>(b)];
+            throw std::invalid_argument("planner: " + robot_label(ra.name, static_cast<std::size_t>(a)) + " and " +
+                                        robot_label(rb.name, static_cast<std::size_t>(b)) + ": start:" + within +
+                                        capsule_label(ra.model, ka) + " and " + capsule_label(rb.model, kb) +
+                                        " can come " + fmt(c) + " m apart, closer than " + fmt(margin) +
+                                        " m (guard_margin_m)");
+          }
+        }
+    }
+  }
   for (const auto& [a, b] : pairs) {
     for (int which = 0; which < 2; ++which) {
       const RobotData& da = which == 0 ? at_start[static_cast<std::size_t>(a)] : at_goal[static_cast<std::size_t>(a)];
@@ -393,7 +468,9 @@ void Planner::Impl::validate_configurations() const {
       if (min_clearance(da.capsules(), static_cast<std::size_t>(da.capsule_count()), db.capsules(),
                         static_cast<std::size_t>(db.capsule_count()), c) != Result::Ok)
         continue;
-      const double need = which == 0 ? margin : 0.0;
+      // Both robots rest at their goals at the end: with the guard no closer than its rest margin (two goals
+      // 0.3 mm apart were accepted and never both reached; blind test).
+      const double need = which == 0 ? margin : rest_margin;
       if (c.clearance < need) {
         const Motion& ra = robots[static_cast<std::size_t>(a)];
         const Motion& rb = robots[static_cast<std::size_t>(b)];
@@ -402,7 +479,9 @@ void Planner::Impl::validate_configurations() const {
             robot_label(rb.name, static_cast<std::size_t>(b)) + (which == 0 ? " start " : " rest at their goals ") +
             fmt(c.clearance) + " m apart (" + capsule_label(ra.model, c.index_a) + " and " +
             capsule_label(rb.model, c.index_b) + "), closer than " + fmt(need) + " m" +
-            (which == 0 && settings.guard ? ": with the guard (guard_margin_m) they could only stay" : ""));
+            (settings.guard ? (which == 0 ? ": with the guard (guard_margin_m) they could only stay"
+                                          : " (guard_margin_m + guard_escape_m): the guard cannot let both rest there")
+                            : ""));
       }
     }
   }
@@ -448,7 +527,9 @@ void Planner::Impl::reset() noexcept {
     Tracking& tr = tracking[static_cast<std::size_t>(i)];
     for (JointVector& sent : tr.sent) sent = robot.start;
     tr.head = 0;
-    tr.synchronise = true;
+    const bool every_joint_checked = (boxes[static_cast<std::size_t>(i)].tolerance.array() > 0.0).all();
+    tr.synchronise = !every_joint_checked;
+    tr.synchronise_if_outside = every_joint_checked;
     tr.fault = false;
     tr.invalid = false;
     tr.unchecked = 0;

@@ -1,5 +1,6 @@
-// Measured states: the first measurement synchronises the command with the robot, later ones are
-// compared with the command sent latency_cycles earlier; a robot that leaves the tracking tolerance is
+// Measured states: the first measurement synchronises the command with the robot (at start-up only when it
+// lies outside the tracking tolerance of the start), later ones are compared with the command sent
+// latency_cycles earlier; a robot that leaves the tracking tolerance is
 // brought to rest from its measured state and holds until it is enabled again.
 #include <cmath>
 
@@ -36,6 +37,15 @@ void Planner::Impl::read_measurement(int i, const RobotMeasurement* measurement)
       tr.invalid = true;
       return;
     }
+  if (tr.synchronise_if_outside) {
+    tr.synchronise_if_outside = false;
+    // Synchronising a first measurement within the tolerance moved the command off the start it was checked
+    // at, by up to the tolerance, and the real robot could then be twice the tolerance from the start: 1.7 mm
+    // into a table that the start kept 5.3 mm from (blind test). Within it, the command stays at the start
+    // and the measurement is compared with it (the history holds the start) like every later one.
+    for (int j = 0; j < n && !tr.synchronise; ++j)
+      tr.synchronise = std::abs(q[j] - robot.filter.position()[j]) > tolerance[j];
+  }
   if (tr.synchronise) {
     robot.filter.reset(q, has_velocity ? qd : robot.zero);
     for (JointVector& sent : tr.sent) sent = q;
