@@ -436,6 +436,15 @@ TEST(OpwSpecialPoses, WristSingularityKeepsTheSeedsJoint4) {
   const IkResult r = solve_ik(m, d, target, seed, q_out);
   EXPECT_EQ(r.status, IkStatus::Converged);
   EXPECT_NEAR(q_out[3], seed[3], 1e-12);
+  // A seed a little past joint 4's limit (a measured state within the tracking tolerance) is taken at the
+  // limit, as the numeric IK takes it; it was ErrorOutsideLimits for this reachable pose (blind test).
+  JointVector past = seed;
+  past[3] = m.upper()[3] + 0.1;
+  const IkResult clamped = solve_ik(m, d, target, past, q_out);
+  EXPECT_EQ(clamped.status, IkStatus::Converged);
+  EXPECT_NEAR(q_out[3], m.upper()[3], 1e-12);
+  forward_kinematics(m, d, q_out);
+  EXPECT_LT((d.tool_pose().translation() - target.translation()).norm(), kTolerance);
 }
 
 TEST(OpwSpecialPoses, ShoulderSingularityKeepsTheSeedsJoint1) {
@@ -721,7 +730,9 @@ TEST(SolveIk, OpwRobotsGetTheNearestClosedFormSolution) {
     EXPECT_LT(r.position_error_m, kTolerance);
     EXPECT_LT(r.orientation_error_rad, kTolerance);
     OpwSolutions sol;
-    opw_inverse(m.opw_kinematics(), m.base_pose().inverse() * target, OpwJoints(seed), lower6(m), upper6(m), sol);
+    // solve_ik takes a seed past a limit (q + 0.05 may be) at the limit.
+    const OpwJoints seed_within = OpwJoints(seed).cwiseMax(lower6(m)).cwiseMin(upper6(m));
+    opw_inverse(m.opw_kinematics(), m.base_pose().inverse() * target, seed_within, lower6(m), upper6(m), sol);
     EXPECT_EQ((q_out - JointVector(sol.q[0])).cwiseAbs().maxCoeff(), 0.0) << "not the nearest solution";
 
     // Hold the seed's orientation: the position of the target, the orientation of FK(seed).

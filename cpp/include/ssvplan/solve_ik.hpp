@@ -50,9 +50,13 @@ inline IkResult solve_ik(const RobotModel& model, RobotData& data, const Eigen::
     target.linear() = data.tool_pose_world.linear();
   }
   const Eigen::Isometry3d target_in_base = model.base_pose().inverse(Eigen::Isometry) * target;
+  // A seed a little past a limit (a measured state within the tracking tolerance) is taken at the limit, as
+  // the numeric IK takes it: at a singular pose the free joint keeps the seed's value, which must lie within
+  // the limits (it was ErrorOutsideLimits for a reachable pose; blind test).
+  const OpwJoints seed_within = OpwJoints(seed).cwiseMax(OpwJoints(model.lower())).cwiseMin(OpwJoints(model.upper()));
   OpwSolutions solutions;
-  const OpwStatus status = opw_inverse(model.opw_kinematics(), target_in_base, OpwJoints(seed),
-                                       OpwJoints(model.lower()), OpwJoints(model.upper()), solutions);
+  const OpwStatus status = opw_inverse(model.opw_kinematics(), target_in_base, seed_within, OpwJoints(model.lower()),
+                                       OpwJoints(model.upper()), solutions);
   if (is_error(status)) {
     result.status = status == OpwStatus::ErrorUnreachable   ? IkStatus::ErrorUnreachable
                     : status == OpwStatus::ErrorJointLimits ? IkStatus::ErrorOutsideLimits
