@@ -116,6 +116,10 @@ class Cell {
   /// results take effect on the same cycle in every run). noexcept, no allocation.
   PlannerStatus step() noexcept;
 
+  /// Accessors. Precondition: a robot index is in [0, robot_count()), a zone index in [0, zone_count()),
+  /// as for std::vector::operator[]: out of range is undefined behaviour, stopped by an assert in builds
+  /// without NDEBUG (zone_holder, motion_zones and target_count also answer for any index, as documented).
+  /// The Python bindings check every index (IndexOutOfRangeError).
   Planner& planner() noexcept;
   const Planner& planner() const noexcept;
   const CellSettings& settings() const noexcept;

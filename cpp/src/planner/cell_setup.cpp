@@ -1,5 +1,6 @@
 // Cell setup: validation of programs and zones (errors name robot, entry and field), then the interlock's
 // setup (interlock.cpp), and the accessors.
+#include <cassert>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -172,12 +173,21 @@ Cell::~Cell() = default;
 Cell::Cell(Cell&&) noexcept = default;
 Cell& Cell::operator=(Cell&&) noexcept = default;
 
+namespace {
+/// An accessor's index, checked in debug builds: its precondition is 0 <= index < size (cell.hpp).
+std::size_t at(int index, std::size_t size) noexcept {
+  assert(index >= 0 && static_cast<std::size_t>(index) < size && "ssvplan::Cell accessor: index out of range");
+  static_cast<void>(size);
+  return static_cast<std::size_t>(index);
+}
+}  // namespace
+
 Planner& Cell::planner() noexcept { return impl_->planner; }
 const Planner& Cell::planner() const noexcept { return impl_->planner; }
 const CellSettings& Cell::settings() const noexcept { return impl_->settings; }
 int Cell::robot_count() const noexcept { return static_cast<int>(impl_->runs.size()); }
 int Cell::zone_count() const noexcept { return static_cast<int>(impl_->zones.size()); }
-const InterferenceZone& Cell::zone(int zone) const noexcept { return impl_->zones[static_cast<std::size_t>(zone)]; }
+const InterferenceZone& Cell::zone(int zone) const noexcept { return impl_->zones[at(zone, impl_->zones.size())]; }
 int Cell::zone_holder(int zone) const noexcept { return impl_->table.holder(zone); }
 std::uint32_t Cell::zones_held(int robot) const noexcept { return impl_->table.held(robot); }
 std::uint32_t Cell::motion_zones(int robot, int target, bool first_cycle) const noexcept {
@@ -190,15 +200,15 @@ std::uint32_t Cell::motion_zones(int robot, int target, bool first_cycle) const 
 }
 int Cell::target_count(int robot) const noexcept {
   if (robot < 0 || robot >= robot_count()) return 0;
-  const Impl::Run& run = impl_->runs[static_cast<std::size_t>(robot)];
+  const Impl::Run& run = impl_->runs[at(robot, impl_->runs.size())];
   return run.has_program ? static_cast<int>(run.program.targets.size()) : 0;
 }
-bool Cell::has_program(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].has_program; }
-CellRobotState Cell::state(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].state; }
-int Cell::target_index(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].target; }
-int Cell::cycles_completed(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].cycle; }
+bool Cell::has_program(int robot) const noexcept { return impl_->runs[at(robot, impl_->runs.size())].has_program; }
+CellRobotState Cell::state(int robot) const noexcept { return impl_->runs[at(robot, impl_->runs.size())].state; }
+int Cell::target_index(int robot) const noexcept { return impl_->runs[at(robot, impl_->runs.size())].target; }
+int Cell::cycles_completed(int robot) const noexcept { return impl_->runs[at(robot, impl_->runs.size())].cycle; }
 bool Cell::program_completed(int robot) const noexcept {
-  return impl_->runs[static_cast<std::size_t>(robot)].state == CellRobotState::Done;
+  return impl_->runs[at(robot, impl_->runs.size())].state == CellRobotState::Done;
 }
 bool Cell::finished() const noexcept {
   const Impl& impl = *impl_;
@@ -211,11 +221,11 @@ bool Cell::finished() const noexcept {
   return true;
 }
 double Cell::zone_waiting_s(int robot) const noexcept {
-  return impl_->runs[static_cast<std::size_t>(robot)].zone_waiting_s;
+  return impl_->runs[at(robot, impl_->runs.size())].zone_waiting_s;
 }
-double Cell::waiting_s(int robot) const noexcept { return impl_->runs[static_cast<std::size_t>(robot)].waiting_s; }
+double Cell::waiting_s(int robot) const noexcept { return impl_->runs[at(robot, impl_->runs.size())].waiting_s; }
 const std::vector<double>& Cell::cycle_end_times_s(int robot) const noexcept {
-  return impl_->runs[static_cast<std::size_t>(robot)].cycle_end_s;
+  return impl_->runs[at(robot, impl_->runs.size())].cycle_end_s;
 }
 double Cell::time_s() const noexcept { return impl_->planner.diagnostics().time_s; }
 

@@ -1,5 +1,6 @@
 // The cycle: it composes the rules (tracking, sensing, deadlock, the mode's rule, the filters, the guard)
 // into update() and step(), and fills the diagnostics and the per-robot status.
+#include <cassert>
 #include <chrono>
 
 #include "planner_internal.hpp"
@@ -169,8 +170,10 @@ void Planner::update_kinematics() noexcept {
 }
 
 namespace {
-template <class T>
-std::size_t at(T index) noexcept {
+/// An accessor's index, checked in debug builds: its precondition is 0 <= index < size (planner.hpp).
+std::size_t at(int index, std::size_t size) noexcept {
+  assert(index >= 0 && static_cast<std::size_t>(index) < size && "ssvplan::Planner accessor: index out of range");
+  static_cast<void>(size);
   return static_cast<std::size_t>(index);
 }
 }  // namespace
@@ -179,27 +182,53 @@ int Planner::robot_count() const noexcept { return impl_->robot_count(); }
 int Planner::pair_count() const noexcept { return static_cast<int>(impl_->pairs.size()); }
 int Planner::obstacle_count() const noexcept { return impl_->obstacle_count(); }
 const PlannerSettings& Planner::settings() const noexcept { return impl_->settings; }
-const std::string& Planner::robot_name(int robot) const noexcept { return impl_->robots[at(robot)].name; }
-const std::string& Planner::obstacle_name(int obstacle) const noexcept { return impl_->obstacles[at(obstacle)].name; }
-const Obstacle& Planner::obstacle(int obstacle) const noexcept { return impl_->obstacles[at(obstacle)].shape; }
-const RobotModel& Planner::model(int robot) const noexcept { return impl_->robots[at(robot)].model; }
-RobotStatus Planner::robot_status(int robot) const noexcept { return impl_->diagnostics.robots[at(robot)].status; }
-bool Planner::enabled(int robot) const noexcept { return impl_->robots[at(robot)].enabled; }
-int Planner::task_priority(int robot) const noexcept { return impl_->robots[at(robot)].task_priority; }
-double Planner::speed_override(int robot) const noexcept { return impl_->robots[at(robot)].speed_override; }
-const JointVector& Planner::position(int robot) const noexcept { return impl_->robots[at(robot)].filter.position(); }
-const JointVector& Planner::velocity(int robot) const noexcept { return impl_->robots[at(robot)].filter.velocity(); }
-const JointVector& Planner::acceleration(int robot) const noexcept {
-  return impl_->robots[at(robot)].filter.acceleration();
+const std::string& Planner::robot_name(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].name;
 }
-const JointVector& Planner::reference(int robot) const noexcept { return impl_->robots[at(robot)].reference; }
-const JointVector& Planner::goal(int robot) const noexcept { return impl_->robots[at(robot)].goal; }
-const JointVector& Planner::v_max(int robot) const noexcept { return impl_->robots[at(robot)].v_max; }
-const JointVector& Planner::a_max(int robot) const noexcept { return impl_->robots[at(robot)].filter.a_max(); }
-const RobotData& Planner::data(int robot) const noexcept { return impl_->robots[at(robot)].data; }
+const std::string& Planner::obstacle_name(int obstacle) const noexcept {
+  return impl_->obstacles[at(obstacle, impl_->obstacles.size())].name;
+}
+const Obstacle& Planner::obstacle(int obstacle) const noexcept {
+  return impl_->obstacles[at(obstacle, impl_->obstacles.size())].shape;
+}
+const RobotModel& Planner::model(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].model;
+}
+RobotStatus Planner::robot_status(int robot) const noexcept {
+  return impl_->diagnostics.robots[at(robot, impl_->robots.size())].status;
+}
+bool Planner::enabled(int robot) const noexcept { return impl_->robots[at(robot, impl_->robots.size())].enabled; }
+int Planner::task_priority(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].task_priority;
+}
+double Planner::speed_override(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].speed_override;
+}
+const JointVector& Planner::position(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].filter.position();
+}
+const JointVector& Planner::velocity(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].filter.velocity();
+}
+const JointVector& Planner::acceleration(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].filter.acceleration();
+}
+const JointVector& Planner::reference(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].reference;
+}
+const JointVector& Planner::goal(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].goal;
+}
+const JointVector& Planner::v_max(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].v_max;
+}
+const JointVector& Planner::a_max(int robot) const noexcept {
+  return impl_->robots[at(robot, impl_->robots.size())].filter.a_max();
+}
+const RobotData& Planner::data(int robot) const noexcept { return impl_->robots[at(robot, impl_->robots.size())].data; }
 const CycleDiagnostics& Planner::diagnostics() const noexcept { return impl_->diagnostics; }
 const double* Planner::pair_clearances(int pair) const noexcept {
-  return impl_->pair_matrix(at(pair));  // computed on the first read after a cycle
+  return impl_->pair_matrix(at(pair, impl_->pairs.size()));  // computed on the first read after a cycle
 }
 
 }  // namespace ssvplan
