@@ -161,19 +161,25 @@ def profiles(run: "Run", path: Path) -> None:
     axes = fig.subplots(2, R, sharex=True, squeeze=False)
     for i in range(R):
         joints = run.scenario.robots[i].model.num_joints  # q is padded to the most joints of any robot
+        colors = []
         for j in range(joints):
-            axes[0, i].plot(run.t, run.qd[i, :, j], lw=1.2, label=f"joint {j + 1}")
-            axes[1, i].plot(run.t, run.qdd[i, :, j], lw=1.0)
+            (line,) = axes[0, i].plot(run.t, run.qd[i, :, j], lw=1.2, label=f"joint {j + 1}")
+            axes[1, i].plot(run.t, run.qdd[i, :, j], lw=1.0, color=line.get_color())
+            colors.append(line.get_color())
         for row, limit, unit in ((0, run.v_max[i], "rad/s"), (1, run.a_max[i], "rad/s²")):
-            top = float(np.max(limit[:joints]))
-            axes[row, i].axhline(top, color="k", ls="--", lw=0.8)
-            axes[row, i].axhline(-top, color="k", ls="--", lw=0.8)
+            values = np.asarray(limit[:joints], dtype=float)
+            # Each joint's own limit (a joint capped below the rest, as an iiwa7's joint 1, was drawn at the
+            # largest), in the joint's colour; one black pair when they are all the same.
+            same = bool(np.all(values == values[0]))
+            for j in range(1 if same else joints):
+                for sign in (1.0, -1.0):
+                    axes[row, i].axhline(sign * values[j], color="k" if same else colors[j], ls="--", lw=0.8)
             axes[row, i].set_ylabel(("velocity" if row == 0 else "acceleration") + f" ({unit})")
             axes[row, i].grid(alpha=0.3)
         axes[0, i].set_title(f"robot {names[i]}")
         axes[1, i].set_xlabel("time (s)")
-    axes[0, 0].legend(fontsize=7, ncol=2)
-    fig.suptitle(f"{run.scenario.name} [{run.mode}]: joint profiles (dashed: limits)")
+        axes[0, i].legend(fontsize=7, ncol=2)  # each robot its own joints (a 7-joint arm beside a 6-joint one)
+    fig.suptitle(f"{run.scenario.name} [{run.mode}]: joint profiles (dashed: each joint's limits)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 

@@ -179,7 +179,7 @@ def is_cell(scenario: Any) -> bool:
 
 def build_cell(scenario: Any, mode: Optional[str] = None) -> Any:
     """The C++ Cell (a Planner running the programs) for the scenario in a mode."""
-    from .scenario import ScenarioError, _check_setting_types
+    from .scenario import ScenarioError, _check_setting_types, fixed_order_indices
 
     mode = mode or scenario.settings()["mode"]
     if mode == INTERFERENCE_ZONES and not scenario.zones:
@@ -189,10 +189,7 @@ def build_cell(scenario: Any, mode: Optional[str] = None) -> Any:
     values = scenario.settings(mode)
     _check_setting_types(values)
     names = [r.name for r in scenario.robots]
-    try:
-        fixed_order = [names.index(name) for name in values.get("fixed_order", [])]
-    except ValueError:
-        raise ScenarioError(f"planner.fixed_order: unknown robot name (robots: {names})") from None
+    fixed_order = fixed_order_indices(values, names)
     kwargs = {k: v for k, v in values.items() if k not in ("fixed_order", "preset")}
     try:
         settings = _core.PlannerSettings(values.get("preset", "paper"), cycle_time_s=scenario.cycle_time_s,

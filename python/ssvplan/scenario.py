@@ -123,6 +123,7 @@ class Scenario:
     obstacle_tables: List[Dict[str, Any]] = field(default_factory=list)  # as read, for the logs
     zones: List[Any] = field(default_factory=list)  # ssvplan.Obstacle boxes: [[zones]]
     zone_tables: List[Dict[str, Any]] = field(default_factory=list)
+    overrides: Dict[str, Any] = field(default_factory=dict)  # with_overrides(): what --set gave, for every mode
 
     def with_overrides(self, overrides: Dict[str, Any]) -> "Scenario":
         """A copy whose planner settings are `overrides` on top, for every mode."""
@@ -136,13 +137,22 @@ class Scenario:
                 if overrides["mode"] == INTERFERENCE_ZONES else ""
             raise ScenarioError(f"mode: expected one of {', '.join(MODES)}, got {overrides['mode']!r}{hint}")
         by_mode = {mode: {**table, **overrides} for mode, table in self.planner_by_mode.items()}
-        return dc_replace(self, planner={**self.planner, **overrides}, planner_by_mode=by_mode)
+        return dc_replace(self, planner={**self.planner, **overrides}, planner_by_mode=by_mode,
+                          overrides={**self.overrides, **overrides})
 
     def settings(self, mode: Optional[str] = None) -> Dict[str, Any]:
         """Planner settings for a mode: the [planner] table with [planner.<mode>] on top."""
         values = dict(self.planner)
         mode = mode or values.get("mode", "ssv")
         if mode == INTERFERENCE_ZONES:  # the vendors' interlock: no avoidance (none) and no guard
+            own = self.planner_by_mode.get(mode, {})
+            for key, off in (("guard", False), ("mode", "none")):
+                if key in own and own[key] != off and self.overrides.get(key) != own[key]:
+                    # Asked for in the mode's own table, it was dropped silently (--set, for every mode, is
+                    # not: the CLI refuses it when interference_zones is the only mode run).
+                    raise ScenarioError(
+                        f"planner.{mode}.{key}: mode 'interference_zones' runs without avoidance and without the "
+                        f"guard (the zones alone sequence the robots), so {key} = {own[key]!r} cannot apply to it")
             values.update(self.planner_by_mode.get("none", {}))
             values.update(self.planner_by_mode.get(mode, {}))
             values.update(mode="none", guard=False)
@@ -680,16 +690,26 @@ def check_modes(scenario: Scenario, modes: Sequence[Optional[str]]) -> None:
         (build_cell if is_cell(scenario) or mode == INTERFERENCE_ZONES else build_planner)(scenario, mode)
 
 
+def fixed_order_indices(values: Dict[str, Any], names: List[str]) -> List[int]:
+    """planner.fixed_order (robot names) as robot indices; with priority_rule "fixed" every robot's name
+    once (the core's message counted indices, which the scenario does not use)."""
+    fixed = values.get("fixed_order", [])
+    try:
+        order = [names.index(name) for name in fixed]
+    except ValueError:
+        raise ScenarioError(f"planner.fixed_order: unknown robot name in {fixed} (robots: {names})") from None
+    if values.get("priority_rule") == "fixed" and sorted(order) != list(range(len(names))):
+        raise ScenarioError(f"planner.fixed_order: priority_rule 'fixed' needs every robot's name once, highest "
+                            f"priority first (robots: {names}), got {fixed}")
+    return order
+
+
 def build_planner(scenario: Scenario, mode: Optional[str] = None) -> "_core.Planner":
     """The C++ Planner for the scenario in a mode (default: the scenario's)."""
     values = scenario.settings(mode)
     _check_setting_types(values)
     names = [r.name for r in scenario.robots]
-    fixed = values.get("fixed_order", [])
-    try:
-        fixed_order = [names.index(name) for name in fixed]
-    except ValueError:
-        raise ScenarioError(f"planner.fixed_order: unknown robot name in {fixed} (robots: {names})") from None
+    fixed_order = fixed_order_indices(values, names)
     kwargs = {k: v for k, v in values.items() if k not in ("fixed_order", "preset")}
     try:
         settings = _core.PlannerSettings(values.get("preset", "paper"), cycle_time_s=scenario.cycle_time_s,
@@ -705,12 +725,18 @@ def build_planner(scenario: Scenario, mode: Optional[str] = None) -> "_core.Plan
         return _core.Planner(robots, settings, obstacles=scenario.obstacles)
     except ValueError as error:
         where = f"{scenario.path}: " if scenario.path is not None else ""
-        raise ScenarioError(f"{where}{_scenario_fields(str(error))}") from None
+        raise ScenarioError(f"{where}{_scenario_fields(str(error), scenario, values['mode'])}") from None
 
 
-def _scenario_fields(message: str) -> str:
+def _scenario_fields(message: str, scenario: Optional[Scenario] = None, mode: Optional[str] = None) -> str:
     """A planner setup message in the scenario's names: "robot 0 'A': a_max[2] = ..." names the robot's
-    table and its fields, "robots[0] ('A'): a_max_rad_s2[2] = ..."."""
+    table and its fields, "robots[0] ('A'): a_max_rad_s2[2] = ..."; "planner: KEY ..." names
+    [planner.<mode>] where that table (not --set) gave KEY."""
+    setting = re.match(r"planner: (\w+)(.*)", message, re.S)
+    if setting is not None and scenario is not None and mode is not None:
+        key = setting.group(1)
+        if key in scenario.planner_by_mode.get(mode, {}) and key not in scenario.overrides:
+            return f"planner.{mode}.{key}{setting.group(2)}"
     match = re.match(r"robot (\d+) '([^']*)': (.*)", message, re.S)
     if match is None:
         return message
@@ -895,7 +921,8 @@ def summarize(run: Run, reference: Optional[Run] = None) -> Dict[str, Any]:
         "scenario": run.scenario.name,
         "mode": run.mode,
         "min_clearance_m": float(np.nanmin(run.min_clearance)),
-        "min_clearance_time_s": float(run.t[min_index]),
+        # None with no robot pair (one robot: the clearance is +inf, written null, and has no time).
+        "min_clearance_time_s": float(run.t[min_index]) if np.isfinite(run.min_clearance[min_index]) else None,
         "min_clearance_pair": best_pair,
         "collision": bool(np.nanmin(run.min_clearance) < 0.0),
         "min_obstacle_clearance_m": obstacle_min,
@@ -944,6 +971,8 @@ def write_log(run: Run, path: Path) -> None:
         "min_clearance": run.min_clearance,
         "step_time_s": run.step_time_s,
         "robot_names": np.array([r.name for r in run.scenario.robots]),
+        # q, qd, qdd are padded with zeros to the most joints of any robot: each robot's own count.
+        "num_joints": np.array([r.model.num_joints for r in run.scenario.robots], dtype=np.int64),
         "event_time_s": np.array([e[0] for e in run.events], dtype=float),
         "event_robot": np.array([e[1] for e in run.events], dtype=str),
         "event": np.array([e[2] for e in run.events], dtype=str),

@@ -423,3 +423,30 @@ def test_mistakes_that_were_accepted_silently_are_refused(table, edit, expected)
         scenario_from_dict(data)
     # The pick-and-place scenario itself, whose detaches follow its attaches, loads.
     scenario_from_dict(table)
+
+
+def test_settings_that_cannot_apply_or_name_the_wrong_thing_are_refused_by_their_table(table):
+    """Found by a blind test of crowded cells: each was dropped silently or named what the scenario does not
+    use."""
+    from ssvplan.programs import build_cell
+
+    data = copy.deepcopy(table)
+    data["planner"]["interference_zones"]["guard"] = True  # the interlock runs without the guard: was ignored
+    scenario = scenario_from_dict(data)
+    with pytest.raises(ScenarioError, match=r"planner\.interference_zones\.guard: mode 'interference_zones' runs "
+                       r"without avoidance and without the guard"):
+        build_cell(scenario, "interference_zones")
+    build_cell(scenario, "ssv")  # the other modes are not concerned
+    # --set, for every mode, is not the mode's own table.
+    build_cell(scenario_from_dict(table).with_overrides({"guard": True}), "interference_zones")
+    data = copy.deepcopy(table)
+    data["planner"]["priority_rule"] = "fixed"  # without fixed_order: the core counted indices
+    with pytest.raises(ScenarioError, match=r"planner\.fixed_order: priority_rule 'fixed' needs every robot's name "
+                       r"once.*\(robots: \['A', 'B'\]\), got \[\]"):
+        build_cell(scenario_from_dict(data), "ssv")
+    data["planner"]["fixed_order"] = ["B", "A"]
+    build_cell(scenario_from_dict(data), "ssv")
+    data = copy.deepcopy(table)
+    data["planner"]["ssv"] = {"coordination_budget_s": 0.0}  # was reported as 'planner: ...'
+    with pytest.raises(ScenarioError, match=r"planner\.ssv\.coordination_budget_s must be finite and > 0"):
+        ssvplan.build_planner(scenario_from_dict(data), "ssv")

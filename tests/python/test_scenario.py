@@ -219,6 +219,10 @@ def test_robots_with_different_joint_counts_run_and_write_every_output(tmp_path)
     assert summary["collision"] is False and all(summary["goal_reached"])
     for name in ("summary.json", "trajectory.npz", "profiles.png", "distance.png", "snapshots.png"):
         assert (tmp_path / "out" / name).is_file(), name
+    # The log says which of the padded joints are each robot's (the padding was indistinguishable from a
+    # joint at 0; blind test).
+    with np.load(tmp_path / "out" / "trajectory.npz") as log:
+        assert log["num_joints"].tolist() == [6, 7]
 
 
 def _track_robot(tmp_path: Path, a_max_rail: "float | None") -> Path:
@@ -280,6 +284,7 @@ def test_a_single_robot_scenario_writes_its_figures_and_strict_json(tmp_path):
     raw = (tmp_path / "out" / "summary.json").read_text()
     summary = json.loads(raw, parse_constant=lambda name: pytest.fail(f"summary.json holds {name}"))
     assert summary["min_clearance_m"] is None and summary["min_clearance_pair"] is None
+    assert summary["min_clearance_time_s"] is None  # was 0.0 (two blind tests)
     assert all(summary["goal_reached"])
     for figure in ("trajectory.png", "profiles.png", "snapshots.png"):
         assert (tmp_path / "out" / figure).stat().st_size > 0
@@ -377,3 +382,4 @@ def test_a_pose_target_whose_first_ik_solution_is_in_contact_takes_another():
     # A seed_deg that leads to the first solution keeps it (the planner's setup then names the contact).
     robot["goal"]["seed_deg"] = np.degrees(first.goal).tolist()
     np.testing.assert_allclose(scenario_from_dict(table).robots[0].goal, first.goal, rtol=0, atol=1e-12)
+
