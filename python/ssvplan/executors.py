@@ -135,7 +135,9 @@ class CampaignFile:
 
     `params` (JSON-able) describe the campaign and are kept in ``campaign.json`` beside the file; resuming
     a campaign with other parameters is refused (``count`` may grow: the first tasks of a seed stay the
-    same). Without `resume`, an existing file is replaced.
+    same, but it may not shrink). Resuming a file that has rows but no ``campaign.json`` is refused: the rows
+    cannot be tied to a campaign. An empty file, or one whose header line was cut short, has no rows.
+    Without `resume`, an existing file is replaced. :attr:`done` holds the finished tasks, read or appended.
     """
 
     def __init__(self, path: Path, fields: Sequence[str], params: Dict[str, Any], task_key: str = "task",
@@ -153,20 +155,35 @@ class CampaignFile:
                     if key != "count" and old.get(key) != params[key]:
                         raise ValueError(f"--resume: {self.path} is a campaign with {key} = "
                                          f"{old.get(key)!r}, not {params[key]!r}")
-            self._read(rows_per_task)
+                if "count" in params and isinstance(old.get("count"), int) and old["count"] > params["count"]:
+                    # Its rows past the new count would stay in the file and in the report's figures.
+                    raise ValueError(f"--resume: --count {params['count']} is smaller than the campaign's "
+                                     f"{old['count']} in {params_path}; --count may only grow (resume with "
+                                     f"--count {old['count']} or more, or start without --resume in a new --out)")
+            lines = self._read(rows_per_task)
+            if lines and not params_path.is_file():
+                raise ValueError(f"--resume: {self.path} has rows but no {params_path.name} beside it, so they cannot "
+                                 "be tied to a campaign: start without --resume (into a new --out directory to keep "
+                                 f"the file), or restore {params_path}")
         params_path.write_text(json.dumps(params, indent=2) + "\n")
         self._rewrite(self.rows)  # drops a half-written last line and rows of unfinished tasks
         self._file = self.path.open("a", newline="")
         self._writer = csv.DictWriter(self._file, fieldnames=self.fields)
 
-    def _read(self, rows_per_task: int) -> None:
+    def _read(self, rows_per_task: int) -> int:
+        """Reads the finished tasks' rows; returns the number of lines after the header."""
         by_task: Dict[Any, List[Dict[str, Any]]] = {}
+        lines = 0
         with self.path.open(newline="") as f:
             reader = csv.reader(f)
             header = next(reader, None)
             if header != self.fields:
+                rest = next(reader, None)
+                if rest is None and (header is None or self._cut_header(header)):
+                    return 0  # empty, or the header cut short: the campaign stopped before its first row
                 raise ValueError(f"--resume: {self.path} has columns {header}, expected {self.fields}")
             for cells in reader:
+                lines += 1
                 if len(cells) != len(self.fields):
                     continue  # a line cut short when the campaign stopped
                 row = {k: _parse_cell(v) for k, v in zip(self.fields, cells)}
@@ -175,6 +192,13 @@ class CampaignFile:
             if len(rows) == rows_per_task:  # a task counts once all its rows are in
                 self.done.add(task)
                 self.rows.extend(rows)
+        return lines
+
+    def _cut_header(self, header: List[str]) -> bool:
+        """Whether `header` is the start of this file's header line, cut short."""
+        n = len(header)
+        return 0 < n <= len(self.fields) and header[:-1] == self.fields[: n - 1] \
+            and self.fields[n - 1].startswith(header[-1])
 
     def _rewrite(self, rows: List[Dict[str, Any]],
                  sort_key: Optional[Callable[[Dict[str, Any]], Any]] = None) -> None:
@@ -194,6 +218,7 @@ class CampaignFile:
             self._writer.writerow({k: row[k] for k in self.fields})
         self._file.flush()
         self.rows.extend(rows)
+        self.done.update(row[self.task_key] for row in rows)
 
     def finish(self, sort_key: Callable[[Dict[str, Any]], Any]) -> List[Dict[str, Any]]:
         """Closes the stream and rewrites the file sorted by `sort_key`; returns every row."""

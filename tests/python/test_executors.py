@@ -107,3 +107,40 @@ def test_cli_refuses_a_scheduler_without_dask_before_touching_the_campaign(tmp_p
                  "--quiet"]) == 2
     assert "scheduler: only with executor 'dask'" in capsys.readouterr().err
     assert (tmp_path / "tasks.csv").read_text() == "kept\n"
+
+
+def test_resume_refuses_a_smaller_count_and_leaves_the_files(tmp_path):
+    run_suite("kr6r700sixx", "paper", 2, SEED, tmp_path, jobs=1, progress=False, modes=["none"])
+    before = {name: (tmp_path / name).read_bytes() for name in ("tasks.csv", "campaign.json", "report.md")}
+    with pytest.raises(ValueError, match=r"--count 1 is smaller than the campaign's 2 .*may only grow"):
+        run_suite("kr6r700sixx", "paper", 1, SEED, tmp_path, jobs=1, progress=False, modes=["none"], resume=True)
+    assert {name: (tmp_path / name).read_bytes() for name in before} == before
+
+
+FIELDS = ["task", "mode", "value"]
+
+
+def test_resume_refuses_rows_without_campaign_json(tmp_path):
+    path = tmp_path / "tasks.csv"
+    path.write_text("task,mode,value\n0,none,1\n")
+    with pytest.raises(ValueError, match=r"no campaign.json beside it.*without --resume.*restore"):
+        executors.CampaignFile(path, FIELDS, {"seed": 4}, resume=True)
+    assert path.read_text() == "task,mode,value\n0,none,1\n"
+    assert not (tmp_path / "campaign.json").exists()
+
+
+@pytest.mark.parametrize("text", ["", "task,mo", "task,mode,value\n"])
+def test_resume_of_an_empty_file_or_a_cut_header_has_no_rows(tmp_path, text):
+    path = tmp_path / "tasks.csv"
+    path.write_text(text)
+    campaign = executors.CampaignFile(path, FIELDS, {"seed": 4}, resume=True)
+    campaign.close()
+    assert campaign.done == set() and path.read_text().splitlines() == ["task,mode,value"]
+
+
+def test_resume_refuses_other_columns(tmp_path):
+    path = tmp_path / "tasks.csv"
+    path.write_text("task,speed\n0,1\n")
+    (tmp_path / "campaign.json").write_text('{"seed": 4}\n')
+    with pytest.raises(ValueError, match=r"has columns \['task', 'speed'\]"):
+        executors.CampaignFile(path, FIELDS, {"seed": 4}, resume=True)
