@@ -521,7 +521,7 @@ def run_suite(
     modes = list(dict.fromkeys(["none", *modes]))  # 'none' defines conflicts and the makespan baseline
     overrides = dict(overrides or {})
     layout = LAYOUTS[layout_name]
-    jobs = jobs or os.cpu_count() or 1
+    jobs = (os.cpu_count() or 1) if jobs is None else jobs  # 0 is refused, not 'all cores'
     check_executor(executor, jobs, scheduler)
     out = Path(out)
     started = time.perf_counter()

@@ -165,6 +165,8 @@ def _bench_tasks(args: argparse.Namespace) -> int:
 def _bench_cells(args: argparse.Namespace) -> int:
     from .cells import run_cells
 
+    if args.jobs is not None and args.jobs < 1:  # run_cells would take 0 for all cores
+        raise ValueError(f"jobs: must be >= 1, got {args.jobs}")
     out = Path(args.out)
     result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=args.modes.split(","),
                        progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,

@@ -1,0 +1,16 @@
+"""The campaign commands' (bench tasks, bench cells, run, robots, replay) handling of user input and of
+earlier outputs: errors name the flag and stop before anything runs."""
+
+from __future__ import annotations
+
+import pytest
+
+from ssvplan.cli import main
+
+
+@pytest.mark.parametrize("command", [["bench", "tasks"], ["bench", "cells"]])
+@pytest.mark.parametrize("jobs", ["0", "-2"])
+def test_jobs_below_one_is_refused(tmp_path, capsys, command, jobs):
+    assert main([*command, "--count", "1", "--jobs", jobs, "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    assert f"jobs: must be >= 1, got {jobs}" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "report.md").exists()
