@@ -167,8 +167,9 @@ def _bench_cells(args: argparse.Namespace) -> int:
 
     if args.jobs is not None and args.jobs < 1:  # run_cells would take 0 for all cores
         raise ValueError(f"jobs: must be >= 1, got {args.jobs}")
+    modes = list(dict.fromkeys(args.modes.split(",")))  # a mode given twice runs once, as in bench tasks
     out = Path(args.out)
-    result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=args.modes.split(","),
+    result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=modes,
                        progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,
                        robot=args.robots)
     if not args.quiet:

@@ -14,3 +14,15 @@ def test_jobs_below_one_is_refused(tmp_path, capsys, command, jobs):
     assert main([*command, "--count", "1", "--jobs", jobs, "--out", str(tmp_path / "out"), "--quiet"]) == 2
     assert f"jobs: must be >= 1, got {jobs}" in capsys.readouterr().err
     assert not (tmp_path / "out" / "report.md").exists()
+
+
+def test_cells_run_a_mode_given_twice_once(tmp_path):
+    import csv
+
+    out = tmp_path / "cells"
+    assert main(["bench", "cells", "--count", "1", "--jobs", "1", "--modes", "none,none", "--no-figures",
+                 "--out", str(out), "--quiet"]) == 0
+    with (out / "cells.csv").open() as f:
+        rows = [(r["cell"], r["mode"]) for r in csv.DictReader(f)]
+    assert rows == [("0", "none")]
+    assert "| none | 1 |" in (out / "report.md").read_text()
