@@ -259,6 +259,8 @@ def _add_fit_capsules(sub: "argparse._SubParsersAction") -> None:
 def _robots(args: argparse.Namespace) -> int:
     from .robots import available_robots, robot_info
 
+    if args.samples < 1:
+        raise ValueError(f"--samples: must be >= 1, got {args.samples}")
     infos = [robot_info(name, samples=args.samples) for name in args.names or available_robots()]
     width = max([14] + [len(info.name) for info in infos])  # a brought robot's name can be longer
     print(f"{'robot':<{width}} {'joints':>6} {'reach mm':>9} {'datasheet':>9} {'IK':<8} {'capsules':>8}  description")

@@ -26,3 +26,11 @@ def test_cells_run_a_mode_given_twice_once(tmp_path):
         rows = [(r["cell"], r["mode"]) for r in csv.DictReader(f)]
     assert rows == [("0", "none")]
     assert "| none | 1 |" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize("samples", ["0", "-5"])
+def test_robots_refuses_fewer_than_one_sample(capsys, samples):
+    assert main(["robots", "kr6r700sixx", "--samples", samples]) == 2
+    captured = capsys.readouterr()
+    assert f"--samples: must be >= 1, got {samples}" in captured.err and captured.out == ""
+
