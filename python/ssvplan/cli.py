@@ -84,6 +84,9 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     modes = cell_modes(scenario) if args.mode == "all" else [args.mode] if args.mode else [None]
     overrides = _overrides(args.set)
+    if args.mode and "mode" in overrides:  # --mode decides; the override would be dropped silently
+        raise ValueError(f"--set mode={overrides['mode']}: the mode is given with --mode ({args.mode}) here; "
+                         "use --mode alone")
     # Every mode's setup errors before any output is written. One that the file alone does not cause is
     # reported as the overrides', not as the file's (an override may also fix what the file alone refuses).
     try:

@@ -34,3 +34,13 @@ def test_robots_refuses_fewer_than_one_sample(capsys, samples):
     captured = capsys.readouterr()
     assert f"--samples: must be >= 1, got {samples}" in captured.err and captured.out == ""
 
+
+@pytest.mark.parametrize("mode", ["all", "zone_blocking"])
+def test_run_refuses_set_mode_beside_mode(tmp_path, capsys, mode):
+    from pathlib import Path
+
+    scenario = Path(__file__).parents[2] / "scenarios" / "paper_kr6r700.toml"
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--mode", mode, "--set", "mode=none", "--quiet"]) == 2
+    assert f"--set mode=none: the mode is given with --mode ({mode})" in capsys.readouterr().err
+    assert not out.exists()
