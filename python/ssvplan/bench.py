@@ -487,6 +487,19 @@ def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any
     return rows
 
 
+def _check_planner(mode: str, overrides: Dict[str, Any]) -> None:
+    """Builds the planner of `mode` with the overrides for two KR6 far apart: the settings' own checks and the
+    planner's (which see the robots) raise ValueError here, not in the first task."""
+    from . import load_robot
+
+    layout = LAYOUTS["paper"]
+    settings = _settings(mode, layout, overrides)
+    models = [load_robot("kr6r700sixx", base_pose=base_pose(x, 0.0, 0.0)) for x in (0.0, 10.0)]
+    robots = [_core.PlannerRobot(m, np.zeros(m.num_joints), np.zeros(m.num_joints), v_max=V_MAX, a_max=A_MAX,
+                                 task_priority=0, name=f"R{i}") for i, m in enumerate(models)]
+    _core.Planner(robots, settings)
+
+
 def check_suite_options(count: int, modes: Sequence[str], overrides: Optional[Dict[str, Any]]) -> None:
     """Raises ValueError for a count, mode or planner override that every layout would refuse."""
     if count < 1:
@@ -494,7 +507,16 @@ def check_suite_options(count: int, modes: Sequence[str], overrides: Optional[Di
     for mode in modes:
         if mode not in MODES:
             raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(MODES)})")
-    _settings("ssv", LAYOUTS["paper"], dict(overrides or {}))  # unknown keys and bad values fail here, loudly
+    overrides = dict(overrides or {})
+    # Unknown keys and bad values fail here, loudly, named as the --set argument (as `ssvplan run` does).
+    for mode in [m for m in dict.fromkeys(modes) if m != "none"] or ["ssv"]:
+        try:
+            _check_planner(mode, overrides)
+        except ValueError as error:
+            if not overrides or str(error).startswith("--set"):
+                raise
+            given = " ".join(f"{key}={value!r}" for key, value in overrides.items())
+            raise ValueError(f"--set {given}: {error}") from None
 
 
 def run_suite(

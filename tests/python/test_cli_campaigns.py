@@ -44,3 +44,13 @@ def test_run_refuses_set_mode_beside_mode(tmp_path, capsys, mode):
     assert main(["run", str(scenario), "--out", str(out), "--mode", mode, "--set", "mode=none", "--quiet"]) == 2
     assert f"--set mode=none: the mode is given with --mode ({mode})" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("setting, message", [
+    ("guard=yes", "--set guard='yes': planner.guard: expected true or false, got 'yes'"),
+    ("coordination_stall_s=-1", "--set coordination_stall_s=-1: planner: coordination_stall_s must be"),
+])
+def test_bench_tasks_names_the_set_argument(tmp_path, capsys, setting, message):
+    assert main(["bench", "tasks", "--count", "1", "--out", str(tmp_path / "out"), "--quiet", "--set", setting]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
