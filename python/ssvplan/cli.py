@@ -24,6 +24,17 @@ def _seed(text: str) -> int:
     return value
 
 
+def _out_dir(text: str) -> Path:
+    """--out as a directory, or ValueError naming the flag when it (or a folder above it) is a file."""
+    path = Path(text)
+    for place in (path, *path.parents):
+        if place.exists():
+            if not place.is_dir():
+                raise ValueError(f"--out: '{place}' is a file, not a directory")
+            break
+    return path
+
+
 def _demo(args: argparse.Namespace) -> int:
     """Distance queries on two capsule 'arms' crossing each other, written as JSON."""
     out = Path(args.out)
@@ -81,6 +92,7 @@ def _run(args: argparse.Namespace) -> int:
     from .programs import cell_modes
     from .scenario import ScenarioError, check_modes, json_safe, load_scenario, run_scenario
 
+    out = _out_dir(args.out)
     scenario = load_scenario(args.scenario)
     modes = cell_modes(scenario) if args.mode == "all" else [args.mode] if args.mode else [None]
     overrides = _overrides(args.set)
@@ -96,7 +108,6 @@ def _run(args: argparse.Namespace) -> int:
             raise
         given = " ".join(f"{key}={value!r}" for key, value in overrides.items())
         raise ScenarioError(f"--set {given}: {str(error).removeprefix(f'{scenario.path}: ')}") from None
-    out = Path(args.out)
     summaries = {}
     for mode in modes:
         target = out / mode if len(modes) > 1 else out
@@ -137,6 +148,7 @@ def _bench_tasks(args: argparse.Namespace) -> int:
     from .bench import LAYOUTS, check_suite_options, run_suite
 
     layouts = list(LAYOUTS) if args.layout == "all" else [args.layout]
+    _out_dir(args.out)
     check_suite_options(args.count, args.modes.split(","), _overrides(args.set))  # what every layout would refuse
     skipped = []
     for layout in layouts:
@@ -171,7 +183,7 @@ def _bench_cells(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:  # run_cells would take 0 for all cores
         raise ValueError(f"jobs: must be >= 1, got {args.jobs}")
     modes = list(dict.fromkeys(args.modes.split(",")))  # a mode given twice runs once, as in bench tasks
-    out = Path(args.out)
+    out = _out_dir(args.out)
     result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=modes,
                        progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,
                        robot=args.robots)

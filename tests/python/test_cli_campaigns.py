@@ -54,3 +54,19 @@ def test_bench_tasks_names_the_set_argument(tmp_path, capsys, setting, message):
     assert main(["bench", "tasks", "--count", "1", "--out", str(tmp_path / "out"), "--quiet", "--set", setting]) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("command", [["run", "scenarios/paper_kr6r700.toml"], ["bench", "tasks", "--count", "1"],
+                                     ["bench", "cells", "--count", "1"]])
+@pytest.mark.parametrize("below", [False, True])
+def test_out_that_is_a_file_is_named(tmp_path, capsys, monkeypatch, command, below):
+    from pathlib import Path
+
+    monkeypatch.chdir(Path(__file__).parents[2])
+    afile = tmp_path / "afile"
+    afile.write_text("kept\n")
+    out = afile / "sub" if below else afile
+    assert main([*command, "--out", str(out), "--quiet"]) == 2
+    assert f"--out: '{afile}' is a file, not a directory" in capsys.readouterr().err
+    assert afile.read_text() == "kept\n"
+
