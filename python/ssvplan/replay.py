@@ -279,6 +279,9 @@ def write_replay_from_npz(out_dir: Union[str, Path], max_frames: int = DEFAULT_M
     if not (isinstance(max_frames, int) and max_frames >= 2):
         raise ReplayError(f"max_frames: expected an integer >= 2 (the first and the last cycle), got {max_frames!r}")
     with open(npz, "rb") as stream:  # opened here: np.load leaves a file it fails on open
+        if not stream.read(6).startswith((b"PK", b"\x93NUMPY")):  # np.load would call it pickled data
+            raise ReplayError(f"{npz}: not a trajectory.npz written by ssvplan (not a NumPy .npz archive)")
+        stream.seek(0)
         try:
             archive = np.load(stream, allow_pickle=False)
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:  # truncated, not an npz, pickled

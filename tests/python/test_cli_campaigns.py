@@ -70,3 +70,10 @@ def test_out_that_is_a_file_is_named(tmp_path, capsys, monkeypatch, command, bel
     assert f"--out: '{afile}' is a file, not a directory" in capsys.readouterr().err
     assert afile.read_text() == "kept\n"
 
+
+def test_replay_of_a_text_file_says_it_is_not_a_trajectory(tmp_path, capsys):
+    junk = tmp_path / "junk.npz"
+    junk.write_text("not a trajectory\n")
+    assert main(["replay", str(junk)]) == 2
+    err = capsys.readouterr().err
+    assert f"{junk}: not a trajectory.npz written by ssvplan" in err and "pickled" not in err
