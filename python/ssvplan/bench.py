@@ -784,12 +784,15 @@ def _write_report(
             ),
             (
                 "median makespan ≥ 25 % below zone_blocking",
-                t["makespan_ratio_median"] <= 0.75 * zb,
-                f"{100 * (1 - t['makespan_ratio_median'] / zb):.1f} % below" if math.isfinite(zb) else "n/a",
+                # None: zone_blocking was not run (--modes), so the target is neither met nor missed
+                t["makespan_ratio_median"] <= 0.75 * zb if "zone_blocking" in table else None,
+                f"{100 * (1 - t['makespan_ratio_median'] / zb):.1f} % below" if math.isfinite(zb)
+                else "zone_blocking not run" if "zone_blocking" not in table else "n/a",
             ),
         ]
         lines += ["## Targets for `ssv`", "", "| target | met | measured |", "|---|---|---|"]
-        lines += [f"| {name} | {'yes' if ok else 'NO'} | {value} |" for name, ok, value in checks]
+        lines += [f"| {name} | {'not run' if ok is None else 'yes' if ok else 'NO'} | {value} |"
+                  for name, ok, value in checks]
         lines.append("")
     path.write_text("\n".join(lines) + "\n")
 

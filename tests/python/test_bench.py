@@ -65,3 +65,9 @@ def test_cli_rejects_bad_input(tmp_path, capsys):
     assert main(["bench", "tasks", "--count", "2", "--out", str(tmp_path), "--quiet", "--set", 'guard="on"']) == 2
     assert "planner.guard: expected true or false" in capsys.readouterr().err
     assert main(["bench", "tasks", "--count", "2", "--out", str(tmp_path), "--quiet", "--set", "speed=3"]) == 2
+
+
+def test_a_target_against_a_mode_not_run_says_not_run(tmp_path):
+    run_suite("kr6r700sixx", "paper", 2, 7, tmp_path, jobs=1, progress=False, modes=["ssv"])
+    report = (tmp_path / "report.md").read_text()
+    assert "| median makespan ≥ 25 % below zone_blocking | not run | zone_blocking not run |" in report
