@@ -380,6 +380,12 @@ SETTING_KEYS = tuple(
 )
 
 
+def mode_overrides(mode: str, overrides: Dict[str, Any]) -> Dict[str, Any]:
+    """The --set overrides a mode runs with: every mode's but the reference's. `none` stays the planner
+    without avoidance and without the guard, since conflicts and makespan ratios are defined by it."""
+    return {} if mode == "none" else dict(overrides)
+
+
 def _settings(mode: str, layout: Layout, overrides: Dict[str, Any]) -> Any:
     for key in overrides:
         if key not in SETTING_KEYS:
@@ -474,7 +480,7 @@ def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any
             )
             for i, m in enumerate(models)
         ]
-        planner = _core.Planner(robots, _settings(mode, layout, overrides))
+        planner = _core.Planner(robots, _settings(mode, layout, mode_overrides(mode, overrides)))
         log = planner.run(int(DURATION_S / CYCLE_TIME_S), stop_when_finished=True)
         row = {"task": task["index"], "mode": mode}
         row.update(_metrics(log, task["goal"], DURATION_S, padded_limits(v_max)[None], padded_limits(a_max)[None]))
@@ -536,7 +542,8 @@ def run_suite(
     """Runs the suite and writes tasks.csv (streamed as tasks finish, then sorted), report.md and the
     figures. `executor` is "process" (a process pool of `jobs` workers) or "dask" (a LocalCluster of `jobs`
     workers, or the cluster at `scheduler`); both give the same tasks.csv except the wall-clock step_us_*
-    columns. `resume` keeps the finished tasks of an earlier run of the same campaign in `out`."""
+    columns. `resume` keeps the finished tasks of an earlier run of the same campaign in `out`. `overrides`
+    go to every mode but the reference `none` (see mode_overrides)."""
     if layout_name not in LAYOUTS:
         raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got '{layout_name}'")
     check_suite_options(count, modes, overrides)
@@ -557,6 +564,8 @@ def run_suite(
         "modes": modes,
         "overrides": overrides,
     }
+    if overrides:  # campaigns before this key ran `none` with the overrides too: theirs do not resume
+        params["reference"] = "none without --set"
     campaign = CampaignFile(out / "tasks.csv", CSV_FIELDS, params, rows_per_task=len(modes), resume=resume)
     work = [(robot, layout_name, task, modes, overrides) for task in tasks if task["index"] not in campaign.done]
     try:
@@ -714,7 +723,9 @@ def _write_report(
         f"{count} seeded tasks (seed {seed}), robots `{'`, `'.join(dict.fromkeys(m.name for m in models))}`"
         f" (`--robots {robot}`), Ts = {CYCLE_TIME_S * 1000:.0f} ms, v_max = {V_MAX} rad/s (at most each joint's own "
         f"limit), a_max = {A_MAX} rad/s², time limit {DURATION_S} s. Settings: "
-        + "; ".join(f"{m} {({**MODE_SETTINGS[m], **overrides}) or 'defaults'}" for m in table)
+        + "; ".join(f"{m} {({**MODE_SETTINGS[m], **mode_overrides(m, overrides)}) or 'defaults'}" for m in table)
+        + (". --set applies to every mode but the reference `none` (no avoidance, no guard)"
+           + (", the only mode run: it changed nothing" if list(table) == ["none"] else "") if overrides else "")
         + f". Ran in {elapsed:.1f} s on {jobs} processes ({platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cores).",
         "",

@@ -150,6 +150,9 @@ def _bench_tasks(args: argparse.Namespace) -> int:
     layouts = list(LAYOUTS) if args.layout == "all" else [args.layout]
     _out_dir(args.out)
     check_suite_options(args.count, args.modes.split(","), _overrides(args.set))  # what every layout would refuse
+    if args.set and set(args.modes.split(",")) == {"none"}:
+        print("ssvplan: --set changes no mode here: it applies to every mode but the reference none, the only "
+              "mode run", file=sys.stderr)
     skipped = []
     for layout in layouts:
         out = Path(args.out) / layout if len(layouts) > 1 else Path(args.out)
@@ -385,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     tasks.add_argument("--modes", default="ssv,none,zone_blocking,stop_and_wait",
                        help="comma-separated modes (none is always run: it defines conflicts)")
     tasks.add_argument("--set", action="append", metavar="KEY=VALUE",
-                       help="override a planner setting of every mode, e.g. --set lookahead_s=0")
+                       help="override a planner setting of every mode but the reference none, e.g. --set lookahead_s=0")
     tasks.add_argument("--quiet", action="store_true", help="no progress bar and no report on stdout")
     tasks.set_defaults(func=_bench_tasks)
     _add_bench_cells(bench_sub)

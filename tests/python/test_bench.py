@@ -71,3 +71,27 @@ def test_a_target_against_a_mode_not_run_says_not_run(tmp_path):
     run_suite("kr6r700sixx", "paper", 2, 7, tmp_path, jobs=1, progress=False, modes=["ssv"])
     report = (tmp_path / "report.md").read_text()
     assert "| median makespan ≥ 25 % below zone_blocking | not run | zone_blocking not run |" in report
+
+
+def test_set_leaves_the_reference_none_alone(tmp_path):
+    # Tasks 0-3 of seed 7 collide without avoidance; the guard would keep `none` apart if --set reached it.
+    def rows(out):
+        with (out / "tasks.csv").open() as f:
+            return [{k: r[k] for k in ("task", "collision", "min_clearance_m", "makespan_s")}
+                    for r in csv.DictReader(f) if r["mode"] == "none"]
+
+    run_suite("kr6r700sixx", "paper", 2, 7, tmp_path / "plain", jobs=1, progress=False, modes=["none"])
+    run_suite("kr6r700sixx", "paper", 2, 7, tmp_path / "set", jobs=1, progress=False, modes=["ssv"],
+              overrides={"guard": True})
+    assert rows(tmp_path / "set") == rows(tmp_path / "plain")
+    assert all(r["collision"] == "True" for r in rows(tmp_path / "set"))
+    report = (tmp_path / "set" / "report.md").read_text()
+    assert "none defaults; ssv {'preset': 'recommended', 'guard': True}" in report
+    assert "--set applies to every mode but the reference `none`" in report
+
+
+def test_set_with_only_none_says_it_changes_nothing(tmp_path, capsys):
+    assert main(["bench", "tasks", "--count", "1", "--modes", "none", "--set", "guard=true", "--jobs", "1",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    assert "--set changes no mode here" in capsys.readouterr().err
+    assert "the only mode run: it changed nothing" in (tmp_path / "report.md").read_text()
