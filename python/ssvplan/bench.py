@@ -22,7 +22,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _core
-from .executors import CampaignFile, check_executor, iter_results
+from .executors import CampaignFile, check_executor, iter_results, remove_outputs
 from .scenario import MODES, _check_setting_types, pose_matrix, rpy_matrix, tool_down
 
 V_MAX = 3.0  # rad/s, as in the paper scenario
@@ -567,6 +567,7 @@ def run_suite(
     if overrides:  # campaigns before this key ran `none` with the overrides too: theirs do not resume
         params["reference"] = "none without --set"
     campaign = CampaignFile(out / "tasks.csv", CSV_FIELDS, params, rows_per_task=len(modes), resume=resume)
+    remove_outputs(out, REPORT_FILES)  # rewritten at the end: a stop must not leave an earlier run's beside the rows
     work = [(robot, layout_name, task, modes, overrides) for task in tasks if task["index"] not in campaign.done]
     try:
         for k, result in enumerate(iter_results(_run_task, work, executor, jobs, scheduler)):
@@ -593,6 +594,9 @@ def _bar(show: bool, done: int, total: int, started: float) -> None:
     sys.stderr.write(f"\rtasks [{'#' * filled}{'.' * (width - filled)}] {done}/{total} ({rate:.1f} tasks/s)")
     sys.stderr.flush()
 
+
+# What run_suite writes beside tasks.csv and campaign.json, from the rows at the end.
+REPORT_FILES = ("report.md", "makespan.png", "clearance.png")
 
 CSV_FIELDS = [
     "task",

@@ -88,6 +88,12 @@ def _file_error(scenario: Any, modes: Sequence[Optional[str]]) -> Optional[str]:
     return None
 
 
+# What `run` writes into a mode's directory (scenario.run_scenario), and beside them with --mode all.
+RUN_FILES = ("summary.json", "trajectory.npz", "trajectory.png", "distance.png", "profiles.png", "snapshots.png",
+             "gantt.png", "replay.html")
+RUN_ALL_FILES = ("modes.json",)
+
+
 def _run(args: argparse.Namespace) -> int:
     from .programs import cell_modes
     from .scenario import ScenarioError, check_modes, json_safe, load_scenario, run_scenario
@@ -108,6 +114,14 @@ def _run(args: argparse.Namespace) -> int:
             raise
         given = " ".join(f"{key}={value!r}" for key, value in overrides.items())
         raise ScenarioError(f"--set {given}: {str(error).removeprefix(f'{scenario.path}: ')}") from None
+    from .executors import remove_outputs
+
+    # An earlier run's files that this one may not rewrite (--no-replay, --no-figures, a stop, a scenario
+    # without programs) would stay beside its summary.json.
+    if len(modes) > 1:
+        remove_outputs(out, RUN_ALL_FILES)
+    for mode in modes:
+        remove_outputs(out / mode if len(modes) > 1 else out, RUN_FILES)
     summaries = {}
     for mode in modes:
         target = out / mode if len(modes) > 1 else out
@@ -147,9 +161,12 @@ def _replay(args: argparse.Namespace) -> int:
 def _bench_tasks(args: argparse.Namespace) -> int:
     from .bench import LAYOUTS, check_suite_options, run_suite
 
+    from .executors import remove_outputs
+
     layouts = list(LAYOUTS) if args.layout == "all" else [args.layout]
     _out_dir(args.out)
     check_suite_options(args.count, args.modes.split(","), _overrides(args.set))  # what every layout would refuse
+    remove_outputs(Path(args.out), ["skipped.txt"])  # an earlier run's; rewritten below if layouts are skipped
     if args.set and set(args.modes.split(",")) == {"none"}:
         print("ssvplan: --set changes no mode here: it applies to every mode but the reference none, the only "
               "mode run", file=sys.stderr)
@@ -180,13 +197,28 @@ def _bench_tasks(args: argparse.Namespace) -> int:
     return 0
 
 
+# What run_cells writes beside cells.csv (cells.write_report, cell_plots.suite_figures, cells.gantt_cell).
+CELL_REPORT_FILES = ("report.md", "throughput.png", "waiting.png", "gantt.png")
+
+
 def _bench_cells(args: argparse.Namespace) -> int:
-    from .cells import run_cells
+    from .cells import CELL_MODES, cell_robot, run_cells
+    from .executors import remove_outputs
 
     if args.jobs is not None and args.jobs < 1:  # run_cells would take 0 for all cores
         raise ValueError(f"jobs: must be >= 1, got {args.jobs}")
     modes = list(dict.fromkeys(args.modes.split(",")))  # a mode given twice runs once, as in bench tasks
     out = _out_dir(args.out)
+    # What run_cells refuses, before an earlier run's outputs go.
+    cell_robot(args.robots)
+    for mode in modes:
+        if mode not in CELL_MODES:
+            raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(CELL_MODES)})")
+    if args.count < 1:
+        raise ValueError(f"count: must be >= 1, got {args.count}")
+    # cells.csv is rewritten at once; the report and figures only at the end (the figures not with --no-figures):
+    # an earlier run's must not stay beside other rows.
+    remove_outputs(out, CELL_REPORT_FILES)
     result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=modes,
                        progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,
                        robot=args.robots)

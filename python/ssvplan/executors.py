@@ -21,10 +21,20 @@ from itertools import islice
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence
 
-__all__ = ["EXECUTORS", "CampaignFile", "check_executor", "iter_results", "local_cluster"]
+__all__ = ["EXECUTORS", "CampaignFile", "check_executor", "iter_results", "local_cluster", "remove_outputs"]
 
 EXECUTORS = ("process", "dask")
 _IN_FLIGHT_PER_WORKER = 4
+
+
+def remove_outputs(directory: Path, names: Iterable[str]) -> None:
+    """Removes the files of these names (outputs an earlier run wrote) from `directory`, so that what a run
+    leaves is only its own: a report or figure that it did not get to rewrite would describe other data.
+    Only the names given, and only regular files; nothing else in the directory is touched."""
+    for name in names:
+        path = Path(directory) / name
+        if path.is_file() and not path.is_symlink():
+            path.unlink()
 
 
 def _run_chunk(fn: Callable[[Any], Any], items: Sequence[Any]) -> List[Any]:

@@ -77,3 +77,93 @@ def test_replay_of_a_text_file_says_it_is_not_a_trajectory(tmp_path, capsys):
     assert main(["replay", str(junk)]) == 2
     err = capsys.readouterr().err
     assert f"{junk}: not a trajectory.npz written by ssvplan" in err and "pickled" not in err
+
+
+class _Stop(Exception):
+    pass
+
+
+def _earlier_outputs(directory, names):
+    directory.mkdir(parents=True, exist_ok=True)
+    for name in [*names, "notes.txt"]:
+        (directory / name).write_text("earlier\n")
+
+
+def test_a_stopped_bench_tasks_leaves_no_earlier_report(tmp_path, monkeypatch):
+    from ssvplan import bench
+
+    _earlier_outputs(tmp_path, ["report.md", "makespan.png", "clearance.png", "skipped.txt"])
+
+    def stops(args):
+        raise _Stop()
+
+    monkeypatch.setattr(bench, "_run_task", stops)
+    with pytest.raises(_Stop):
+        main(["bench", "tasks", "--count", "1", "--modes", "none", "--jobs", "1", "--out", str(tmp_path), "--quiet"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["campaign.json", "notes.txt", "tasks.csv"]
+
+
+def test_bench_tasks_all_layouts_removes_an_earlier_skipped_txt(tmp_path, monkeypatch):
+    from ssvplan import bench
+
+    monkeypatch.setattr(bench, "LAYOUTS", {name: bench.LAYOUTS[name] for name in ("paper", "facing700")})
+    _earlier_outputs(tmp_path, ["skipped.txt"])
+    assert main(["bench", "tasks", "--layout", "all", "--count", "1", "--modes", "none", "--jobs", "1",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    assert not (tmp_path / "skipped.txt").exists() and (tmp_path / "notes.txt").exists()
+    assert (tmp_path / "facing700" / "report.md").exists()
+
+
+def test_a_stopped_bench_cells_leaves_no_earlier_report(tmp_path, monkeypatch):
+    from ssvplan import cells
+
+    _earlier_outputs(tmp_path, ["report.md", "throughput.png", "waiting.png", "gantt.png"])
+
+    def stops(args):
+        raise _Stop()
+
+    monkeypatch.setattr(cells, "_run_cell", stops)
+    with pytest.raises(_Stop):
+        main(["bench", "cells", "--count", "1", "--jobs", "1", "--out", str(tmp_path), "--quiet"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cells.csv", "notes.txt"]
+
+
+RUN_FILES = ["summary.json", "trajectory.npz", "trajectory.png", "distance.png", "profiles.png", "snapshots.png",
+             "gantt.png", "replay.html"]
+
+
+def test_run_removes_an_earlier_runs_files_before_it_starts(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from ssvplan import scenario
+
+    def writes_the_summary_only(path, out, mode=None, **_):  # as --no-replay --no-figures
+        Path(out).mkdir(parents=True, exist_ok=True)
+        (Path(out) / "summary.json").write_text("{}\n")
+        return {"mode": mode or "ssv"}
+
+    paper = str(Path(__file__).parents[2] / "scenarios" / "paper_kr6r700.toml")
+    _earlier_outputs(tmp_path, RUN_FILES)
+    monkeypatch.setattr(scenario, "run_scenario", writes_the_summary_only)
+    assert main(["run", paper, "--out", str(tmp_path), "--no-replay", "--no-figures", "--quiet"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "summary.json"]
+
+
+def test_a_stopped_run_all_leaves_no_earlier_modes(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from ssvplan import scenario
+
+    def stops(*args, **kwargs):
+        raise _Stop()
+
+    paper = str(Path(__file__).parents[2] / "scenarios" / "paper_kr6r700.toml")
+    _earlier_outputs(tmp_path, ["modes.json"])
+    for mode in scenario.MODES:
+        _earlier_outputs(tmp_path / mode, RUN_FILES)
+    monkeypatch.setattr(scenario, "run_scenario", stops)
+    with pytest.raises(_Stop):
+        main(["run", paper, "--out", str(tmp_path), "--mode", "all", "--quiet"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["notes.txt", *scenario.MODES])
+    for mode in scenario.MODES:
+        assert [p.name for p in (tmp_path / mode).iterdir()] == ["notes.txt"]
