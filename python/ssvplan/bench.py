@@ -542,8 +542,8 @@ def run_suite(
     """Runs the suite and writes tasks.csv (streamed as tasks finish, then sorted), report.md and the
     figures. `executor` is "process" (a process pool of `jobs` workers) or "dask" (a LocalCluster of `jobs`
     workers, or the cluster at `scheduler`); both give the same tasks.csv except the wall-clock step_us_*
-    and coord_compute_ms_* columns. `resume` keeps the finished tasks of an earlier run of the same campaign in `out`. `overrides`
-    go to every mode but the reference `none` (see mode_overrides)."""
+    and coord_compute_ms_* columns. `resume` keeps the finished tasks of an earlier run of the same
+    campaign in `out`. `overrides` go to every mode but the reference `none` (see mode_overrides)."""
     if layout_name not in LAYOUTS:
         raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got '{layout_name}'")
     check_suite_options(count, modes, overrides)

@@ -160,7 +160,6 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _bench_tasks(args: argparse.Namespace) -> int:
     from .bench import LAYOUTS, check_suite_options, run_suite
-
     from .executors import remove_outputs
 
     layouts = list(LAYOUTS) if args.layout == "all" else [args.layout]
