@@ -22,7 +22,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _core
-from .executors import CampaignFile, check_executor, iter_results, remove_outputs
+from .executors import CampaignFile, Interrupted, check_executor, iter_results, remove_outputs
 from .scenario import MODES, _check_setting_types, pose_matrix, rpy_matrix, tool_down
 
 V_MAX = 3.0  # rad/s, as in the paper scenario
@@ -569,11 +569,19 @@ def run_suite(
     campaign = CampaignFile(out / "tasks.csv", CSV_FIELDS, params, rows_per_task=len(modes), resume=resume)
     remove_outputs(out, REPORT_FILES)  # rewritten at the end: a stop must not leave an earlier run's beside the rows
     work = [(robot, layout_name, task, modes, overrides) for task in tasks if task["index"] not in campaign.done]
+    results = iter_results(_run_task, work, executor, jobs, scheduler)
     try:
-        for k, result in enumerate(iter_results(_run_task, work, executor, jobs, scheduler)):
+        for k, result in enumerate(results):
             campaign.append(result)
             _bar(progress, k + 1, len(work), started)
+    except KeyboardInterrupt:
+        results.close()  # the workers end now, not after the tasks in flight
+        if progress:
+            sys.stderr.write("\n")
+        raise Interrupted(f"interrupted: {len(campaign.done)} of {count} tasks written to {campaign.path}; "
+                          "resume with the same command and --resume") from None
     finally:
+        results.close()
         campaign.close()
     if progress:
         sys.stderr.write("\n")

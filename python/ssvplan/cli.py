@@ -200,9 +200,21 @@ def _bench_tasks(args: argparse.Namespace) -> int:
 CELL_REPORT_FILES = ("report.md", "throughput.png", "waiting.png", "gantt.png")
 
 
+def _cells_written(path: Path, modes: int) -> int:
+    """The cells whose rows (one per mode) are all in cells.csv."""
+    import csv
+
+    try:
+        with path.open(newline="") as f:
+            cells = [row.get("cell") for row in csv.DictReader(f)]
+    except OSError:
+        return 0
+    return sum(1 for cell in set(cells) if cells.count(cell) == modes)
+
+
 def _bench_cells(args: argparse.Namespace) -> int:
     from .cells import CELL_MODES, cell_robot, run_cells
-    from .executors import remove_outputs
+    from .executors import Interrupted, remove_outputs
 
     if args.jobs is not None and args.jobs < 1:  # run_cells would take 0 for all cores
         raise ValueError(f"jobs: must be >= 1, got {args.jobs}")
@@ -218,9 +230,13 @@ def _bench_cells(args: argparse.Namespace) -> int:
     # cells.csv is rewritten at once; the report and figures only at the end (the figures not with --no-figures):
     # an earlier run's must not stay beside other rows.
     remove_outputs(out, CELL_REPORT_FILES)
-    result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=modes,
-                       progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,
-                       robot=args.robots)
+    try:
+        result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=modes,
+                           progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,
+                           robot=args.robots)
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted: {_cells_written(out / 'cells.csv', len(modes))} of {args.count} cells "
+                          f"written to {out / 'cells.csv'} (bench cells does not resume)") from None
     if not args.quiet:
         print(f"{args.cell}: {result['cells']} cells in {result['elapsed_s']:.1f} s -> {out / 'report.md'}")
         print(result["report"])
@@ -444,6 +460,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (ValueError, RuntimeError, OSError) as error:
         print(f"ssvplan: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as error:  # Ctrl-C: one line (a campaign's says what it kept), no traceback
+        print(f"ssvplan: {error or 'interrupted'}", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -16,15 +16,37 @@ import csv
 import json
 import logging
 import os
+import signal
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from itertools import islice
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence
 
-__all__ = ["EXECUTORS", "CampaignFile", "check_executor", "iter_results", "local_cluster", "remove_outputs"]
+__all__ = ["EXECUTORS", "CampaignFile", "Interrupted", "check_executor", "iter_results", "local_cluster",
+           "remove_outputs"]
 
 EXECUTORS = ("process", "dask")
 _IN_FLIGHT_PER_WORKER = 4
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C of a campaign, with what it kept: the command line prints the message, not a traceback."""
+
+
+def _ignore_sigint() -> None:
+    """Pool workers leave Ctrl-C to the campaign (which then ends them), instead of each printing a
+    KeyboardInterrupt traceback of its own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _end_pool(pool: ProcessPoolExecutor) -> None:
+    """Ends a pool at once: queued items are cancelled and the workers (busy with a task) terminated."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(10)
 
 
 def remove_outputs(directory: Path, names: Iterable[str]) -> None:
@@ -76,13 +98,18 @@ def iter_results(fn: Callable[[Any], Any], work: Iterable[Any], executor: str = 
             for chunk in chunks:
                 yield from _run_chunk(fn, chunk)
             return
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        pool = ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_sigint)
+        try:
             pending = {pool.submit(_run_chunk, fn, c) for c in islice(chunks, _IN_FLIGHT_PER_WORKER * jobs)}
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for future in done:
                     yield from future.result()
                 pending |= {pool.submit(_run_chunk, fn, c) for c in islice(chunks, len(done))}
+        except BaseException:  # Ctrl-C, an error, or the caller closing this generator: no worker goes on
+            _end_pool(pool)
+            raise
+        pool.shutdown()
         return
     yield from _iter_dask(fn, chunks, jobs, scheduler)
 
