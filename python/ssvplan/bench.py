@@ -22,7 +22,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _core
-from .executors import CampaignFile, check_executor, iter_results
+from .executors import CampaignFile, Interrupted, check_executor, iter_results, remove_outputs
 from .scenario import MODES, _check_setting_types, pose_matrix, rpy_matrix, tool_down
 
 V_MAX = 3.0  # rad/s, as in the paper scenario
@@ -380,6 +380,12 @@ SETTING_KEYS = tuple(
 )
 
 
+def mode_overrides(mode: str, overrides: Dict[str, Any]) -> Dict[str, Any]:
+    """The --set overrides a mode runs with: every mode's but the reference's. `none` stays the planner
+    without avoidance and without the guard, since conflicts and makespan ratios are defined by it."""
+    return {} if mode == "none" else dict(overrides)
+
+
 def _settings(mode: str, layout: Layout, overrides: Dict[str, Any]) -> Any:
     for key in overrides:
         if key not in SETTING_KEYS:
@@ -474,7 +480,7 @@ def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any
             )
             for i, m in enumerate(models)
         ]
-        planner = _core.Planner(robots, _settings(mode, layout, overrides))
+        planner = _core.Planner(robots, _settings(mode, layout, mode_overrides(mode, overrides)))
         log = planner.run(int(DURATION_S / CYCLE_TIME_S), stop_when_finished=True)
         row = {"task": task["index"], "mode": mode}
         row.update(_metrics(log, task["goal"], DURATION_S, padded_limits(v_max)[None], padded_limits(a_max)[None]))
@@ -487,6 +493,19 @@ def _run_task(args: Tuple[str, str, Dict[str, Any], Sequence[str], Dict[str, Any
     return rows
 
 
+def _check_planner(mode: str, overrides: Dict[str, Any]) -> None:
+    """Builds the planner of `mode` with the overrides for two KR6 far apart: the settings' own checks and the
+    planner's (which see the robots) raise ValueError here, not in the first task."""
+    from . import load_robot
+
+    layout = LAYOUTS["paper"]
+    settings = _settings(mode, layout, overrides)
+    models = [load_robot("kr6r700sixx", base_pose=base_pose(x, 0.0, 0.0)) for x in (0.0, 10.0)]
+    robots = [_core.PlannerRobot(m, np.zeros(m.num_joints), np.zeros(m.num_joints), v_max=V_MAX, a_max=A_MAX,
+                                 task_priority=0, name=f"R{i}") for i, m in enumerate(models)]
+    _core.Planner(robots, settings)
+
+
 def check_suite_options(count: int, modes: Sequence[str], overrides: Optional[Dict[str, Any]]) -> None:
     """Raises ValueError for a count, mode or planner override that every layout would refuse."""
     if count < 1:
@@ -494,7 +513,16 @@ def check_suite_options(count: int, modes: Sequence[str], overrides: Optional[Di
     for mode in modes:
         if mode not in MODES:
             raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(MODES)})")
-    _settings("ssv", LAYOUTS["paper"], dict(overrides or {}))  # unknown keys and bad values fail here, loudly
+    overrides = dict(overrides or {})
+    # Unknown keys and bad values fail here, loudly, named as the --set argument (as `ssvplan run` does).
+    for mode in [m for m in dict.fromkeys(modes) if m != "none"] or ["ssv"]:
+        try:
+            _check_planner(mode, overrides)
+        except ValueError as error:
+            if not overrides or str(error).startswith("--set"):
+                raise
+            given = " ".join(f"{key}={value!r}" for key, value in overrides.items())
+            raise ValueError(f"--set {given}: {error}") from None
 
 
 def run_suite(
@@ -514,14 +542,15 @@ def run_suite(
     """Runs the suite and writes tasks.csv (streamed as tasks finish, then sorted), report.md and the
     figures. `executor` is "process" (a process pool of `jobs` workers) or "dask" (a LocalCluster of `jobs`
     workers, or the cluster at `scheduler`); both give the same tasks.csv except the wall-clock step_us_*
-    columns. `resume` keeps the finished tasks of an earlier run of the same campaign in `out`."""
+    and coord_compute_ms_* columns. `resume` keeps the finished tasks of an earlier run of the same
+    campaign in `out`. `overrides` go to every mode but the reference `none` (see mode_overrides)."""
     if layout_name not in LAYOUTS:
         raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got '{layout_name}'")
     check_suite_options(count, modes, overrides)
     modes = list(dict.fromkeys(["none", *modes]))  # 'none' defines conflicts and the makespan baseline
     overrides = dict(overrides or {})
     layout = LAYOUTS[layout_name]
-    jobs = jobs or os.cpu_count() or 1
+    jobs = (os.cpu_count() or 1) if jobs is None else jobs  # 0 is refused, not 'all cores'
     check_executor(executor, jobs, scheduler)
     out = Path(out)
     started = time.perf_counter()
@@ -535,13 +564,24 @@ def run_suite(
         "modes": modes,
         "overrides": overrides,
     }
+    if overrides:  # campaigns before this key ran `none` with the overrides too: theirs do not resume
+        params["reference"] = "none without --set"
     campaign = CampaignFile(out / "tasks.csv", CSV_FIELDS, params, rows_per_task=len(modes), resume=resume)
+    remove_outputs(out, REPORT_FILES)  # rewritten at the end: a stop must not leave an earlier run's beside the rows
     work = [(robot, layout_name, task, modes, overrides) for task in tasks if task["index"] not in campaign.done]
+    results = iter_results(_run_task, work, executor, jobs, scheduler)
     try:
-        for k, result in enumerate(iter_results(_run_task, work, executor, jobs, scheduler)):
+        for k, result in enumerate(results):
             campaign.append(result)
             _bar(progress, k + 1, len(work), started)
+    except KeyboardInterrupt:
+        results.close()  # the workers end now, not after the tasks in flight
+        if progress:
+            sys.stderr.write("\n")
+        raise Interrupted(f"interrupted: {len(campaign.done)} of {count} tasks written to {campaign.path}; "
+                          "resume with the same command and --resume") from None
     finally:
+        results.close()
         campaign.close()
     if progress:
         sys.stderr.write("\n")
@@ -562,6 +602,9 @@ def _bar(show: bool, done: int, total: int, started: float) -> None:
     sys.stderr.write(f"\rtasks [{'#' * filled}{'.' * (width - filled)}] {done}/{total} ({rate:.1f} tasks/s)")
     sys.stderr.flush()
 
+
+# What run_suite writes beside tasks.csv and campaign.json, from the rows at the end.
+REPORT_FILES = ("report.md", "makespan.png", "clearance.png")
 
 CSV_FIELDS = [
     "task",
@@ -692,7 +735,9 @@ def _write_report(
         f"{count} seeded tasks (seed {seed}), robots `{'`, `'.join(dict.fromkeys(m.name for m in models))}`"
         f" (`--robots {robot}`), Ts = {CYCLE_TIME_S * 1000:.0f} ms, v_max = {V_MAX} rad/s (at most each joint's own "
         f"limit), a_max = {A_MAX} rad/s², time limit {DURATION_S} s. Settings: "
-        + "; ".join(f"{m} {({**MODE_SETTINGS[m], **overrides}) or 'defaults'}" for m in table)
+        + "; ".join(f"{m} {({**MODE_SETTINGS[m], **mode_overrides(m, overrides)}) or 'defaults'}" for m in table)
+        + (". --set applies to every mode but the reference `none` (no avoidance, no guard)"
+           + (", the only mode run: it changed nothing" if list(table) == ["none"] else "") if overrides else "")
         + f". Ran in {elapsed:.1f} s on {jobs} processes ({platform.processor() or platform.machine()}, "
         f"{os.cpu_count()} cores).",
         "",
@@ -762,12 +807,15 @@ def _write_report(
             ),
             (
                 "median makespan ≥ 25 % below zone_blocking",
-                t["makespan_ratio_median"] <= 0.75 * zb,
-                f"{100 * (1 - t['makespan_ratio_median'] / zb):.1f} % below" if math.isfinite(zb) else "n/a",
+                # None: zone_blocking was not run (--modes), so the target is neither met nor missed
+                t["makespan_ratio_median"] <= 0.75 * zb if "zone_blocking" in table else None,
+                f"{100 * (1 - t['makespan_ratio_median'] / zb):.1f} % below" if math.isfinite(zb)
+                else "zone_blocking not run" if "zone_blocking" not in table else "n/a",
             ),
         ]
         lines += ["## Targets for `ssv`", "", "| target | met | measured |", "|---|---|---|"]
-        lines += [f"| {name} | {'yes' if ok else 'NO'} | {value} |" for name, ok, value in checks]
+        lines += [f"| {name} | {'not run' if ok is None else 'yes' if ok else 'NO'} | {value} |"
+                  for name, ok, value in checks]
         lines.append("")
     path.write_text("\n".join(lines) + "\n")
 

@@ -24,6 +24,17 @@ def _seed(text: str) -> int:
     return value
 
 
+def _out_dir(text: str) -> Path:
+    """--out as a directory, or ValueError naming the flag when it (or a folder above it) is a file."""
+    path = Path(text)
+    for place in (path, *path.parents):
+        if place.exists():
+            if not place.is_dir():
+                raise ValueError(f"--out: '{place}' is a file, not a directory")
+            break
+    return path
+
+
 def _demo(args: argparse.Namespace) -> int:
     """Distance queries on two capsule 'arms' crossing each other, written as JSON."""
     out = Path(args.out)
@@ -77,13 +88,23 @@ def _file_error(scenario: Any, modes: Sequence[Optional[str]]) -> Optional[str]:
     return None
 
 
+# What `run` writes into a mode's directory (scenario.run_scenario), and beside them with --mode all.
+RUN_FILES = ("summary.json", "trajectory.npz", "trajectory.png", "distance.png", "profiles.png", "snapshots.png",
+             "gantt.png", "replay.html")
+RUN_ALL_FILES = ("modes.json",)
+
+
 def _run(args: argparse.Namespace) -> int:
     from .programs import cell_modes
     from .scenario import ScenarioError, check_modes, json_safe, load_scenario, run_scenario
 
+    out = _out_dir(args.out)
     scenario = load_scenario(args.scenario)
     modes = cell_modes(scenario) if args.mode == "all" else [args.mode] if args.mode else [None]
     overrides = _overrides(args.set)
+    if args.mode and "mode" in overrides:  # --mode decides; the override would be dropped silently
+        raise ValueError(f"--set mode={overrides['mode']}: the mode is given with --mode ({args.mode}) here; "
+                         "use --mode alone")
     # Every mode's setup errors before any output is written. One that the file alone does not cause is
     # reported as the overrides', not as the file's (an override may also fix what the file alone refuses).
     try:
@@ -93,7 +114,14 @@ def _run(args: argparse.Namespace) -> int:
             raise
         given = " ".join(f"{key}={value!r}" for key, value in overrides.items())
         raise ScenarioError(f"--set {given}: {str(error).removeprefix(f'{scenario.path}: ')}") from None
-    out = Path(args.out)
+    from .executors import remove_outputs
+
+    # An earlier run's files that this one may not rewrite (--no-replay, --no-figures, a stop, a scenario
+    # without programs) would stay beside its summary.json.
+    if len(modes) > 1:
+        remove_outputs(out, RUN_ALL_FILES)
+    for mode in modes:
+        remove_outputs(out / mode if len(modes) > 1 else out, RUN_FILES)
     summaries = {}
     for mode in modes:
         target = out / mode if len(modes) > 1 else out
@@ -132,9 +160,15 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _bench_tasks(args: argparse.Namespace) -> int:
     from .bench import LAYOUTS, check_suite_options, run_suite
+    from .executors import remove_outputs
 
     layouts = list(LAYOUTS) if args.layout == "all" else [args.layout]
+    _out_dir(args.out)
     check_suite_options(args.count, args.modes.split(","), _overrides(args.set))  # what every layout would refuse
+    remove_outputs(Path(args.out), ["skipped.txt"])  # an earlier run's; rewritten below if layouts are skipped
+    if args.set and set(args.modes.split(",")) == {"none"}:
+        print("ssvplan: --set changes no mode here: it applies to every mode but the reference none, the only "
+              "mode run", file=sys.stderr)
     skipped = []
     for layout in layouts:
         out = Path(args.out) / layout if len(layouts) > 1 else Path(args.out)
@@ -162,13 +196,47 @@ def _bench_tasks(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench_cells(args: argparse.Namespace) -> int:
-    from .cells import run_cells
+# What run_cells writes beside cells.csv (cells.write_report, cell_plots.suite_figures, cells.gantt_cell).
+CELL_REPORT_FILES = ("report.md", "throughput.png", "waiting.png", "gantt.png")
 
-    out = Path(args.out)
-    result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=args.modes.split(","),
-                       progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,
-                       robot=args.robots)
+
+def _cells_written(path: Path, modes: int) -> int:
+    """The cells whose rows (one per mode) are all in cells.csv."""
+    import csv
+
+    try:
+        with path.open(newline="") as f:
+            cells = [row.get("cell") for row in csv.DictReader(f)]
+    except OSError:
+        return 0
+    return sum(1 for cell in set(cells) if cells.count(cell) == modes)
+
+
+def _bench_cells(args: argparse.Namespace) -> int:
+    from .cells import CELL_MODES, cell_robot, run_cells
+    from .executors import Interrupted, remove_outputs
+
+    if args.jobs is not None and args.jobs < 1:  # run_cells would take 0 for all cores
+        raise ValueError(f"jobs: must be >= 1, got {args.jobs}")
+    modes = list(dict.fromkeys(args.modes.split(",")))  # a mode given twice runs once, as in bench tasks
+    out = _out_dir(args.out)
+    # What run_cells refuses, before an earlier run's outputs go.
+    cell_robot(args.robots)
+    for mode in modes:
+        if mode not in CELL_MODES:
+            raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(CELL_MODES)})")
+    if args.count < 1:
+        raise ValueError(f"count: must be >= 1, got {args.count}")
+    # cells.csv is rewritten at once; the report and figures only at the end (the figures not with --no-figures):
+    # an earlier run's must not stay beside other rows.
+    remove_outputs(out, CELL_REPORT_FILES)
+    try:
+        result = run_cells(args.cell, args.count, args.seed, out, jobs=args.jobs, modes=modes,
+                           progress=not args.quiet and sys.stderr.isatty(), figures=not args.no_figures,
+                           robot=args.robots)
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted: {_cells_written(out / 'cells.csv', len(modes))} of {args.count} cells "
+                          f"written to {out / 'cells.csv'} (bench cells does not resume)") from None
     if not args.quiet:
         print(f"{args.cell}: {result['cells']} cells in {result['elapsed_s']:.1f} s -> {out / 'report.md'}")
         print(result["report"])
@@ -256,6 +324,8 @@ def _add_fit_capsules(sub: "argparse._SubParsersAction") -> None:
 def _robots(args: argparse.Namespace) -> int:
     from .robots import available_robots, robot_info
 
+    if args.samples < 1:
+        raise ValueError(f"--samples: must be >= 1, got {args.samples}")
     infos = [robot_info(name, samples=args.samples) for name in args.names or available_robots()]
     width = max([14] + [len(info.name) for info in infos])  # a brought robot's name can be longer
     print(f"{'robot':<{width}} {'joints':>6} {'reach mm':>9} {'datasheet':>9} {'IK':<8} {'capsules':>8}  description")
@@ -365,7 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
     tasks.add_argument("--modes", default="ssv,none,zone_blocking,stop_and_wait",
                        help="comma-separated modes (none is always run: it defines conflicts)")
     tasks.add_argument("--set", action="append", metavar="KEY=VALUE",
-                       help="override a planner setting of every mode, e.g. --set lookahead_s=0")
+                       help="override a planner setting of every mode but the reference none, e.g. --set lookahead_s=0")
     tasks.add_argument("--quiet", action="store_true", help="no progress bar and no report on stdout")
     tasks.set_defaults(func=_bench_tasks)
     _add_bench_cells(bench_sub)
@@ -390,6 +460,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (ValueError, RuntimeError, OSError) as error:
         print(f"ssvplan: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as error:  # Ctrl-C: one line (a campaign's says what it kept), no traceback
+        print(f"ssvplan: {error or 'interrupted'}", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
