@@ -105,6 +105,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.mode and "mode" in overrides:  # --mode decides; the override would be dropped silently
         raise ValueError(f"--set mode={overrides['mode']}: the mode is given with --mode ({args.mode}) here; "
                          "use --mode alone")
+    if modes == ["interference_zones"] and overrides.get("guard", False) is not False:
+        # The interlock runs without avoidance and without the guard: the override was dropped silently.
+        raise ValueError(f"--set guard={overrides['guard']!r}: mode interference_zones runs without the guard (the "
+                         "zones alone sequence the robots)")
     # Every mode's setup errors before any output is written. One that the file alone does not cause is
     # reported as the overrides', not as the file's (an override may also fix what the file alone refuses).
     try:

@@ -437,8 +437,11 @@ def test_settings_that_cannot_apply_or_name_the_wrong_thing_are_refused_by_their
                        r"without avoidance and without the guard"):
         build_cell(scenario, "interference_zones")
     build_cell(scenario, "ssv")  # the other modes are not concerned
-    # --set, for every mode, is not the mode's own table.
+    # --set, for every mode, is not the mode's own table; with interference_zones the only mode run, the CLI
+    # refuses it.
     build_cell(scenario_from_dict(table).with_overrides({"guard": True}), "interference_zones")
+    assert main(["run", str(PICK_PLACE), "--out", "unused", "--mode", "interference_zones", "--set",
+                 "guard=true"]) == 2
     data = copy.deepcopy(table)
     data["planner"]["priority_rule"] = "fixed"  # without fixed_order: the core counted indices
     with pytest.raises(ScenarioError, match=r"planner\.fixed_order: priority_rule 'fixed' needs every robot's name "

@@ -385,7 +385,7 @@ def test_every_shipped_robot_stands_on_a_floor_plane(name):
     axis, whose end hemisphere reaches below the mounting plane, and iiwa7's link_2 sphere, centred where
     joints 1 and 2 cross) are not checked against it; every other
     capsule is, and the robot moving about keeps the guard's margin to the floor."""
-    from ssvplan.robots import tool_down_seed
+    from ssvplan.robots import joint_limits, tool_down_seed
     from ssvplan.scenario import pose_matrix, tool_down
 
     model = ssvplan.load_robot(name)
@@ -396,7 +396,11 @@ def test_every_shipped_robot_stands_on_a_floor_plane(name):
         q, ok, _ = model.ik(pose_matrix(local, tool_down(angle + PI)), tool_down_seed(model, local))
         assert ok
         qs.append(np.asarray(q))
-    robot = ssvplan.PlannerRobot(model, qs[0], qs[1], v_max=2.0, a_max=10.0, name="R")
+    # The planner refuses limits above the robot's own (iiwa7's first joints turn at most 1.71 rad/s):
+    # capped as a scenario caps a number.
+    v_max = joint_limits(model, 2.0, model.v_max, "v_max")
+    a_max = joint_limits(model, 10.0, model.a_max, "a_max")
+    robot = ssvplan.PlannerRobot(model, qs[0], qs[1], v_max=v_max, a_max=a_max, name="R")
     planner = ssvplan.Planner([robot], ssvplan.PlannerSettings.preset("recommended"), obstacles=[floor])
     log = planner.run(600, stop_when_finished=True)
     assert planner.robot_status(0) == "arrived"
