@@ -11,15 +11,37 @@ import sys
 import time
 from pathlib import Path
 
-import psutil
 import pytest
 
 import ssvplan
 
 
+def _group(pgid: int) -> "list[int]":
+    """The live processes of process group `pgid` (Linux /proc; zombies, already ended, left out)."""
+    members = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()  # after "pid (comm) ": state, ppid, pgrp, ...
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            members.append(int(entry.name))
+    return members
+
+
+def _wait_until_gone(pgid: int, timeout: float) -> "list[int]":
+    deadline = time.monotonic() + timeout
+    while _group(pgid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return _group(pgid)
+
+
 def _interrupt(command, csv_path: Path, rows: int):
     """Starts the command in its own process group, sends SIGINT to the group (as a terminal's Ctrl-C)
-    once `rows` rows are in `csv_path`; returns (status, stderr, the workers it had)."""
+    once `rows` rows are in `csv_path`; returns (status, stderr, the process group, which held workers)."""
     env = {**os.environ, "PYTHONPATH": str(Path(ssvplan.__file__).parents[1])}
     proc = subprocess.Popen([sys.executable, "-m", "ssvplan", *command], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
@@ -30,18 +52,18 @@ def _interrupt(command, csv_path: Path, rows: int):
                 break
             time.sleep(0.2)
         assert proc.poll() is None, proc.communicate()
-        workers = psutil.Process(proc.pid).children(recursive=True)
+        workers = [pid for pid in _group(proc.pid) if pid != proc.pid]  # the pool's, in its process group
         assert workers
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    return proc.returncode, err, workers
+    return proc.returncode, err, proc.pid
 
 
 def test_ctrl_c_of_bench_tasks(tmp_path):
-    status, err, workers = _interrupt(["bench", "tasks", "--count", "300", "--modes", "ssv", "--jobs", "2",
+    status, err, group = _interrupt(["bench", "tasks", "--count", "300", "--modes", "ssv", "--jobs", "2",
                                        "--out", str(tmp_path), "--quiet"], tmp_path / "tasks.csv", 4)
     assert status == 130, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
@@ -50,17 +72,15 @@ def test_ctrl_c_of_bench_tasks(tmp_path):
     assert match and Path(match[2]) == tmp_path / "tasks.csv", err
     with (tmp_path / "tasks.csv").open() as f:
         assert len({r["task"] for r in csv.DictReader(f)}) == int(match[1]) >= 2
-    _, alive = psutil.wait_procs(workers, timeout=20)
-    assert not alive
+    assert not _wait_until_gone(group, 20)
 
 
 @pytest.mark.parametrize("jobs", ["2"])
 def test_ctrl_c_of_bench_cells(tmp_path, jobs):
-    status, err, workers = _interrupt(["bench", "cells", "--count", "200", "--modes", "none", "--jobs", jobs,
+    status, err, group = _interrupt(["bench", "cells", "--count", "200", "--modes", "none", "--jobs", jobs,
                                        "--no-figures", "--out", str(tmp_path), "--quiet"], tmp_path / "cells.csv", 2)
     assert status == 130, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert re.fullmatch(r"ssvplan: interrupted: \d+ of 200 cells written to .*cells.csv \(bench cells does not "
                         r"resume\)", err.strip()), err
-    _, alive = psutil.wait_procs(workers, timeout=20)
-    assert not alive
+    assert not _wait_until_gone(group, 20)
