@@ -209,3 +209,53 @@ def test_reset_restores_the_construction_time_goals_and_tools():
     planner.run(400)
     for i in range(2):  # the same run as before the live changes, bit for bit
         assert np.array_equal(planner.position(i), reference[i]), i
+
+
+# Five KR6 on a pentagon, each heading across the ring (a crowded cell of a blind test, seed 0): robot
+# name, base position (m), base yaw (deg), start and goal (deg).
+_RING5 = [
+    ("A", [0.5800, 0.0000, 0.0000], 180,
+     [0.6316, -101.9839, 102.2237, 0.0000, 89.7602, -180.0000],
+     [-19.8643, -60.4759, 98.0242, 0.0000, 52.4516, -180.0000]),
+    ("B", [0.1792, 0.5516, 0.0000], 252,
+     [18.2844, -94.9492, 85.9666, 0.0000, 98.9826, -180.0000],
+     [-41.5121, -99.4197, 99.8813, 0.0000, 89.5384, -180.0000]),
+    ("C", [-0.4692, 0.3409, 0.0000], 324,
+     [23.8149, -75.0006, 112.7326, 0.0000, 52.2681, -180.0000],
+     [-27.2444, -73.6783, 76.0899, 0.0000, 87.5884, -180.0000]),
+    ("D", [-0.4692, -0.3409, 0.0000], 396,
+     [17.5128, -104.8869, 111.0519, 0.0000, 83.8350, -180.0000],
+     [35.7612, -104.1773, 94.8310, 0.0000, 99.3462, -180.0000]),
+    ("E", [0.1792, -0.5516, 0.0000], 468,
+     [13.5911, -88.8190, 106.1649, 0.0000, 72.6541, -180.0000],
+     [1.4109, -63.5151, 65.4165, 0.0000, 88.0986, -180.0000]),
+]
+
+
+def test_a_floor_under_the_robots_does_not_keep_yielding_robots_from_moving_down():
+    """A KR6's link 1 (its base column) stays 40 mm above the floor whatever the arm does. The ssv rule
+    removes the part of a yielding robot's via point that points into an obstacle the robot is near, and
+    read "near" on the closest capsule, link 1: no robot on a floor could yield downwards, and this ring
+    took 1.99 s with a floor against 0.96 s without. It now reads the capsules the tool's displacement
+    moves (every arm capsule stays over 250 mm above the floor here): the same motion with and without."""
+    from ssvplan.scenario import scenario_from_dict
+
+    def makespan(floor: bool) -> float:
+        data = {"name": "ring5", "cycle_time_s": 0.004, "duration_s": 6.0,
+                "planner": {"preset": "recommended", "mode": "ssv"},
+                "robots": [{"name": n, "model": "kr6r700sixx", "base_position_m": base, "base_rpy_deg": [0, 0, yaw],
+                            "v_max_rad_s": 3.0, "a_max_rad_s2": 15.0, "start": {"joints_deg": start},
+                            "goal": {"joints_deg": goal}} for n, base, yaw, start, goal in _RING5]}
+        if floor:
+            data["obstacles"] = [{"name": "floor", "type": "plane", "point_m": [0, 0, 0], "normal": [0, 0, 1]}]
+        planner = ssvplan.build_planner(scenario_from_dict(data))
+        log = planner.run(1500)
+        assert log["status"][-1] == ssvplan.PlannerStatus.finished
+        assert log["min_clearance"].min() >= planner.settings.guard_margin_m - 1e-9
+        if floor:
+            assert log["obstacle_clearance"].min() >= planner.settings.guard_margin_m - 1e-9
+        return len(log["status"]) * 0.004
+
+    without = makespan(False)
+    assert without < 1.5
+    assert makespan(True) == pytest.approx(without, rel=0.02)

@@ -284,7 +284,13 @@ def test_a_wait_for_a_robot_that_cannot_arrive_ends_gp7_side2_cell_4():
     """gp7 side2 cell 4 of seed 1 (`bench cells --robots gp7`): B circles next to an obstacle, 570 mm from
     A, and never arrives at its target; A waited at its own target for B's goal to clear, for the whole
     40 s. A robot on its way that comes no closer to its target for 1 s now counts as staying where it
-    is, so A's wait is broken: both programs complete, with the margins kept."""
+    is, so A's wait is broken: both programs complete, with the margins kept.
+
+    B circled because its lift off the exchange fixture, at the edge of its reach, follows a joint line
+    that dips towards the fixture: the obstacle rule lifted the part, and as soon as it was above the
+    rule's activation the way back to the joint line lowered it again, for 8.4 s each program cycle
+    (10.6-11.8 s a cycle). The rule now lets go only at 1.25 times its activation, and in between the
+    robot heads straight for its target's position: 4.1 s a cycle."""
     import math
 
     from ssvplan import cells
@@ -299,6 +305,7 @@ def test_a_wait_for_a_robot_that_cannot_arrive_ends_gp7_side2_cell_4():
     assert np.nanmin(log["min_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
     assert np.min(log["obstacle_clearance"]) >= cell.planner.settings.guard_margin_m - 1e-9
     assert max(result["waiting_s"]) > 1.0  # the wait was broken, not avoided
+    assert max(t for times in result["cycle_times_s"] for t in times) < 6.0
 
 
 def _obstacle_clearance(scenario, robot: int, q, capsule: "int | None" = None) -> float:

@@ -208,6 +208,9 @@ struct Planner::Impl {
     std::array<Eigen::Vector3d, kMaxObstacles> direction{};
     std::array<int, kMaxObstacles> capsule{};
     std::array<double, kMaxCapsules> capsule_min{};  // per capsule, min over obstacles (guard)
+    // The obstacle rule holds for this obstacle: set below `activation`, kept until the clearance reaches
+    // kObstacleReleaseFactor times it, cleared when the goal changes.
+    std::array<bool, kMaxObstacles> engaged{};
   };
 
   /// Coordination layer: what makes a result computed for an old snapshot stale.

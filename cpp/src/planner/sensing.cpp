@@ -10,6 +10,8 @@ namespace ssvplan {
 namespace {
 /// Far above the round-off of a clearance (metres of arm, a few 1e-16 m), far below anything physical.
 constexpr double kGoalClearanceRoundOff_m = 1e-6;
+/// The obstacle rule, once it holds for an obstacle, lets go only at this multiple of its activation.
+constexpr double kObstacleReleaseFactor = 1.5;
 }  // namespace
 
 void Planner::Impl::extrapolate(int i) noexcept {
@@ -299,6 +301,7 @@ void Planner::Impl::measure_goal_obstacles(int i) noexcept {
   for (std::size_t o = 0; o < static_cast<std::size_t>(obstacle_count()); ++o) {
     const double low = std::min(along[o], at_goal[o]) >= settings.guard_margin_m ? along[o] : at_goal[o];
     contact.activation[o] = std::max(0.0, std::min(low, at_goal[o]) - kGoalClearanceRoundOff_m);
+    contact.engaged[o] = false;
   }
 }
 
@@ -336,7 +339,14 @@ bool Planner::Impl::sense_obstacles() noexcept {
         rd.obstacle = o;
         rd.obstacle_capsule = contact.capsule[static_cast<std::size_t>(o)];
       }
-      any_conflict |= c < obstacle_activation(i, o);
+      // With a release above the activation: a robot that the rule had turned away from its motion's
+      // joint line and that came back onto it just above the activation met the obstacle again, every
+      // few cycles, for seconds (a lift off a fixture at the edge of the robot's reach, whose joint line
+      // dips towards the fixture: the rule lifted the part, the way back to the line lowered it).
+      const double activation = obstacle_activation(i, o);
+      bool& engaged = contact.engaged[static_cast<std::size_t>(o)];
+      engaged = c < activation || (engaged && c < kObstacleReleaseFactor * activation);
+      any_conflict |= engaged;
     }
     diagnostics.min_obstacle_clearance_m = std::min(diagnostics.min_obstacle_clearance_m, rd.obstacle_clearance_m);
   }

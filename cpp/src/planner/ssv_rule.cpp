@@ -3,6 +3,7 @@
 // shows the gap would not grow, the higher-priority robot modifies too.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "planner_internal.hpp"
 #include "ssvplan/solve_ik.hpp"
@@ -20,16 +21,40 @@ double via_length_of(const PlannerSettings& s, double activation_m, double clear
 
 void Planner::Impl::keep_off_obstacles(int i) noexcept {
   // A robot squeezed between a robot and an obstacle is not pushed into the obstacle: the part of the
-  // displacement towards an obstacle it is near is removed (twice, for a corner between two).
+  // displacement towards an obstacle it is near is removed (twice, for a corner between two). "Near" is
+  // read on the capsules the tool's displacement moves: a capsule only the first joint moves (a base
+  // column 40 mm above the floor) turns about the vertical axis whatever the tool does, and reading it
+  // kept a floor robot from ever yielding downwards.
   Motion& robot = robots[static_cast<std::size_t>(i)];
   const ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
+  const ObstacleCache& cache = obstacle_cache[static_cast<std::size_t>(i)];
   const double near = std::max(2.0 * settings.activation_margin_m, 0.02);
+  std::array<bool, kMaxObstacles> is_near{};
+  std::array<Eigen::Vector3d, kMaxObstacles> away{};
+  for (int o = 0; o < obstacle_count(); ++o) {
+    const std::size_t oo = static_cast<std::size_t>(o);
+    is_near[oo] = contact.clearance[oo] < near;
+    away[oo] = contact.direction[oo];
+    if (!is_near[oo] || !internal::moved_by_first_joint_only(robot.model, contact.capsule[oo])) continue;
+    // The closest capsule the displacement moves: exact where its lower bound this cycle is below near.
+    double best = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < robot.data.capsule_count(); ++k) {
+      if (!robot.capsule_moves(k) || internal::moved_by_first_joint_only(robot.model, k)) continue;
+      if (!(cache.now[cache_entry(k, o)] < near)) continue;
+      const ClearanceResult r = capsule_obstacle_clearance(robot.data.capsules()[k], obstacles[oo].shape);
+      ++diagnostics.obstacle_queries;
+      if (r.clearance < best) {
+        best = r.clearance;
+        away[oo] = r.direction;
+      }
+    }
+    is_near[oo] = best < near;
+  }
   for (int pass = 0; pass < 2; ++pass)
     for (int o = 0; o < obstacle_count(); ++o) {
-      if (!(contact.clearance[static_cast<std::size_t>(o)] < near)) continue;
-      const Eigen::Vector3d& away = contact.direction[static_cast<std::size_t>(o)];
-      const double into = robot.displacement.dot(away);
-      if (into < 0.0) robot.displacement -= into * away;
+      if (!is_near[static_cast<std::size_t>(o)]) continue;
+      const double into = robot.displacement.dot(away[static_cast<std::size_t>(o)]);
+      if (into < 0.0) robot.displacement -= into * away[static_cast<std::size_t>(o)];
     }
 }
 
@@ -86,16 +111,23 @@ void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
   // Obstacles never yield: a robot too close to one moves away from it.
   for (int i = 0; i < n; ++i) {
     Motion& robot = robots[static_cast<std::size_t>(i)];
-    const ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
+    ObstacleContact& contact = contacts[static_cast<std::size_t>(i)];
     RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
+    bool leaving = false;  // released from an obstacle's activation, not yet from its release clearance
     for (int o = 0; o < obstacle_count(); ++o) {
       const double c = contact.clearance[static_cast<std::size_t>(o)];
       const double activation = obstacle_activation(i, o);
-      if (!(c < activation)) continue;
+      if (!contact.engaged[static_cast<std::size_t>(o)]) continue;
       // The guard alone keeps such a capsule off the obstacle (its margin does not depend on this rule).
       // A via point for the tool cannot move such a capsule away from an obstacle, only turn it about the
       // first joint, and the IK of such a push failed for ever in a corner of the joint space.
       if (internal::moved_by_first_joint_only(robot.model, contact.capsule[static_cast<std::size_t>(o)])) continue;
+      if (!(c < activation)) {
+        // Between the activation and the release (sensing): on towards the goal's position in a straight
+        // line, not back onto the joint line that met the obstacle; within one lead of it, released.
+        leaving = true;
+        continue;
+      }
       const Eigen::Vector3d& away = contact.direction[static_cast<std::size_t>(o)];
       robot.displacement += via_length_of(settings, activation, c, c) * away;  // no lookahead to obstacles
       if (settings.slide_length_m > 0.0) {  // slide over or round it towards the goal, as past a robot
@@ -106,6 +138,19 @@ void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
       }
       rd.modified = true;
       rd.obstacle_conflict = true;
+    }
+    if (leaving && !rd.obstacle_conflict && settings.slide_length_m > 0.0) {
+      const Eigen::Vector3d to_goal = robot.goal_position - robot.data.tool_pose().translation();
+      const double length = to_goal.norm();
+      // One via point's length ahead (the slide's, where that is longer): a shorter lead crept.
+      const double lead = std::max(settings.slide_length_m, settings.max_via_length_m);
+      if (length > lead) {
+        robot.displacement += lead / length * to_goal;
+        rd.modified = true;
+        rd.obstacle_conflict = true;
+      } else {
+        std::fill(contact.engaged.begin(), contact.engaged.end(), false);
+      }
     }
     if (rd.modified) keep_off_obstacles(i);
   }
