@@ -157,7 +157,10 @@ def first_joint_axis(model: RobotModel) -> "tuple[np.ndarray, np.ndarray]":
 
 def sampled_reach(model: RobotModel, rng: np.random.Generator, samples: int) -> float:
     """Largest distance of the tool frame from the first joint axis over `samples` joint vectors drawn
-    from `rng` within the limits (infinite ranges cut to one turn)."""
+    from `rng` within the limits (infinite ranges cut to one turn). ValueError for fewer than one sample
+    (no reach can be measured from none)."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise ValueError(f"samples: must be an integer >= 1, got {samples!r}")
     point, axis = first_joint_axis(model)
     lower, upper = np.maximum(model.lower, -np.pi), np.minimum(model.upper, np.pi)
     reach = 0.0
@@ -169,7 +172,9 @@ def sampled_reach(model: RobotModel, rng: np.random.Generator, samples: int) -> 
 
 def robot_info(name: Union[str, "os.PathLike[str]"], samples: int = 4000, seed: int = 0) -> RobotInfo:
     """Joint count, reach over seeded random samples within the limits (infinite ranges cut to one turn),
-    IK kind and title of a shipped robot or a description TOML."""
+    IK kind and title of a shipped robot or a description TOML. ValueError for samples < 1."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise ValueError(f"samples: must be an integer >= 1, got {samples!r}")
     path = robot_description_path(name)
     model = load_robot(path)
     rng = np.random.default_rng(seed)

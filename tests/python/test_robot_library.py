@@ -289,6 +289,17 @@ def test_robots_command_lists_every_robot(capsys):
         assert info.ik_kind in ("opw", "numeric")
 
 
+@pytest.mark.parametrize("samples", [0, -3, 2.5, True])
+def test_robot_info_without_samples_is_refused(samples):
+    """robot_info(samples=0) answered a reach of 0.0 m, measured from no sample at all."""
+    from ssvplan.robots import robot_info, sampled_reach
+
+    with pytest.raises(ValueError, match="samples"):
+        robot_info("kr6r700sixx", samples=samples)
+    with pytest.raises(ValueError, match="samples"):
+        sampled_reach(ssvplan.load_robot("kr6r700sixx"), np.random.default_rng(0), samples)
+
+
 @pytest.mark.parametrize("name", sorted(["kr6r700sixx"] + NEW_ROBOTS))
 def test_tool_down_seeds_lead_the_ik_to_tool_down_targets(name):
     """The seed the task suite needs per robot: IK from it reaches tool-down targets around the robot."""
