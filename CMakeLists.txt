@@ -128,9 +128,15 @@ if(SSVPLAN_INSTALL)
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
           RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   set(SSVPLAN_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/ssvplan)
+  # The robot library (description TOMLs and their URDFs, the files the Python package ships), so that
+  # a controller loads a shipped robot with RobotModel::from_description_file(ssvplan_ROBOTS_DIR "/...").
+  set(SSVPLAN_ROBOTS_DIR ${CMAKE_INSTALL_DATADIR}/ssvplan/robots)
+  install(DIRECTORY python/ssvplan/data/robots/ DESTINATION ${SSVPLAN_ROBOTS_DIR}
+          FILES_MATCHING PATTERN "*.toml" PATTERN "*.urdf")
   install(EXPORT ssvplanTargets NAMESPACE ssvplan:: DESTINATION ${SSVPLAN_CMAKE_DIR})
   configure_package_config_file(cmake/ssvplanConfig.cmake.in
-    ${CMAKE_CURRENT_BINARY_DIR}/ssvplanConfig.cmake INSTALL_DESTINATION ${SSVPLAN_CMAKE_DIR})
+    ${CMAKE_CURRENT_BINARY_DIR}/ssvplanConfig.cmake INSTALL_DESTINATION ${SSVPLAN_CMAKE_DIR}
+    PATH_VARS SSVPLAN_ROBOTS_DIR)
   write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ssvplanConfigVersion.cmake
     COMPATIBILITY SameMinorVersion)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ssvplanConfig.cmake

@@ -1,7 +1,11 @@
-// Minimal consumer of the installed package: one capsule-set clearance query, checked.
+// Minimal consumer of the installed package: one capsule-set clearance query, checked; a robot from a
+// URDF string; and the installed robot library's KR6 R700 sixx (ssvplan_ROBOTS_DIR) in a planner.
 #include <array>
+#include <cmath>
 #include <cstdio>
+#include <string>
 
+#include <ssvplan/planner.hpp>
 #include <ssvplan/robot_model.hpp>
 #include <ssvplan/ssvplan.hpp>
 #include <ssvplan/version.hpp>
@@ -26,5 +30,23 @@ int main() {
   const ssvplan::Result fk = ssvplan::forward_kinematics(robot, data, ssvplan::JointVector::Constant(1, 0.5));
   std::printf("robot '%s': %s, tool at z = %.3f m\n", robot.name().c_str(), ssvplan::to_string(fk),
               data.tool_pose().translation().z());
-  return fk == ssvplan::Result::Ok && data.tool_pose().translation().z() == 0.5 ? 0 : 1;
+  if (fk != ssvplan::Result::Ok || data.tool_pose().translation().z() != 0.5) return 1;
+
+  // The robot library installed with the package: one robot to a goal 40 degrees round joint 1.
+  const ssvplan::RobotModel kr6 =
+      ssvplan::RobotModel::from_description_file(std::string(SSVPLAN_ROBOTS_DIR) + "/kr6r700sixx.toml");
+  ssvplan::JointVector start(6), goal(6);
+  start << 0.0, -1.3, 1.75, 0.0, 1.1, 0.0;
+  goal = start;
+  goal[0] = 40.0 * M_PI / 180.0;
+  // v_max: the URDF's; a_max: a URDF has none, so it is given.
+  ssvplan::Planner planner(
+      {ssvplan::PlannerRobot{"A", kr6, start, goal, {}, ssvplan::JointVector::Constant(6, 10.0), 0}},
+      ssvplan::PlannerSettings::preset("recommended"));
+  ssvplan::PlannerStatus status_of_run = ssvplan::PlannerStatus::Ok;
+  int cycles = 0;
+  for (; cycles < 2000 && status_of_run != ssvplan::PlannerStatus::Finished; ++cycles) status_of_run = planner.step();
+  std::printf("robot '%s' (%d capsules) from %s: %s after %d cycles\n", kr6.name().c_str(), kr6.capsule_count(),
+              SSVPLAN_ROBOTS_DIR, ssvplan::to_string(status_of_run), cycles);
+  return status_of_run == ssvplan::PlannerStatus::Finished ? 0 : 1;
 }
