@@ -38,7 +38,7 @@ int main() {
   ssvplan::JointVector start(6), goal(6);
   start << 0.0, -1.3, 1.75, 0.0, 1.1, 0.0;
   goal = start;
-  goal[0] = 40.0 * M_PI / 180.0;
+  goal[0] = 40.0 * 3.14159265358979323846 / 180.0;
   // v_max: the URDF's; a_max: a URDF has none, so it is given.
   ssvplan::Planner planner(
       {ssvplan::PlannerRobot{"A", kr6, start, goal, {}, ssvplan::JointVector::Constant(6, 10.0), 0}},

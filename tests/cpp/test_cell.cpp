@@ -221,6 +221,35 @@ TEST(Cell, NoneHitsTheRailSsvWithTheGuardKeepsTheMarginToEverything) {
   EXPECT_GE(worst.obstacles, 0.005 - 1e-9);
 }
 
+// The obstacle rule lets go at 1.5 times its activation, and in between a robot heads straight for its
+// goal's position; that state (ObstacleContact::engaged) is the planner's own and reset() must clear it
+// like the rest: a run after a reset at any cycle, the band's included, repeats the first bit for bit.
+TEST(Cell, AResetAnywhereRepeatsTheFirstRunIncludingTheObstacleRulesRelease) {
+  const auto obstacles = cell_obstacles();
+  Planner planner(cell_robots(), recommended(), obstacles);
+  std::vector<std::array<JointVector, 2>> first;
+  std::vector<bool> modified;
+  for (int k = 0; k < 400; ++k) {
+    planner.step();
+    first.push_back({planner.position(0), planner.position(1)});
+    modified.push_back(planner.diagnostics().robots[0].modified && !planner.diagnostics().robots[0].obstacle_conflict &&
+                       !planner.diagnostics().robots[0].yielded);
+  }
+  int band_cycles = 0;
+  for (const bool m : modified) band_cycles += m ? 1 : 0;
+  EXPECT_GT(band_cycles, 0);  // A leaves the rail between its activation and the release
+  for (const int at : {40, 80, 120, 160, 200}) {
+    planner.reset();
+    for (int k = 0; k < at; ++k) planner.step();
+    planner.reset();
+    for (int k = 0; k < 400; ++k) {
+      planner.step();
+      ASSERT_EQ(planner.position(0), first[static_cast<std::size_t>(k)][0]) << "reset at " << at << ", cycle " << k;
+      ASSERT_EQ(planner.position(1), first[static_cast<std::size_t>(k)][1]) << "reset at " << at << ", cycle " << k;
+    }
+  }
+}
+
 // Mode none with the guard: A drives at the rail, B at A, and the guard holds both back, cycle after cycle.
 // Every cycle's proofs of their steps fail, as they must (their rest states are closer than the margin):
 // a proof that failed last cycle checks the rest state first and ends there, instead of running the

@@ -532,6 +532,7 @@ void Planner::Impl::take_snapshot(Snapshot& s) const noexcept {
     r.stalled = r.movable && !r.progress.at_goal && r.progress.stalled_s >= settings.coordination_stall_s;
     r.goal_version = coordination_robots[u].goal_version;
     r.blocking_m = blocking[u].blocking_m;
+    r.obstacle_engaged = contacts[u].engaged;
     r.lookahead = lookahead[u];
   }
   for (std::size_t p = 0; p < pairs.size(); ++p) s.pair_clearance[p] = diagnostics.pairs[p].clearance_m;
@@ -560,6 +561,7 @@ void Planner::Impl::load_snapshot(const Snapshot& s) noexcept {
     progress[u] = r.progress;
     lookahead[u] = r.lookahead;
     blocking[u].blocking_m = r.blocking_m;
+    contacts[u].engaged = r.obstacle_engaged;  // after form_goal, which clears it
   }
   boosted = s.boosted;
   cycle = s.cycle;

@@ -268,6 +268,7 @@ struct Planner::Impl {
     double blocking_m{0.0};
     Progress progress{};
     Lookahead lookahead{};
+    std::array<bool, kMaxObstacles> obstacle_engaged{};  // ObstacleContact::engaged
   };
   struct Snapshot {
     std::uint64_t id{0};

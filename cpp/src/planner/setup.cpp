@@ -523,6 +523,7 @@ void Planner::Impl::reset() noexcept {
     zone.zone_done = false;
     zone.entered_zone = false;
     obstacle_cache[static_cast<std::size_t>(i)].valid = false;
+    contacts[static_cast<std::size_t>(i)].engaged.fill(false);  // whether or not form_goal ran
     progress[static_cast<std::size_t>(i)] = Progress{};
     Tracking& tr = tracking[static_cast<std::size_t>(i)];
     for (JointVector& sent : tr.sent) sent = robot.start;

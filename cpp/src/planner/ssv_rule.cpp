@@ -86,6 +86,7 @@ bool Planner::Impl::ik_to_displaced(int i, RobotDiagnostics& diag) noexcept {
 
 void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
   const int n = robot_count();
+  std::array<bool, kMaxRobots> leaving_now{};  // heading straight for its goal between activation and release
   // Robot pairs: the lower-priority robot of every conflicting pair yields along tau.
   for (std::size_t p = 0; p < pairs.size(); ++p) {
     PairDiagnostics& pd = diagnostics.pairs[p];
@@ -139,24 +140,51 @@ void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
       rd.modified = true;
       rd.obstacle_conflict = true;
     }
-    if (leaving && !rd.obstacle_conflict && settings.slide_length_m > 0.0) {
+    // Leaving: only a robot nothing else steers (no pair yield, no obstacle below its activation, no
+    // retreat or plan of the coordination layer) and that has a slide; released within one lead of the
+    // goal's position, where the lead comes to nothing against a near obstacle's face, or where its IK
+    // fails (below), so that the robot follows its goal's joint motion as before.
+    const bool steered = coordination.retreat_robot == i ||
+                         (coordination.waypoint_count > 0 && coordination.path_robot[static_cast<std::size_t>(i)]);
+    leaving_now[static_cast<std::size_t>(i)] = false;
+    if (leaving && !rd.modified && !steered && settings.slide_length_m > 0.0) {
       const Eigen::Vector3d to_goal = robot.goal_position - robot.data.tool_pose().translation();
       const double length = to_goal.norm();
-      // One via point's length ahead (the slide's, where that is longer): a shorter lead crept.
-      const double lead = std::max(settings.slide_length_m, settings.max_via_length_m);
-      if (length > lead) {
+      // One via point's length ahead (the slide's, where that is longer or the via length uncapped): a
+      // lead of the slide's 20 mm crept.
+      const double lead = std::isfinite(settings.max_via_length_m)
+                              ? std::max(settings.slide_length_m, settings.max_via_length_m)
+                              : settings.slide_length_m;
+      bool release = !(length > lead);
+      if (!release) {
         robot.displacement += lead / length * to_goal;
-        rd.modified = true;
-        rd.obstacle_conflict = true;
-      } else {
-        std::fill(contact.engaged.begin(), contact.engaged.end(), false);
+        keep_off_obstacles(i);
+        release = !(robot.displacement.norm() > 0.5 * lead);
       }
+      if (release) {
+        robot.displacement.setZero();
+        contact.engaged.fill(false);
+      } else {
+        rd.modified = true;
+        leaving_now[static_cast<std::size_t>(i)] = true;
+      }
+      continue;
     }
     if (rd.modified) keep_off_obstacles(i);
   }
-  for (int i = 0; i < n; ++i)
-    if (diagnostics.robots[static_cast<std::size_t>(i)].modified)
-      ik_failed |= !ik_to_displaced(i, diagnostics.robots[static_cast<std::size_t>(i)]);
+  for (int i = 0; i < n; ++i) {
+    RobotDiagnostics& rd = diagnostics.robots[static_cast<std::size_t>(i)];
+    if (!rd.modified) continue;
+    const JointVector unmodified = robots[static_cast<std::size_t>(i)].reference;
+    if (ik_to_displaced(i, rd)) continue;
+    if (leaving_now[static_cast<std::size_t>(i)]) {  // no IK to the straight line: released, as it was
+      contacts[static_cast<std::size_t>(i)].engaged.fill(false);
+      robots[static_cast<std::size_t>(i)].reference = unmodified;
+      rd.modified = false;
+      continue;
+    }
+    ik_failed = true;
+  }
   if (!settings.predict_both_modify || !any_pair_conflict) return;
 
   // Prediction: every robot one cycle ahead on its current reference (copies of the filters).
