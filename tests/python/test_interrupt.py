@@ -43,8 +43,11 @@ def _interrupt(command, csv_path: Path, rows: int):
     """Starts the command in its own process group, sends SIGINT to the group (as a terminal's Ctrl-C)
     once `rows` rows are in `csv_path`; returns (status, stderr, the process group, which held workers)."""
     env = {**os.environ, "PYTHONPATH": str(Path(ssvplan.__file__).parents[1])}
+    # Ctrl-C's default disposition in the command, as on a terminal: a test run started in the background
+    # (`cmd &` in a script, nohup) hands its children SIGINT ignored, and Python then keeps it ignored.
     proc = subprocess.Popen([sys.executable, "-m", "ssvplan", *command], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 240
         while time.monotonic() < deadline and proc.poll() is None:
@@ -59,15 +62,16 @@ def _interrupt(command, csv_path: Path, rows: int):
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.communicate()  # reaps it and closes the pipes
     return proc.returncode, err, proc.pid
 
 
 def test_ctrl_c_of_bench_tasks(tmp_path):
-    status, err, group = _interrupt(["bench", "tasks", "--count", "3000", "--modes", "ssv", "--jobs", "2",
+    status, err, group = _interrupt(["bench", "tasks", "--count", "300", "--modes", "ssv", "--jobs", "2",
                                        "--out", str(tmp_path), "--quiet"], tmp_path / "tasks.csv", 4)
     assert status == 130, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
-    match = re.fullmatch(r"ssvplan: interrupted: (\d+) of 3000 tasks written to (.*); resume with the same command "
+    match = re.fullmatch(r"ssvplan: interrupted: (\d+) of 300 tasks written to (.*); resume with the same command "
                          r"and --resume", err.strip())
     assert match and Path(match[2]) == tmp_path / "tasks.csv", err
     with (tmp_path / "tasks.csv").open() as f:
@@ -77,10 +81,10 @@ def test_ctrl_c_of_bench_tasks(tmp_path):
 
 @pytest.mark.parametrize("jobs", ["2"])
 def test_ctrl_c_of_bench_cells(tmp_path, jobs):
-    status, err, group = _interrupt(["bench", "cells", "--count", "2000", "--modes", "none", "--jobs", jobs,
+    status, err, group = _interrupt(["bench", "cells", "--count", "200", "--modes", "none", "--jobs", jobs,
                                        "--no-figures", "--out", str(tmp_path), "--quiet"], tmp_path / "cells.csv", 2)
     assert status == 130, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
-    assert re.fullmatch(r"ssvplan: interrupted: \d+ of 2000 cells written to .*cells.csv \(bench cells does not "
+    assert re.fullmatch(r"ssvplan: interrupted: \d+ of 200 cells written to .*cells.csv \(bench cells does not "
                         r"resume\)", err.strip()), err
     assert not _wait_until_gone(group, 20)
