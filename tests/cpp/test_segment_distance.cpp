@@ -509,6 +509,59 @@ TEST(Capsule, BranchAndBoundEqualsBruteForceUpToLargeSets) {
   EXPECT_GT(evaluated_sets, 500);  // the unbuffered path ran
 }
 
+// The set queries check buffered sets while they fill their buffers, a packet of two capsules at a
+// time: every capsule of sets of 1 to 5 (odd sizes end in a half packet), every field, every kind of
+// bad value is refused, with is_valid() as the reference, and the values at the edge of valid pass.
+TEST(Capsule, SetQueriesCheckEveryFieldOfEveryCapsule) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const double top = ssvplan::kMaxCoordinate;
+  const double below = std::nextafter(top, 0.0);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  auto random_set = [&](std::size_t n) {
+    std::vector<ssvplan::Capsule> set(n);
+    for (auto& c : set) c = {{u(rng), u(rng), u(rng)}, {u(rng), u(rng), 2.0 + u(rng)}, 0.1 + 0.05 * u(rng)};
+    return set;
+  };
+  int refused = 0;
+  for (std::size_t na = 1; na <= 5; ++na) {
+    for (std::size_t nb = 1; nb <= 5; ++nb) {
+      const std::vector<ssvplan::Capsule> a = random_set(na);
+      const std::vector<ssvplan::Capsule> b = random_set(nb);
+      for (int side = 0; side < 2; ++side) {
+        const std::size_t n = side == 0 ? na : nb;
+        for (std::size_t k = 0; k < n; ++k) {
+          for (int field = 0; field < 7; ++field) {
+            for (double value : {nan, inf, -inf, top, -top, 1e300, -0.1, below, -below, 0.0, -0.0}) {
+              std::vector<ssvplan::Capsule> sa = a;
+              std::vector<ssvplan::Capsule> sb = b;
+              ssvplan::Capsule& c = side == 0 ? sa[k] : sb[k];
+              if (field < 3) c.p0[field] = value;
+              if (field >= 3 && field < 6) c.p1[field - 3] = value;
+              if (field == 6) c.radius = value;
+              const ssvplan::Result expected =
+                  ssvplan::is_valid(c) ? ssvplan::Result::Ok : ssvplan::Result::ErrorInvalidInput;
+              ssvplan::ClearanceResult r;
+              r.clearance = 42.0;
+              double clearance = 42.0;
+              EXPECT_EQ(ssvplan::min_clearance(sa, sb, r), expected) << na << " x " << nb << " " << k << " " << field;
+              EXPECT_EQ(ssvplan::min_clearance_value(sa, sb, clearance), expected) << na << " x " << nb;
+              EXPECT_EQ(ssvplan::min_clearance_value(sa, sb, clearance, 0.5), expected) << na << " x " << nb;
+              if (expected != ssvplan::Result::Ok) {
+                EXPECT_EQ(r.clearance, 42.0);
+                EXPECT_EQ(clearance, 42.0);
+                ++refused;
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(refused, 5000);  // nan, inf, -inf, top, -top, 1e300 in every field, -0.1 as a radius
+}
+
 TEST(Capsule, ValueBatchRejectsBadInputAndLeavesResultUntouched) {
   std::array<ssvplan::Capsule, 2> a{{{{0, 0, 0}, {1, 0, 0}, 0.0}, {{0, 0, 1}, {1, 0, 1}, 0.0}}};
   std::array<ssvplan::Capsule, 2> b{{{{0, 2, 0}, {1, 2, 0}, 0.1}, {{0, 3, 0}, {1, 3, 0}, 0.1}}};

@@ -139,7 +139,7 @@ struct PairMinimum {
 };
 
 /// Axis distance of one pair with the arithmetic of segment_distance(), with its parameters.
-inline double pair_distance(const Capsule& a, const Capsule& b, SegmentParameters& p) noexcept {
+SSVPLAN_ALWAYS_INLINE double pair_distance(const Capsule& a, const Capsule& b, SegmentParameters& p) noexcept {
   const Eigen::Vector3d d1 = a.p1 - a.p0;
   const Eigen::Vector3d d2 = b.p1 - b.p0;
   const Eigen::Vector3d r = a.p0 - b.p0;
@@ -229,31 +229,58 @@ struct SetBuffers {
   alignas(16) double hy[kBufferedCapsules];
   alignas(16) double hz[kBufferedCapsules];
   alignas(16) double reach[kBufferedCapsules];
-  double slack[kBufferedCapsules];  ///< kCoordinateSlack * the midpoint's largest |coordinate|
+  alignas(16) double slack[kBufferedCapsules];  ///< kCoordinateSlack * the midpoint's largest |coordinate|
 
   /// One pass over the capsules. The reach's half length is a double square root, correctly rounded:
   /// its relative error (a few ulp with the sums) is far inside kBoundSlack, which the bounds apply to
   /// the reach, and 1e-153 m covers the absolute error where the squared length underflows. (An earlier version took
   /// the roots in single precision, four to a packed instruction, and rounded them up: measured here, the conversions
   /// and the extra passes cost twice the four double roots they saved.)
-  void fill(const Capsule* c, std::size_t count) noexcept {
-    for (std::size_t k = 0; k < count; ++k) {
+  ///
+  /// Returns whether every capsule is valid (is_valid(): finite, coordinates and radius below
+  /// kMaxCoordinate in magnitude, radius >= 0), tested on the values it loads: the set queries check
+  /// their buffered sets here instead of in a pass of their own (check_set()).
+  bool fill(const Capsule* c, std::size_t count) noexcept {
+    // Lanes::kWidth capsules at a time, each field read across the capsules (Capsule is seven doubles).
+    // Where the last packet runs past the set, its last lane repeats the last capsule: what it writes
+    // lies in the padding, which the loop after this one sets where the searches read it.
+    static_assert(sizeof(Capsule) == 7 * sizeof(double), "Capsule: p0, p1, radius, without padding");
+    constexpr auto kStride = static_cast<std::ptrdiff_t>(sizeof(Capsule) / sizeof(double));
+    const Lanes half = Lanes::broadcast(0.5);
+    const Lanes underflow = Lanes::broadcast(1e-153);
+    const Lanes slack_per_metre = Lanes::broadcast(kCoordinateSlack);
+    const Lanes bound = Lanes::broadcast(kMaxCoordinate);
+    const Lanes zero = Lanes::broadcast(0.0);
+    auto valid = Lanes::Mask::from_bits(Lanes::kAllLanes);
+    for (std::size_t k = 0; k < count; k += Lanes::kWidth) {
+      const std::ptrdiff_t stride = k + 1 < count ? kStride : 0;
       const double* p0 = c[k].p0.data();
       const double* p1 = c[k].p1.data();
-      const double mx = 0.5 * (p0[0] + p1[0]);
-      const double my = 0.5 * (p0[1] + p1[1]);
-      const double mz = 0.5 * (p0[2] + p1[2]);
-      const double dx = p1[0] - p0[0];
-      const double dy = p1[1] - p0[1];
-      const double dz = p1[2] - p0[2];
-      x[k] = mx;
-      y[k] = my;
-      z[k] = mz;
-      hx[k] = 0.5 * dx;
-      hy[k] = 0.5 * dy;
-      hz[k] = 0.5 * dz;
-      slack[k] = kCoordinateSlack * std::max(std::max(std::abs(mx), std::abs(my)), std::abs(mz));
-      reach[k] = 0.5 * std::sqrt(dx * dx + dy * dy + dz * dz) + 1e-153 + c[k].radius + slack[k];
+      const Lanes x0 = Lanes::load_strided(p0, stride);
+      const Lanes y0 = Lanes::load_strided(p0 + 1, stride);
+      const Lanes z0 = Lanes::load_strided(p0 + 2, stride);
+      const Lanes x1 = Lanes::load_strided(p1, stride);
+      const Lanes y1 = Lanes::load_strided(p1 + 1, stride);
+      const Lanes z1 = Lanes::load_strided(p1 + 2, stride);
+      const Lanes mx = half * (x0 + x1);
+      const Lanes my = half * (y0 + y1);
+      const Lanes mz = half * (z0 + z1);
+      const Lanes dx = x1 - x0;
+      const Lanes dy = y1 - y0;
+      const Lanes dz = z1 - z0;
+      mx.store(x + k);
+      my.store(y + k);
+      mz.store(z + k);
+      (half * dx).store(hx + k);
+      (half * dy).store(hy + k);
+      (half * dz).store(hz + k);
+      const Lanes coordinate = slack_per_metre * max(max(abs(mx), abs(my)), abs(mz));
+      coordinate.store(slack + k);
+      const Lanes radius = Lanes::load_strided(&c[k].radius, stride);
+      (half * sqrt(dx * dx + dy * dy + dz * dz) + underflow + radius + coordinate).store(reach + k);
+      // |v| < bound is false for NaN and infinities too; zero <= radius is false for NaN.
+      valid = valid && abs(x0) < bound && abs(y0) < bound && abs(z0) < bound && abs(x1) < bound && abs(y1) < bound &&
+              abs(z1) < bound && radius < bound && zero <= radius;
     }
     // Padding to whole packets, for search_packed() when this is set b: a centre at infinity (+inf,
     // never the seed) and a reach of -inf (bound -inf < 0: always culled).
@@ -263,19 +290,27 @@ struct SetBuffers {
       z[k] = 0.0;
       reach[k] = -std::numeric_limits<double>::infinity();
     }
+    return valid.bits() == Lanes::kAllLanes;
   }
 };
+
+/// The projected bound of culled(), for a pair the sphere bound kept (`reach`: both reaches).
+inline bool projected_culled(const Capsule* a, const SetBuffers& sa, std::size_t i, const Capsule* b,
+                             const SetBuffers& sb, std::size_t j, double center_distance_squared, double reach,
+                             double best) noexcept {
+  return projected_exceeds(Eigen::Vector3d(sa.x[i] - sb.x[j], sa.y[i] - sb.y[j], sa.z[i] - sb.z[j]),
+                           center_distance_squared, Eigen::Vector3d(sa.hx[i], sa.hy[i], sa.hz[i]),
+                           Eigen::Vector3d(sb.hx[j], sb.hy[j], sb.hz[j]), a[i].radius + b[j].radius, reach,
+                           sa.slack[i] + sb.slack[j], best);
+}
 
 /// Whether pair (i, j), centre distance^2 `center_distance_squared`, is culled against `best`: first the
 /// sphere bound (no square root), then, for the pairs it keeps, the projected bound.
 inline bool culled(const Capsule* a, const SetBuffers& sa, std::size_t i, const Capsule* b, const SetBuffers& sb,
                    std::size_t j, double center_distance_squared, double best) noexcept {
   const double reach = sa.reach[i] + sb.reach[j];
-  if (bound_exceeds(center_distance_squared, reach, best)) return true;
-  return projected_exceeds(Eigen::Vector3d(sa.x[i] - sb.x[j], sa.y[i] - sb.y[j], sa.z[i] - sb.z[j]),
-                           center_distance_squared, Eigen::Vector3d(sa.hx[i], sa.hy[i], sa.hz[i]),
-                           Eigen::Vector3d(sb.hx[j], sb.hy[j], sb.hz[j]), a[i].radius + b[j].radius, reach,
-                           sa.slack[i] + sb.slack[j], best);
+  return bound_exceeds(center_distance_squared, reach, best) ||
+         projected_culled(a, sa, i, b, sb, j, center_distance_squared, reach, best);
 }
 
 /// The branch and bound of search_min_clearance() on the buffers, in packets of lanes. Evaluates the
@@ -377,7 +412,8 @@ inline PairMinimum search_buffered(const Capsule* a, const SetBuffers& sa, std::
   }
   // The squared centre distances, and the seed: the first pair with the closest centres.
   alignas(16) double center_distance_squared[kBufferedCapsules * kBufferedCapsules];
-  std::size_t first = 0;
+  std::size_t first_i = 0;
+  std::size_t first_j = 0;
   double first_squared = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < count_a; ++i) {
     double* row = center_distance_squared + i * count_b;
@@ -387,19 +423,29 @@ inline PairMinimum search_buffered(const Capsule* a, const SetBuffers& sa, std::
       const double dz = sa.z[i] - sb.z[j];
       const double squared = dx * dx + dy * dy + dz * dz;
       row[j] = squared;
-      // Selects, not a branch: on random sets the running minimum changes unpredictably.
+      // Selects, not a branch: on random sets the running minimum changes unpredictably. The seed's
+      // row and column as they are (a flat index took a division and a remainder on the way to it).
       const bool closer = squared < first_squared;
-      first = closer ? i * count_b + j : first;
+      first_i = closer ? i : first_i;
+      first_j = closer ? j : first_j;
       first_squared = closer ? squared : first_squared;
     }
   }
-  if (!culled(a, sa, first / count_b, b, sb, first % count_b, first_squared, best.clearance))
-    consider_pair(a, b, first / count_b, first % count_b, count_b, best);
+  if (!culled(a, sa, first_i, b, sb, first_j, first_squared, best.clearance))
+    consider_pair(a, b, first_i, first_j, count_b, best);
+  // The seed is done: a centre distance of +inf culls it in the pass below, whose best is now finite
+  // (the seed's clearance, or a finite limit). Were the limit so large that its square overflows, the
+  // seed would be evaluated again, and consider_pair() keeps the same pair.
+  center_distance_squared[first_i * count_b + first_j] = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < count_a; ++i) {
     const double* row = center_distance_squared + i * count_b;
-    for (std::size_t j = 0; j < count_b; ++j)
-      if (i * count_b + j != first && !culled(a, sa, i, b, sb, j, row[j], best.clearance))
+    for (std::size_t j = 0; j < count_b; ++j) {
+      // The sphere bound here, where it culls most pairs without a call; the projected one out of line.
+      const double reach = sa.reach[i] + sb.reach[j];
+      if (bound_exceeds(row[j], reach, best.clearance)) continue;
+      if (!projected_culled(a, sa, i, b, sb, j, row[j], reach, best.clearance))
         consider_pair(a, b, i, j, count_b, best);
+    }
   }
   return best;
 }
@@ -479,6 +525,28 @@ inline Result check_sets(const Capsule* a, std::size_t count_a, const Capsule* b
   return status != Result::Ok ? status : check_set(b, count_b);
 }
 
+/// check_sets() and then search_min_clearance(), into `best`: buffered sets of more than one pair are
+/// checked by SetBuffers::fill() as they are filled, without a pass of their own. The same status and
+/// the same result.
+inline Result checked_search(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b, double limit,
+                             PairMinimum& best) noexcept {
+  if (count_a == 0 || count_b == 0) return Result::ErrorEmptyInput;
+  if (count_a * count_b > 1 && count_a <= kBufferedCapsules && count_b <= kBufferedCapsules) {
+    if (a == nullptr || b == nullptr) return Result::ErrorInvalidInput;
+    SetBuffers sa;
+    SetBuffers sb;
+    const bool valid_a = sa.fill(a, count_a);
+    const bool valid_b = sb.fill(b, count_b);
+    if (!(valid_a && valid_b)) return Result::ErrorInvalidInput;
+    best = search_buffered(a, sa, count_a, b, sb, count_b, limit);
+    return Result::Ok;
+  }
+  const Result status = check_sets(a, count_a, b, count_b);
+  if (status != Result::Ok) return status;
+  best = search_min_clearance(a, count_a, b, count_b, limit);
+  return Result::Ok;
+}
+
 /// The full result of the pair the search found (index_a, index_b of sets a and b): points and direction
 /// from its parameters, with the arithmetic of segment_distance().
 inline void pair_result(const Capsule* a, const Capsule* b, const PairMinimum& best, ClearanceResult& out) noexcept {
@@ -520,11 +588,10 @@ inline void pair_result(const Capsule* a, const Capsule* b, const PairMinimum& b
 /// Real-time safe: noexcept, no allocation, cost at most count_a * count_b segment queries.
 inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
                             ClearanceResult& out, double* pair_clearances = nullptr) noexcept {
-  const Result status = internal::check_sets(a, count_a, b, count_b);
-  if (status != Result::Ok) return status;
-
   internal::PairMinimum best;
   if (pair_clearances != nullptr) {
+    const Result status = internal::check_sets(a, count_a, b, count_b);
+    if (status != Result::Ok) return status;
     // Every pair is wanted: the exhaustive row-major loop.
     for (std::size_t i = 0; i < count_a; ++i)
       for (std::size_t j = 0; j < count_b; ++j) {
@@ -535,7 +602,9 @@ inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule
         if (clearance < best.clearance) best = {clearance, distance, i, j, p.s, p.t};
       }
   } else {
-    best = internal::search_min_clearance(a, count_a, b, count_b);
+    const Result status =
+        internal::checked_search(a, count_a, b, count_b, std::numeric_limits<double>::infinity(), best);
+    if (status != Result::Ok) return status;
   }
   internal::pair_result(a, b, best, out);
   return Result::Ok;
@@ -550,10 +619,12 @@ inline Result min_clearance(const Capsule* a, std::size_t count_a, const Capsule
 /// no allocation.
 inline Result min_clearance_value(const Capsule* a, std::size_t count_a, const Capsule* b, std::size_t count_b,
                                   double& clearance, double limit = std::numeric_limits<double>::infinity()) noexcept {
-  const Result status = internal::check_sets(a, count_a, b, count_b);
-  if (status != Result::Ok) return status;
+  if (count_a == 0 || count_b == 0) return Result::ErrorEmptyInput;
   if (std::isnan(limit)) return Result::ErrorInvalidInput;
-  clearance = internal::search_min_clearance(a, count_a, b, count_b, limit).clearance;
+  internal::PairMinimum best;
+  const Result status = internal::checked_search(a, count_a, b, count_b, limit, best);
+  if (status != Result::Ok) return status;
+  clearance = best.clearance;
   return Result::Ok;
 }
 

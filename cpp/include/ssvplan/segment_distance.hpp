@@ -24,6 +24,14 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+/// Inlines a small function of the distance queries where the compiler's size heuristics would not:
+/// its callers run it in loops over capsule pairs, where a call costs as much as the arithmetic.
+#if defined(__GNUC__) || defined(__clang__)
+#define SSVPLAN_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define SSVPLAN_ALWAYS_INLINE inline
+#endif
+
 namespace ssvplan {
 
 /// Closest points of two segments a0-a1 and b0-b1.
@@ -86,8 +94,8 @@ struct SegmentParameters {
 /// Returned by value (two registers): written through references, s and t went to the stack as two
 /// 8-byte stores and came back as one 16-byte load wherever the call was not inlined, a store-forwarding
 /// stall on the dependency chain of the query.
-inline SegmentParameters closest_parameters(const Eigen::Vector3d& r, const Eigen::Vector3d& d1,
-                                            const Eigen::Vector3d& d2) noexcept {
+SSVPLAN_ALWAYS_INLINE SegmentParameters closest_parameters(const Eigen::Vector3d& r, const Eigen::Vector3d& d1,
+                                                           const Eigen::Vector3d& d2) noexcept {
   double s = 0.0;
   double t = 0.0;
   const double aa = d1.squaredNorm();

@@ -32,6 +32,8 @@ struct ScalarLanes {
   double v;
 
   static ScalarLanes load(const double* p) noexcept { return {*p}; }
+  /// Lane l from p[l * stride] (the same field of consecutive structures).
+  static ScalarLanes load_strided(const double* p, std::ptrdiff_t /*stride*/) noexcept { return {*p}; }
   static ScalarLanes broadcast(double x) noexcept { return {x}; }
   void store(double* p) const noexcept { *p = v; }
   friend ScalarLanes operator+(ScalarLanes a, ScalarLanes b) noexcept { return {a.v + b.v}; }
@@ -77,6 +79,10 @@ struct PackedLanes {
   __m128d v;
 
   static PackedLanes load(const double* p) noexcept { return {_mm_loadu_pd(p)}; }
+  /// Lane l from p[l * stride] (the same field of consecutive structures): two 8-byte loads.
+  static PackedLanes load_strided(const double* p, std::ptrdiff_t stride) noexcept {
+    return {_mm_loadh_pd(_mm_load_sd(p), p + stride)};
+  }
   static PackedLanes broadcast(double x) noexcept { return {_mm_set1_pd(x)}; }
   void store(double* p) const noexcept { _mm_storeu_pd(p, v); }
   friend PackedLanes operator+(PackedLanes a, PackedLanes b) noexcept { return {_mm_add_pd(a.v, b.v)}; }
