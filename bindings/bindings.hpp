@@ -49,9 +49,49 @@ Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name);
 
 std::string shape_string(const pyb::buffer_info& info);
 
+/// A Python integer argument of any size. pybind11's int caster refuses an int beyond the C++ type with a
+/// TypeError that names nothing (a caster does not know the argument's name); IntArg's caster loads every
+/// integer, and the binding names the argument when it checks the value: int32_from(arg, "name"), or the
+/// range check of an index. It accepts what the int caster accepts (int, bool, numpy integers, objects
+/// with __index__); anything else (a float, a str) is still refused with pybind11's TypeError.
+struct IntArg {
+  int value{};         // the value, when it fits in an int
+  std::string beyond;  // else the value in decimal (then value is 0); empty when it fits
+  bool fits() const noexcept { return beyond.empty(); }
+  /// Every digit of the value, for messages.
+  std::string str() const { return fits() ? std::to_string(value) : beyond; }
+};
+
+/// The caster's second try, for an integer beyond an int: true (and arg.beyond set) when source is a
+/// Python int or has __index__, false (no Python error set) otherwise.
+bool load_int_beyond(pyb::handle source, IntArg& arg);
+
+/// The value as an int; else ValueError "name: expected an integer of 32 bits, got 1180591620717411303424".
+int int32_from(const IntArg& arg, const char* name);
+
 /// Raises ssvplan.IndexOutOfRangeError (a subclass of both IndexError and ValueError: bad input raises
 /// ValueError everywhere in ssvplan, and Python code that indexes expects IndexError) with the message,
 /// which names the index and the range.
 [[noreturn]] void throw_index_error(const std::string& message);
 
 }  // namespace ssvplan::py
+
+namespace pybind11::detail {
+template <>
+struct type_caster<ssvplan::py::IntArg> {
+  // The int caster's name, so that the stubs keep their types.
+  PYBIND11_TYPE_CASTER(ssvplan::py::IntArg, io_name("typing.SupportsInt | typing.SupportsIndex", "int"));
+  bool load(handle source, bool convert) {
+    make_caster<int> fits;
+    if (fits.load(source, convert)) {
+      value.value = cast_op<int>(fits);
+      return true;
+    }
+    return ssvplan::py::load_int_beyond(source, value);
+  }
+  static handle cast(const ssvplan::py::IntArg& arg, return_value_policy, handle) {
+    if (arg.fits()) return PyLong_FromLong(arg.value);
+    return PyLong_FromString(arg.beyond.c_str(), nullptr, 10);
+  }
+};
+}  // namespace pybind11::detail

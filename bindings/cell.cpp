@@ -18,10 +18,11 @@ namespace ssvplan::py {
 
 namespace {
 
-void check_robot_index(const Cell& cell, int robot) {
-  if (robot < 0 || robot >= cell.robot_count())
-    throw_index_error("robot: expected 0.." + std::to_string(cell.robot_count() - 1) + ", got " +
-                      std::to_string(robot));
+/// The robot index; else IndexOutOfRangeError naming it and the range (an int of any size).
+int check_robot_index(const Cell& cell, const IntArg& robot) {
+  if (!robot.fits() || robot.value < 0 || robot.value >= cell.robot_count())
+    throw_index_error("robot: expected 0.." + std::to_string(cell.robot_count() - 1) + ", got " + robot.str());
+  return robot.value;
 }
 
 std::vector<int> zone_list(std::uint32_t mask) {
@@ -95,7 +96,8 @@ void bind_cell(pyb::module_& m) {
       });
 
   pyb::class_<RobotProgram>(m, "RobotProgram", "A robot's program: targets run in order, `cycles` times.")
-      .def(pyb::init([](std::vector<ProgramTarget> targets, int cycles) {
+      .def(pyb::init([](std::vector<ProgramTarget> targets, const IntArg& cycles_arg) {
+             const int cycles = int32_from(cycles_arg, "cycles");
              if (cycles < 1) throw pyb::value_error("cycles: must be >= 1");
              return RobotProgram{std::move(targets), cycles};
            }),
@@ -106,7 +108,7 @@ void bind_cell(pyb::module_& m) {
   m.def(
       "motion_touches_zone",
       [](const PyRobot& robot, const pyb::handle& q_from, const pyb::handle& q_to, const pyb::handle& zone,
-         bool synchronized, double margin_m, int max_evaluations) {
+         bool synchronized, double margin_m, const IntArg& max_evaluations) {
         const int n = robot.model.dof();
         const JointVector a = joint_vector_from(q_from, "q_from", n);
         const JointVector b = joint_vector_from(q_to, "q_to", n);
@@ -115,7 +117,7 @@ void bind_cell(pyb::module_& m) {
         MotionCheckOptions options;
         options.synchronized = synchronized;
         options.margin_m = margin_m;
-        options.max_evaluations = max_evaluations;
+        options.max_evaluations = int32_from(max_evaluations, "max_evaluations");
         return motion_touches_zone(robot.model, data, a, b, box, options).touches;
       },
       pyb::arg("model"), pyb::arg("q_from"), pyb::arg("q_to"), pyb::arg("zone"), pyb::kw_only(),
@@ -124,10 +126,12 @@ void bind_cell(pyb::module_& m) {
       "within margin_m of the zone (an Obstacle.box), proven over the whole motion; True when not proven.");
   m.def(
       "motion_capsule_bounds",
-      [](const PyRobot& robot, const pyb::handle& q_from, const pyb::handle& q_to, bool synchronized, int pieces) {
+      [](const PyRobot& robot, const pyb::handle& q_from, const pyb::handle& q_to, bool synchronized,
+         const IntArg& pieces_arg) {
         const int n = robot.model.dof();
         const JointVector a = joint_vector_from(q_from, "q_from", n);
         const JointVector b = joint_vector_from(q_to, "q_to", n);
+        const int pieces = int32_from(pieces_arg, "pieces");
         if (pieces < 1) throw pyb::value_error("pieces: must be >= 1");
         RobotData data(robot.model);
         Eigen::Matrix<double, 3, kMaxCapsules> lower, upper;
@@ -181,100 +185,100 @@ void bind_cell(pyb::module_& m) {
       .def_property_readonly("time_s", &Cell::time_s)
       .def(
           "zone_holder",
-          [](const Cell& c, int zone) {
-            if (zone < 0 || zone >= c.zone_count())
-              throw_index_error("zone: index " + std::to_string(zone) + " out of range (cell has " +
+          [](const Cell& c, const IntArg& zone) {
+            if (!zone.fits() || zone.value < 0 || zone.value >= c.zone_count())
+              throw_index_error("zone: index " + zone.str() + " out of range (cell has " +
                                 std::to_string(c.zone_count()) + " zones)");
-            return c.zone_holder(zone);
+            return c.zone_holder(zone.value);
           },
           pyb::arg("zone"), "The robot holding the zone, -1 if free.")
       .def(
           "zones_held",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return zone_list(c.zones_held(robot));
           },
           pyb::arg("robot"))
       .def(
           "motion_zones",
-          [](const Cell& c, int robot, int target, bool first_cycle) {
-            check_robot_index(c, robot);
-            if (target < 0 || target >= c.target_count(robot))
-              throw_index_error("target: index " + std::to_string(target) + " out of range (robot " +
-                                std::to_string(robot) + " has " + std::to_string(c.target_count(robot)) +
-                                " program targets)");
-            return zone_list(c.motion_zones(robot, target, first_cycle));
+          [](const Cell& c, const IntArg& robot_arg, const IntArg& target, bool first_cycle) {
+            const int robot = check_robot_index(c, robot_arg);
+            if (!target.fits() || target.value < 0 || target.value >= c.target_count(robot))
+              throw_index_error("target: index " + target.str() + " out of range (robot " + std::to_string(robot) +
+                                " has " + std::to_string(c.target_count(robot)) + " program targets)");
+            return zone_list(c.motion_zones(robot, target.value, first_cycle));
           },
           pyb::arg("robot"), pyb::arg("target"), pyb::arg("first_cycle") = false,
           "Zones the motion to `target` can touch (interlock only).")
       .def(
           "state",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return std::string(to_string(c.state(robot)));
           },
           pyb::arg("robot"), "moving, dwelling, waiting_for_zone, waiting_for_target, done or no_program.")
       .def(
           "target_count",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return c.target_count(robot);
           },
           pyb::arg("robot"), "Targets in the robot's program (0 without a program).")
       .def(
           "has_program",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return c.has_program(robot);
           },
           pyb::arg("robot"))
       .def(
           "target_index",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return c.target_index(robot);
           },
           pyb::arg("robot"))
       .def(
           "cycles_completed",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return c.cycles_completed(robot);
           },
           pyb::arg("robot"))
       .def(
           "program_completed",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return c.program_completed(robot);
           },
           pyb::arg("robot"))
       .def(
           "waiting_s",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return c.waiting_s(robot);
           },
           pyb::arg("robot"), "Time waiting for a zone plus time held by the planner on the way (s).")
       .def(
           "zone_waiting_s",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return c.zone_waiting_s(robot);
           },
           pyb::arg("robot"))
       .def(
           "cycle_end_times_s",
-          [](const Cell& c, int robot) {
-            check_robot_index(c, robot);
+          [](const Cell& c, const IntArg& robot_arg) {
+            const int robot = check_robot_index(c, robot_arg);
             return c.cycle_end_times_s(robot);
           },
           pyb::arg("robot"), "Simulated time at which each completed program cycle ended (s).")
       .def(
           "run",
-          [](const pyb::object& self, int max_cycles, bool stop_when_finished, bool pair_clearances) {
+          [](const pyb::object& self, const IntArg& max_cycles_arg, bool stop_when_finished, bool pair_clearances) {
             Cell& cell = self.cast<Cell&>();
             drop_planner_cache(self);
+            const int max_cycles = int32_from(max_cycles_arg, "max_cycles");
             if (max_cycles < 0) throw pyb::value_error("max_cycles: must be >= 0");
             Planner& p = cell.planner();
             const int robots = p.robot_count();

@@ -382,10 +382,11 @@ void bind_kinematics(pyb::module_& m) {
       .def(
           "ik",
           [](PyRobot& r, const pyb::handle& pose, const pyb::handle& q_seed, bool hold_orientation, bool position_only,
-             int max_iterations, double position_tolerance_m, double orientation_tolerance_rad) {
+             const IntArg& max_iterations, double position_tolerance_m, double orientation_tolerance_rad) {
             JointVector q;
-            const IkResult result = solve_ik(r, pose, q_seed, hold_orientation, position_only, max_iterations,
-                                             position_tolerance_m, orientation_tolerance_rad, q);
+            const IkResult result =
+                solve_ik(r, pose, q_seed, hold_orientation, position_only, int32_from(max_iterations, "max_iterations"),
+                         position_tolerance_m, orientation_tolerance_rad, q);
             pyb::array_t<double> residual(2);
             residual.mutable_data()[0] = result.position_error_m;
             residual.mutable_data()[1] = result.orientation_error_rad;
@@ -402,10 +403,11 @@ void bind_kinematics(pyb::module_& m) {
       .def(
           "ik_detailed",
           [](PyRobot& r, const pyb::handle& pose, const pyb::handle& q_seed, bool hold_orientation, bool position_only,
-             int max_iterations, double position_tolerance_m, double orientation_tolerance_rad) {
+             const IntArg& max_iterations, double position_tolerance_m, double orientation_tolerance_rad) {
             JointVector q;
-            const IkResult result = solve_ik(r, pose, q_seed, hold_orientation, position_only, max_iterations,
-                                             position_tolerance_m, orientation_tolerance_rad, q);
+            const IkResult result =
+                solve_ik(r, pose, q_seed, hold_orientation, position_only, int32_from(max_iterations, "max_iterations"),
+                         position_tolerance_m, orientation_tolerance_rad, q);
             return pyb::make_tuple(vector_array(q), result);
           },
           pyb::arg("pose"), pyb::arg("q_seed"), pyb::kw_only(), pyb::arg("hold_orientation") = false,

@@ -3,6 +3,7 @@
 #include "ssvplan/coordination.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace ssvplan::py {
@@ -102,6 +103,38 @@ JointVector joint_vector_from(const pyb::handle& value, const char* name, int n)
   JointVector q(n);
   for (int j = 0; j < n; ++j) q[j] = array.data()[j];
   return q;
+}
+
+bool load_int_beyond(pyb::handle source, IntArg& arg) {
+  if (!source || !PyIndex_Check(source.ptr())) return false;
+  const auto index = pyb::reinterpret_steal<pyb::object>(PyNumber_Index(source.ptr()));
+  if (!index) {
+    PyErr_Clear();
+    return false;
+  }
+  int overflow = 0;
+  const long long value = PyLong_AsLongLongAndOverflow(index.ptr(), &overflow);
+  if (value == -1 && PyErr_Occurred() != nullptr) {
+    PyErr_Clear();
+    return false;
+  }
+  if (overflow == 0 && value >= std::numeric_limits<int>::min() && value <= std::numeric_limits<int>::max()) {
+    arg.value = static_cast<int>(value);
+    return true;
+  }
+  arg.value = 0;
+  if (const auto digits = pyb::reinterpret_steal<pyb::object>(PyObject_Str(index.ptr())); digits) {
+    arg.beyond = digits.cast<std::string>();
+  } else {  // beyond sys.get_int_max_str_digits()
+    PyErr_Clear();
+    arg.beyond = "an integer of " + pyb::str(index.attr("bit_length")()).cast<std::string>() + " bits";
+  }
+  return true;
+}
+
+int int32_from(const IntArg& arg, const char* name) {
+  if (!arg.fits()) throw pyb::value_error(std::string(name) + ": expected an integer of 32 bits, got " + arg.beyond);
+  return arg.value;
 }
 
 namespace {

@@ -152,10 +152,12 @@ JointVector limit_vector(const pyb::handle& value, const char* name, int expecte
 
 Eigen::VectorXd to_numpy(const JointVector& v) { return Eigen::VectorXd(v); }
 
-void check_robot(const Planner& planner, int robot) {
-  if (robot < 0 || robot >= planner.robot_count())
-    throw_index_error("robot: index " + std::to_string(robot) + " out of range (planner has " +
+/// The robot index; else IndexOutOfRangeError naming it and the range (an int of any size).
+int check_robot(const Planner& planner, const IntArg& robot) {
+  if (!robot.fits() || robot.value < 0 || robot.value >= planner.robot_count())
+    throw_index_error("robot: index " + robot.str() + " out of range (planner has " +
                       std::to_string(planner.robot_count()) + " robots)");
+  return robot.value;
 }
 
 pyb::object capsule_name(const Planner& planner, int robot, int capsule) {
@@ -521,24 +523,24 @@ void bind_planner(pyb::module_& m) {
   robot_status_enum.finalize();
 
   pyb::class_<PlannerRobot>(m, "PlannerRobot", "One robot handed to the Planner (setup).")
-      .def(
-          pyb::init([](const PyRobot& robot, const pyb::handle& start, const pyb::handle& goal,
-                       const pyb::handle& v_max, const pyb::handle& a_max, int task_priority, const std::string& name) {
-            PlannerRobot r{name, robot.model, {}, {}, {}, {}, task_priority};
-            const int n = robot.model.dof();
-            r.start = joint_vector(start, "start", n);
-            r.goal = joint_vector(goal, "goal", n);
-            if (r.start.size() == 0) throw pyb::value_error("start: a joint vector is required");
-            if (r.goal.size() == 0) throw pyb::value_error("goal: a joint vector is required");
-            r.v_max = limit_vector(v_max, "v_max", n);
-            r.a_max = limit_vector(a_max, "a_max", n);
-            return r;
-          }),
-          pyb::arg("model"), pyb::arg("start"), pyb::arg("goal"), pyb::arg("v_max") = pyb::none(),
-          pyb::arg("a_max") = pyb::none(), pyb::arg("task_priority") = 0, pyb::arg("name") = "",
-          "model: RobotModel (copied); start, goal: joint vectors (rad); v_max (rad/s), a_max (rad/s^2): "
-          "a float for every joint or one value per joint, None = the model's; task_priority: larger = "
-          "more important (e.g. 1 while holding a workpiece).")
+      .def(pyb::init([](const PyRobot& robot, const pyb::handle& start, const pyb::handle& goal,
+                        const pyb::handle& v_max, const pyb::handle& a_max, const IntArg& task_priority,
+                        const std::string& name) {
+             PlannerRobot r{name, robot.model, {}, {}, {}, {}, int32_from(task_priority, "task_priority")};
+             const int n = robot.model.dof();
+             r.start = joint_vector(start, "start", n);
+             r.goal = joint_vector(goal, "goal", n);
+             if (r.start.size() == 0) throw pyb::value_error("start: a joint vector is required");
+             if (r.goal.size() == 0) throw pyb::value_error("goal: a joint vector is required");
+             r.v_max = limit_vector(v_max, "v_max", n);
+             r.a_max = limit_vector(a_max, "a_max", n);
+             return r;
+           }),
+           pyb::arg("model"), pyb::arg("start"), pyb::arg("goal"), pyb::arg("v_max") = pyb::none(),
+           pyb::arg("a_max") = pyb::none(), pyb::arg("task_priority") = 0, pyb::arg("name") = "",
+           "model: RobotModel (copied); start, goal: joint vectors (rad); v_max (rad/s), a_max (rad/s^2): "
+           "a float for every joint or one value per joint, None = the model's; task_priority: larger = "
+           "more important (e.g. 1 while holding a workpiece).")
       .def_readonly("name", &PlannerRobot::name)
       .def_readonly("task_priority", &PlannerRobot::task_priority)
       .def_property_readonly("start", [](const PlannerRobot& r) { return to_numpy(r.start); })
@@ -730,8 +732,8 @@ void bind_planner(pyb::module_& m) {
           "velocity(i), acceleration(i), and robot_status(i) says what each robot did.")
       .def(
           "robot_status",
-          [](const Planner& p, int robot) {
-            check_robot(p, robot);
+          [](const Planner& p, const IntArg& robot_arg) {
+            const int robot = check_robot(p, robot_arg);
             return p.robot_status(robot);
           },
           pyb::arg("robot"),
@@ -746,8 +748,8 @@ void bind_planner(pyb::module_& m) {
           "Back to the start configurations at rest, construction-time goals and tools.")
       .def(
           "set_goal",
-          [](Planner& p, int robot, const pyb::handle& goal) {
-            check_robot(p, robot);
+          [](Planner& p, const IntArg& robot_arg, const pyb::handle& goal) {
+            const int robot = check_robot(p, robot_arg);
             const auto array = pyb::array_t<double, pyb::array::c_style | pyb::array::forcecast>::ensure(goal);
             if (array && array.ndim() == 2) {
               const auto pose = checked_array(goal, "goal", {4, 4});
@@ -779,15 +781,15 @@ void bind_planner(pyb::module_& m) {
           "would be closer to an obstacle than guard_margin_m + guard_escape_m (contact without the guard).")
       .def(
           "set_task_priority",
-          [](Planner& p, int robot, int priority) {
-            check_robot(p, robot);
-            p.set_task_priority(robot, priority);
+          [](Planner& p, const IntArg& robot_arg, const IntArg& priority) {
+            const int robot = check_robot(p, robot_arg);
+            p.set_task_priority(robot, int32_from(priority, "priority"));
           },
           pyb::arg("robot"), pyb::arg("priority"), "Task priority (larger = more important, e.g. holding a workpiece).")
       .def(
           "set_tool_capsule",
-          [](Planner& p, int robot, const pyb::handle& p0, const pyb::handle& p1, double radius) {
-            check_robot(p, robot);
+          [](Planner& p, const IntArg& robot_arg, const pyb::handle& p0, const pyb::handle& p1, double radius) {
+            const int robot = check_robot(p, robot_arg);
             if (!(std::isfinite(radius) && radius >= 0.0))
               throw pyb::value_error("radius: must be finite and >= 0 (0 removes the tool capsule), got " +
                                      std::to_string(radius));
@@ -801,8 +803,8 @@ void bind_planner(pyb::module_& m) {
           "when, with the guard, it would be closer than guard_margin_m to a robot or obstacle now.")
       .def(
           "set_speed_override",
-          [](Planner& p, int robot, double fraction) {
-            check_robot(p, robot);
+          [](Planner& p, const IntArg& robot_arg, double fraction) {
+            const int robot = check_robot(p, robot_arg);
             if (!(fraction >= 0.0 && fraction <= 1.0))
               throw pyb::value_error("fraction: expected a value in [0, 1], got " + std::to_string(fraction));
             p.set_speed_override(robot, fraction);
@@ -810,30 +812,30 @@ void bind_planner(pyb::module_& m) {
           pyb::arg("robot"), pyb::arg("fraction"), "Scales v_max by fraction in [0, 1]; 0 holds the robot.")
       .def(
           "set_enabled",
-          [](Planner& p, int robot, bool on) {
-            check_robot(p, robot);
+          [](Planner& p, const IntArg& robot_arg, bool on) {
+            const int robot = check_robot(p, robot_arg);
             p.set_enabled(robot, on);
           },
           pyb::arg("robot"), pyb::arg("on"),
           "Disabled robots brake to rest and hold; the others avoid them. Enabling clears a tracking error.")
       .def(
           "enabled",
-          [](const Planner& p, int robot) {
-            check_robot(p, robot);
+          [](const Planner& p, const IntArg& robot_arg) {
+            const int robot = check_robot(p, robot_arg);
             return p.enabled(robot);
           },
           pyb::arg("robot"))
       .def(
           "task_priority",
-          [](const Planner& p, int robot) {
-            check_robot(p, robot);
+          [](const Planner& p, const IntArg& robot_arg) {
+            const int robot = check_robot(p, robot_arg);
             return p.task_priority(robot);
           },
           pyb::arg("robot"))
       .def(
           "speed_override",
-          [](const Planner& p, int robot) {
-            check_robot(p, robot);
+          [](const Planner& p, const IntArg& robot_arg) {
+            const int robot = check_robot(p, robot_arg);
             return p.speed_override(robot);
           },
           pyb::arg("robot"))
@@ -870,57 +872,57 @@ void bind_planner(pyb::module_& m) {
                              })
       .def(
           "position",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return to_numpy(p.position(i));
           },
           pyb::arg("robot"))
       .def(
           "velocity",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return to_numpy(p.velocity(i));
           },
           pyb::arg("robot"))
       .def(
           "acceleration",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return to_numpy(p.acceleration(i));
           },
           pyb::arg("robot"))
       .def(
           "reference",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return to_numpy(p.reference(i));
           },
           pyb::arg("robot"))
       .def(
           "goal",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return to_numpy(p.goal(i));
           },
           pyb::arg("robot"))
       .def(
           "v_max",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return to_numpy(p.v_max(i));
           },
           pyb::arg("robot"))
       .def(
           "a_max",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return to_numpy(p.a_max(i));
           },
           pyb::arg("robot"))
       .def(
           "model",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return PyRobot(p.model(i));
           },
           pyb::arg("robot"), "A copy of robot i's model.")
@@ -928,15 +930,15 @@ void bind_planner(pyb::module_& m) {
            "Recompute FK for the current commanded state (tool_pose/capsules then describe it).")
       .def(
           "tool_pose",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             return Eigen::Matrix4d(p.data(i).tool_pose().matrix());
           },
           pyb::arg("robot"), "4x4 world tool pose at the last kinematics update.")
       .def(
           "capsules",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             const RobotData& d = p.data(i);
             const int n = d.capsule_count();
             pyb::array_t<double> segments({n, 2, 3});
@@ -955,8 +957,8 @@ void bind_planner(pyb::module_& m) {
           pyb::arg("robot"), "World capsules (segments (m, 2, 3), radii (m,)) at the last kinematics update.")
       .def(
           "capsule_names",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             std::vector<std::string> names;
             for (int k = 0; k < p.model(i).capsule_count(); ++k) names.push_back(p.model(i).capsule_name(k));
             return names;
@@ -964,8 +966,8 @@ void bind_planner(pyb::module_& m) {
           pyb::arg("robot"), "Names of robot i's capsules (the tool capsule last, as 'tool'), all of them checked.")
       .def(
           "checked_capsule_names",
-          [](const Planner& p, int i) {
-            check_robot(p, i);
+          [](const Planner& p, const IntArg& robot) {
+            const int i = check_robot(p, robot);
             std::vector<std::string> names;
             for (int k = 0; k < p.model(i).capsule_count(); ++k) names.push_back(p.model(i).capsule_name(k));
             return names;
@@ -1004,10 +1006,11 @@ void bind_planner(pyb::module_& m) {
           "priority order, highest first, empty = none). goal_requests: requests made because goals changed.")
       .def(
           "pair_clearances",
-          [](const Planner& p, int pair) {
-            if (pair < 0 || pair >= p.pair_count())
-              throw_index_error("pair: index " + std::to_string(pair) + " out of range (planner has " +
+          [](const Planner& p, const IntArg& pair_arg) {
+            if (!pair_arg.fits() || pair_arg.value < 0 || pair_arg.value >= p.pair_count())
+              throw_index_error("pair: index " + pair_arg.str() + " out of range (planner has " +
                                 std::to_string(p.pair_count()) + " pairs)");
+            const int pair = pair_arg.value;
             const PairDiagnostics& pd = p.diagnostics().pairs[static_cast<std::size_t>(pair)];
             const int na = p.data(pd.robot_a).capsule_count();
             const int nb = p.data(pd.robot_b).capsule_count();
@@ -1021,9 +1024,10 @@ void bind_planner(pyb::module_& m) {
           pyb::arg("pair"), "Clearance (m) of every capsule pair of robot pair `pair` in the last cycle (na, nb).")
       .def(
           "run",
-          [](const pyb::object& self, int max_cycles, bool stop_when_finished) {
+          [](const pyb::object& self, const IntArg& max_cycles_arg, bool stop_when_finished) {
             Planner& p = self.cast<Planner&>();
             drop_diagnostics(self);
+            const int max_cycles = int32_from(max_cycles_arg, "max_cycles");
             if (max_cycles < 0) throw pyb::value_error("max_cycles: must be >= 0, got " + std::to_string(max_cycles));
             RunLog log(p, /*pair_clearances=*/true, /*pad_tool=*/false);
             const auto data_of = [&](int i) -> const RobotData& { return p.data(i); };
