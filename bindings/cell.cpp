@@ -76,7 +76,14 @@ void bind_cell(pyb::module_& m) {
              if (t.attach && t.detach) throw pyb::value_error("attach and detach: give one of them");
              if (!task_priority.is_none()) {
                t.has_task_priority = true;
-               t.task_priority = task_priority.cast<int>();
+               IntArg priority;
+               try {
+                 priority = task_priority.cast<IntArg>();
+               } catch (const pyb::cast_error&) {  // was a RuntimeError naming nothing
+                 throw pyb::value_error("task_priority: expected an integer or None, got " +
+                                        pyb::repr(task_priority).cast<std::string>());
+               }
+               t.task_priority = int32_from(priority, "task_priority");
              }
              return t;
            }),

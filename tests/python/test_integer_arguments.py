@@ -76,6 +76,7 @@ MODEL_CALLS = {
     "ik": ("max_iterations", lambda m, v: m.ik(m.fk(ELBOW_UP), ELBOW_UP, max_iterations=v)),
     "ik_detailed": ("max_iterations", lambda m, v: m.ik_detailed(m.fk(ELBOW_UP), ELBOW_UP, max_iterations=v)),
     "RobotProgram": ("cycles", lambda m, v: _core.RobotProgram([], cycles=v)),
+    "ProgramTarget": ("task_priority", lambda m, v: _core.ProgramTarget(ELBOW_UP, task_priority=v)),
     "motion_touches_zone": ("max_evaluations",
                             lambda m, v: _core.motion_touches_zone(m, ELBOW_UP, _turn(10), ZONE, max_evaluations=v)),
     "motion_capsule_bounds": ("pieces", lambda m, v: _core.motion_capsule_bounds(m, ELBOW_UP, _turn(10), pieces=v)),
@@ -163,3 +164,10 @@ def test_a_non_integer_is_still_a_type_error(planner, cell, value):
         with pytest.raises(TypeError, match="incompatible (function|constructor) arguments"):
             call()
 
+
+def test_a_program_target_priority_that_is_no_integer_is_a_value_error():
+    # ProgramTarget takes None or an integer; anything else was pybind11's RuntimeError naming nothing.
+    for value in ("high", 1.5):
+        expected = rf"^task_priority: expected an integer or None, got {re.escape(repr(value))}$"
+        with pytest.raises(ValueError, match=expected):
+            _core.ProgramTarget(ELBOW_UP, task_priority=value)
