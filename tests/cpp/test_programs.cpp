@@ -314,6 +314,33 @@ TEST(Program, DwellAttachPriorityCyclesNoAllocation) {
   EXPECT_EQ(cell.state(1), CellRobotState::NoProgram);
 }
 
+// The workpiece's raise of the task priority saturates: a robot already at INT_MAX keeps it (base + 1
+// overflowed, undefined behaviour that the sanitizer build reports), and goes back to it on detach.
+TEST(Program, AttachAtTheLargestPriorityKeepsIt) {
+  constexpr int kTop = std::numeric_limits<int>::max();
+  std::vector<JointVector> start = {deg({0, -90, 100, 0, 60, 0}), deg({60, -90, 100, 0, 60, 0})};
+  Planner planner = facing_planner(PlannerMode::Ssv, start);
+  planner.set_task_priority(0, kTop);
+  RobotProgram a;
+  ProgramTarget pick;
+  pick.joints = deg({30, -80, 100, 0, 70, 0});
+  pick.attach = true;
+  pick.workpiece = ssvplan::Capsule{Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 0.15), 0.04};
+  ProgramTarget place;
+  place.joints = deg({-30, -80, 100, 0, 70, 0});
+  place.detach = true;
+  a.targets = {pick, place};
+  Cell cell(std::move(planner), {a});
+  bool held = false;
+  for (int k = 0; k < 5000 && !cell.finished(); ++k) {
+    cell.step();
+    EXPECT_EQ(cell.planner().task_priority(0), kTop) << "cycle " << k;
+    held |= cell.target_index(0) == 1;
+  }
+  EXPECT_TRUE(held);
+  EXPECT_TRUE(cell.program_completed(0));
+}
+
 // Two KR6 facing each other, placed so that one joint vector brings both tools to the same point between
 // them: the programs' first targets overlap, as a place on a shared fixture and the other robot's approach
 // right above it do in the cell suite.

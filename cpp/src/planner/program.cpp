@@ -79,7 +79,9 @@ void Cell::Impl::advance_program(int robot, double dt) noexcept {
       run.waiting_s += dt;
       return;
     }
-    priority = run.base_priority + 1;  // the paper's rule: the robot holding a workpiece
+    // The paper's rule: the robot holding a workpiece. Saturated: a base priority of INT_MAX stays (the
+    // sum would overflow, undefined behaviour).
+    priority = run.base_priority < std::numeric_limits<int>::max() ? run.base_priority + 1 : run.base_priority;
   }
   if (t.has_task_priority) priority = t.task_priority;
   planner.set_task_priority(robot, priority);
