@@ -49,11 +49,20 @@ Eigen::Vector3d checked_vector3(const pyb::handle& value, const char* name);
 
 std::string shape_string(const pyb::buffer_info& info);
 
+/// True for Python's bool and numpy's (numpy.bool_ in numpy 1, numpy.bool in 2: no Python bool), which
+/// the number arguments refuse: a True written for a 1 is a mistake more likely than not.
+bool is_boolean(const pyb::handle& v);
+
+/// A real number as the number arguments take it: a Python int or float, an integer with __index__
+/// (numpy.int64), or a numpy floating scalar (numpy.float32); not a bool, an array (0-d ones too), a str,
+/// a complex, a Decimal or a Fraction.
+bool is_real_number(const pyb::handle& v);
+
 /// A Python integer argument of any size. pybind11's int caster refuses an int beyond the C++ type with a
 /// TypeError that names nothing (a caster does not know the argument's name); IntArg's caster loads every
 /// integer, and the binding names the argument when it checks the value: int32_from(arg, "name"), or the
 /// range check of an index. It accepts what the int caster accepts (int, bool, numpy integers, objects
-/// with __index__); anything else (a float, a str) is still refused with pybind11's TypeError.
+/// with __index__); anything else (a float, numpy's floats too, a str) is refused with pybind11's TypeError.
 struct IntArg {
   int value{};         // the value, when it fits in an int
   std::string beyond;  // else the value in decimal (then value is 0); empty when it fits
@@ -82,6 +91,9 @@ struct type_caster<ssvplan::py::IntArg> {
   // The int caster's name, so that the stubs keep their types.
   PYBIND11_TYPE_CASTER(ssvplan::py::IntArg, io_name("typing.SupportsInt | typing.SupportsIndex", "int"));
   bool load(handle source, bool convert) {
+    // Integers only: pybind11's int caster, converting, also truncates what has __int__ and no __index__
+    // (numpy.float32(2.5) gave 2, as a Decimal or a Fraction did).
+    if (!source || PyIndex_Check(source.ptr()) == 0) return false;
     make_caster<int> fits;
     if (fits.load(source, convert)) {
       value.value = cast_op<int>(fits);

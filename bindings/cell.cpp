@@ -65,9 +65,19 @@ void bind_cell(pyb::module_& m) {
              t.speed = speed;
              t.detach = detach;
              if (!attach.is_none()) {
-               const auto parts = attach.cast<pyb::tuple>();
-               if (parts.size() != 3) throw pyb::value_error("attach: expected (p0, p1, radius)");
-               const double radius = parts[2].cast<double>();
+               if (!pyb::isinstance<pyb::sequence>(attach) || pyb::isinstance<pyb::str>(attach) ||
+                   pyb::isinstance<pyb::bytes>(attach) || PyByteArray_Check(attach.ptr()) || pyb::len(attach) != 3)
+                 throw pyb::value_error("attach: expected (p0, p1, radius), got " +
+                                        pyb::repr(attach).cast<std::string>());
+               const auto parts = pyb::reinterpret_borrow<pyb::sequence>(attach);
+               if (!is_real_number(parts[2]))
+                 throw pyb::value_error("attach: radius must be a number, got " +
+                                        pyb::repr(parts[2]).cast<std::string>());
+               const double radius = PyFloat_AsDouble(pyb::object(parts[2]).ptr());
+               if (radius == -1.0 && PyErr_Occurred() != nullptr) {  // an int beyond the range of a double
+                 PyErr_Clear();
+                 throw pyb::value_error("attach: radius must be a number within the range of a float");
+               }
                if (!(std::isfinite(radius) && radius > 0.0)) throw pyb::value_error("attach: radius must be > 0");
                t.attach = true;
                t.workpiece =

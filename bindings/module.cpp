@@ -105,6 +105,21 @@ JointVector joint_vector_from(const pyb::handle& value, const char* name, int n)
   return q;
 }
 
+bool is_boolean(const pyb::handle& v) {
+  if (pyb::isinstance<pyb::bool_>(v)) return true;
+  const auto type = pyb::type::handle_of(v);
+  const std::string type_name = pyb::str(type.attr("__name__"));
+  return (type_name == "bool" || type_name == "bool_") && pyb::hasattr(type, "__module__") &&
+         pyb::str(type.attr("__module__")).cast<std::string>() == "numpy";
+}
+
+bool is_real_number(const pyb::handle& v) {
+  if (is_boolean(v) || pyb::isinstance<pyb::array>(v)) return false;
+  if (PyFloat_Check(v.ptr()) || PyLong_Check(v.ptr()) || PyIndex_Check(v.ptr())) return true;
+  const auto floating = pyb::module_::import("numpy").attr("floating");
+  return pyb::isinstance(v, floating);
+}
+
 bool load_int_beyond(pyb::handle source, IntArg& arg) {
   if (!source || !PyIndex_Check(source.ptr())) return false;
   const auto index = pyb::reinterpret_steal<pyb::object>(PyNumber_Index(source.ptr()));

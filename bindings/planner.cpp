@@ -143,7 +143,7 @@ double as_number(const pyb::handle& v, const std::string& name);
 
 JointVector limit_vector(const pyb::handle& value, const char* name, int expected) {
   if (value.is_none()) return JointVector{};
-  if (pyb::isinstance<pyb::float_>(value) || pyb::isinstance<pyb::int_>(value)) {
+  if (is_boolean(value) || is_real_number(value)) {  // as_number() refuses the booleans, naming the argument
     const double v = as_number(value, name);
     return JointVector::Constant(expected, v);
   }
@@ -259,7 +259,7 @@ struct SettingField {
 };
 
 double as_number(const pyb::handle& v, const std::string& name) {
-  if (pyb::isinstance<pyb::bool_>(v) || !(pyb::isinstance<pyb::float_>(v) || pyb::isinstance<pyb::int_>(v)))
+  if (is_boolean(v) || !is_real_number(v))
     throw pyb::value_error(name + ": expected a number, got " + pyb::repr(v).cast<std::string>());
   const double value = PyFloat_AsDouble(v.ptr());
   if (value == -1.0 && PyErr_Occurred()) {  // an int beyond the double range (OverflowError)
@@ -271,10 +271,17 @@ double as_number(const pyb::handle& v, const std::string& name) {
 }
 
 int as_int(const pyb::handle& v, const std::string& name) {
-  if (pyb::isinstance<pyb::bool_>(v) || !pyb::isinstance<pyb::int_>(v))
+  // A Python int, or an integer with __index__ (numpy.int64); not a bool, a float, numpy's bool or an array.
+  if (is_boolean(v) || pyb::isinstance<pyb::array>(v) ||
+      !(pyb::isinstance<pyb::int_>(v) || PyIndex_Check(v.ptr()) != 0))
     throw pyb::value_error(name + ": expected an integer, got " + pyb::repr(v).cast<std::string>());
+  const auto index = pyb::reinterpret_steal<pyb::object>(PyNumber_Index(v.ptr()));
+  if (!index) {
+    PyErr_Clear();
+    throw pyb::value_error(name + ": expected an integer, got " + pyb::repr(v).cast<std::string>());
+  }
   int overflow = 0;
-  const long long value = PyLong_AsLongLongAndOverflow(v.ptr(), &overflow);
+  const long long value = PyLong_AsLongLongAndOverflow(index.ptr(), &overflow);
   if (overflow != 0 || value < std::numeric_limits<int>::min() || value > std::numeric_limits<int>::max())
     throw pyb::value_error(name + ": expected an integer of 32 bits, got " + pyb::repr(v).cast<std::string>());
   return static_cast<int>(value);
@@ -340,7 +347,7 @@ const std::vector<SettingField>& setting_fields() {
             return pyb::float_(s.tracking_tolerance_rad);
           },
           [](PlannerSettings& s, const pyb::handle& v) {
-            if (pyb::isinstance<pyb::float_>(v) || pyb::isinstance<pyb::int_>(v)) {
+            if (is_boolean(v) || is_real_number(v)) {
               s.tracking_tolerance_rad = as_number(v, "tracking_tolerance_rad");
               s.tracking_tolerance_per_joint_rad = JointVector{};
             } else {

@@ -4,6 +4,8 @@ function arguments", that named nothing). What the bindings accepted before, the
 from __future__ import annotations
 
 import re
+from decimal import Decimal
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -171,3 +173,63 @@ def test_a_program_target_priority_that_is_no_integer_is_a_value_error():
         expected = rf"^task_priority: expected an integer or None, got {re.escape(repr(value))}$"
         with pytest.raises(ValueError, match=expected):
             _core.ProgramTarget(ELBOW_UP, task_priority=value)
+
+
+def test_settings_take_numpy_scalars_and_refuse_booleans():
+    # Every other binding takes numpy integers; the settings refused them ("expected an integer, got
+    # np.int64(3)"), and numpy floats of other widths than 64 bits as numbers.
+    settings = ssvplan.PlannerSettings("recommended", latency_cycles=np.int64(3), cycle_time_s=np.float32(0.004))
+    assert settings.latency_cycles == 3
+    assert settings.cycle_time_s == pytest.approx(0.004)
+    settings.latency_cycles = np.uint8(2)
+    settings.guard_margin_m = np.int64(0)
+    assert (settings.latency_cycles, settings.guard_margin_m) == (2, 0.0)
+    for value in (True, np.True_, 1.5, np.float64(2.0), "3", None):
+        with pytest.raises(ValueError, match=r"^latency_cycles: expected an integer, got "):
+            ssvplan.PlannerSettings("recommended", latency_cycles=value)
+    for value in (True, np.False_, "0.004", 1j, np.complex64(1), np.timedelta64(3), Decimal("0.004"),
+                  Fraction(1, 250), np.zeros(1), np.array(0.004), None):
+        with pytest.raises(ValueError, match=r"^cycle_time_s: expected a number, got "):
+            ssvplan.PlannerSettings("recommended", cycle_time_s=value)
+    with pytest.raises(ValueError, match=r"^latency_cycles: expected an integer, got "):
+        ssvplan.PlannerSettings("recommended", latency_cycles=np.array(3))
+    # One number or one per joint: a numpy scalar is the one number.
+    settings.tracking_tolerance_rad = np.float32(0.25)
+    assert settings.tracking_tolerance_rad == 0.25
+    with pytest.raises(ValueError, match=r"^tracking_tolerance_rad: expected a number, got "):
+        settings.tracking_tolerance_rad = np.True_
+    with pytest.raises(ValueError, match=r"^latency_cycles: expected an integer of 32 bits, got "):
+        ssvplan.PlannerSettings("recommended", latency_cycles=np.int64(2**40))
+
+
+def test_numpy_scalars_for_joint_limits_and_no_truncated_floats(model):
+    # One number for every joint (it was read as a joint vector: "expected shape (n,), got ()").
+    robots = _robots(model)
+    robots[0] = _core.PlannerRobot(model, _turn(0), _turn(90), v_max=np.float32(2.5), a_max=np.int64(10), name="A")
+    planner = ssvplan.Planner(robots, ssvplan.PlannerSettings("recommended"))
+    fastest = 0.0
+    for _ in range(300):
+        planner.step()
+        fastest = max(fastest, float(np.abs(planner.velocity(0)).max()))
+    assert 2.4 < fastest <= 2.5 + 1e-9  # the 90 degree turn reaches the limit given as a float32
+    with pytest.raises(ValueError, match=r"^v_max: expected a number, got "):
+        _core.PlannerRobot(model, ELBOW_UP, ELBOW_UP, v_max=np.True_)
+    # pybind11's int conversion truncated what has __int__ and no __index__: 2.5 as a float32 gave 2.
+    for value in (np.float32(2.5), np.float64(2.0), Decimal(2), Fraction(5, 2)):
+        with pytest.raises(TypeError, match="incompatible (function|constructor) arguments"):
+            _core.PlannerRobot(model, ELBOW_UP, ELBOW_UP, task_priority=value)
+
+
+def test_a_program_target_attach_that_is_malformed_is_a_value_error():
+    # A list for the tuple, and a radius that is no number, were pybind11 RuntimeErrors naming nothing.
+    target = _core.ProgramTarget(ELBOW_UP, attach=[[0, 0, 0], [0, 0, 0.1], 0.03])
+    assert target.attach
+    for attach, expected in (("abc", r"^attach: expected \(p0, p1, radius\)"),
+                             (([0, 0, 0], [0, 0, 0.1]), r"^attach: expected \(p0, p1, radius\)"),
+                             (5, r"^attach: expected \(p0, p1, radius\)"),
+                             (b"abc", r"^attach: expected \(p0, p1, radius\)"),
+                             (([0, 0, 0], [0, 0, 0.1], "thick"), r"^attach: radius must be a number, got 'thick'"),
+                             (([0, 0, 0], [0, 0, 0.1], True), r"^attach: radius must be a number, got True"),
+                             (([0, 0, 0], [0, 0, 0.1], -1.0), r"^attach: radius must be > 0")):
+        with pytest.raises(ValueError, match=expected):
+            _core.ProgramTarget(ELBOW_UP, attach=attach)
