@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import operator
 import os
 import sys
 import time
@@ -22,7 +23,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _core
-from .executors import CampaignFile, Interrupted, check_executor, iter_results, remove_outputs
+from .executors import CampaignFile, Interrupted, check_executor, check_integer, iter_results, remove_outputs
 from .scenario import MODES, _check_setting_types, pose_matrix, rpy_matrix, tool_down
 
 V_MAX = 3.0  # rad/s, as in the paper scenario
@@ -508,8 +509,7 @@ def _check_planner(mode: str, overrides: Dict[str, Any]) -> None:
 
 def check_suite_options(count: int, modes: Sequence[str], overrides: Optional[Dict[str, Any]]) -> None:
     """Raises ValueError for a count, mode or planner override that every layout would refuse."""
-    if count < 1:
-        raise ValueError(f"count: must be >= 1, got {count}")
+    check_integer(count, "count", 1)
     for mode in modes:
         if mode not in MODES:
             raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(MODES)})")
@@ -547,6 +547,8 @@ def run_suite(
     if layout_name not in LAYOUTS:
         raise ValueError(f"layout: expected one of {', '.join(LAYOUTS)}, got '{layout_name}'")
     check_suite_options(count, modes, overrides)
+    count = operator.index(count)
+    seed = check_integer(seed, "seed")
     modes = list(dict.fromkeys(["none", *modes]))  # 'none' defines conflicts and the makespan baseline
     overrides = dict(overrides or {})
     layout = LAYOUTS[layout_name]

@@ -36,7 +36,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _core
-from .executors import iter_results
+from .executors import check_integer, iter_results
 
 CELL_MODES = ("ssv", "none", "zone_blocking", "stop_and_wait", "interference_zones", "ssv_no_lookahead",
               "ssv_no_target_clearance", "ssv_synchronized", "ssv_no_turn")
@@ -627,11 +627,17 @@ def run_cells(kind: str, count: int, seed: int, out: Path, jobs: Optional[int] =
     robot = cell_robot(robot)
     if kind not in CELL_KINDS:
         raise ValueError(f"cell: expected one of {', '.join(CELL_KINDS)}, got '{kind}'")
+    if isinstance(modes, str) or len(modes) == 0:
+        raise ValueError(f"modes: expected a non-empty list of modes, got {modes!r}")
     for mode in modes:
         if mode not in CELL_MODES:
             raise ValueError(f"modes: unknown mode '{mode}' (known: {', '.join(CELL_MODES)})")
-    if count < 1:
-        raise ValueError(f"count: must be >= 1, got {count}")
+    modes = list(dict.fromkeys(modes))  # a mode given twice runs once, as in run_suite and the CLI
+    # Every argument is checked before OUT is touched: an earlier run's cells.csv is not truncated for nothing.
+    count = check_integer(count, "count", 1)
+    seed = check_integer(seed, "seed")
+    jobs = check_integer(jobs, "jobs", 0) if jobs is not None else None  # 0 and None: every core
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = jobs or os.cpu_count() or 1
     started = time.perf_counter()

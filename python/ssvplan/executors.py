@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import json
 import logging
+import operator
 import os
 import signal
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -22,8 +23,8 @@ from itertools import islice
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence
 
-__all__ = ["EXECUTORS", "CampaignFile", "Interrupted", "check_executor", "iter_results", "local_cluster",
-           "remove_outputs"]
+__all__ = ["EXECUTORS", "CampaignFile", "Interrupted", "check_executor", "check_integer", "iter_results",
+           "local_cluster", "remove_outputs"]
 
 EXECUTORS = ("process", "dask")
 _IN_FLIGHT_PER_WORKER = 4
@@ -70,6 +71,16 @@ def _chunks(items: Iterable[Any], size: int) -> Iterator[List[Any]]:
         if not chunk:
             return
         yield chunk
+
+
+def check_integer(value: Any, name: str, minimum: Optional[int] = None) -> int:
+    """`value` as an int (a Python or numpy integer, not a bool), at least `minimum`; else ValueError naming it."""
+    if isinstance(value, bool) or type(value).__name__ in ("bool", "bool_") or not hasattr(type(value), "__index__"):
+        raise ValueError(f"{name}: expected an integer, got {value!r}")
+    number = operator.index(value)
+    if minimum is not None and number < minimum:
+        raise ValueError(f"{name}: must be >= {minimum}, got {number}")
+    return number
 
 
 def check_executor(executor: str, jobs: int = 1, scheduler: Optional[str] = None) -> None:

@@ -460,3 +460,41 @@ def test_settings_that_cannot_apply_or_name_the_wrong_thing_are_refused_by_their
     data["planner"]["ssv"] = {"coordination_budget_s": 0.0}  # was reported as 'planner: ...'
     with pytest.raises(ScenarioError, match=r"planner\.ssv\.coordination_budget_s must be finite and > 0"):
         ssvplan.build_planner(scenario_from_dict(data), "ssv")
+
+
+@pytest.mark.parametrize("arguments, message", [
+    ({"count": 2.5}, r"^count: expected an integer, got 2\.5$"),
+    ({"count": True}, r"^count: expected an integer, got True$"),
+    ({"count": 0}, r"^count: must be >= 1, got 0$"),
+    ({"seed": "1"}, r"^seed: expected an integer, got '1'$"),
+    ({"seed": 1.0}, r"^seed: expected an integer, got 1\.0$"),
+    ({"jobs": -1}, r"^jobs: must be >= 0, got -1$"),
+    ({"jobs": 1.5}, r"^jobs: expected an integer, got 1\.5$"),
+    ({"modes": []}, r"^modes: expected a non-empty list of modes, got \[\]$"),
+    ({"modes": "ssv"}, r"^modes: expected a non-empty list of modes, got 'ssv'$"),
+], ids=repr)
+def test_run_cells_refuses_bad_arguments_before_it_touches_the_output(tmp_path, arguments, message):
+    # The CLI checked some of these itself; run_cells, called from Python, truncated an earlier cells.csv
+    # first (a non-integer count then failed in range()).
+    from ssvplan.cells import run_cells
+    kept = tmp_path / "cells.csv"
+    kept.write_text("an earlier run\n")
+    call = {"kind": "facing2", "count": 1, "seed": 1, "out": tmp_path, "jobs": 1, "modes": ["ssv"],
+            "progress": False, "figures": False, **arguments}
+    with pytest.raises(ValueError, match=message):
+        run_cells(**call)
+    assert kept.read_text() == "an earlier run\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cells.csv"]
+
+
+@pytest.mark.parametrize("arguments, message", [
+    ({"count": 2.5}, r"^count: expected an integer, got 2\.5$"),
+    ({"seed": 1.5}, r"^seed: expected an integer, got 1\.5$"),
+], ids=repr)
+def test_run_suite_refuses_non_integers_before_it_writes(tmp_path, arguments, message):
+    from ssvplan.bench import run_suite
+    call = {"robot": "kr6r700sixx", "layout_name": "paper", "count": 2, "seed": 1, "out": tmp_path / "suite",
+            "jobs": 1, "progress": False, "modes": ["ssv"], **arguments}
+    with pytest.raises(ValueError, match=message):
+        run_suite(**call)
+    assert not (tmp_path / "suite").exists()
