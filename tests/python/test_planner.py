@@ -259,3 +259,75 @@ def test_a_floor_under_the_robots_does_not_keep_yielding_robots_from_moving_down
     without = makespan(False)
     assert without < 1.5
     assert makespan(True) == pytest.approx(without, rel=0.02)
+
+
+_ELBOW_UP = np.radians([0, -75.26, 100.61, 0, 64.65, 0])  # README's first example: tool down, 450 mm out
+
+
+def _facing_pair(goal_deg: float, start_a_deg: float = 60.0, start_b_deg: float = -30.0):
+    a = ssvplan.load_robot("kr6r700sixx")
+    b = ssvplan.load_robot("kr6r700sixx", base_pose=base(0.9, 0, 180))
+    turn = lambda deg: _ELBOW_UP + np.radians([deg, 0, 0, 0, 0, 0])  # noqa: E731
+    return [ssvplan.PlannerRobot(a, turn(start_a_deg), turn(goal_deg), v_max=3.0, a_max=15.0, task_priority=1,
+                                 name="A"),
+            ssvplan.PlannerRobot(b, turn(start_b_deg), turn(goal_deg), v_max=3.0, a_max=15.0, name="B")]
+
+
+@pytest.mark.parametrize("goal_deg", [11.6, 12.0, 13.0])
+def test_two_goals_closer_than_the_activation_are_both_reached(goal_deg):
+    # Both turned by the same angle the two tools end 27, 33 and 49 mm apart, under d_act (50 mm): the ssv
+    # rule pushed the robots apart below d_act also at their goals, and they hovered there for ever
+    # (status avoiding after 3000 cycles). Such a pair now reacts below its goals' clearance.
+    planner = ssvplan.Planner(_facing_pair(goal_deg), ssvplan.PlannerSettings("recommended"))
+    settings = planner.settings
+    closest = math.inf
+    for _ in range(1500):
+        status = planner.step()
+        closest = min(closest, planner.diagnostics.pairs[0].clearance_m)
+        if status == ssvplan.PlannerStatus.finished:
+            break
+    assert status == ssvplan.PlannerStatus.finished
+    # A cycle's clearances are of the state it starts from: the next cycle's are at the goals.
+    assert planner.step() == ssvplan.PlannerStatus.finished
+    at_goals = planner.diagnostics.pairs[0].clearance_m
+    assert settings.guard_margin_m < at_goals < settings.activation_margin_m
+    assert closest >= at_goals - 1e-9  # approached from afar: never closer than where they end
+    assert not planner.diagnostics.pairs[0].conflict
+    # The same goals set live (a program's next targets), from starts far apart: the same.
+    planner = ssvplan.Planner(_facing_pair(60.0, 60.0, -30.0), ssvplan.PlannerSettings("recommended"))
+    for i in range(2):
+        planner.set_goal(i, _ELBOW_UP + np.radians([goal_deg, 0, 0, 0, 0, 0]))
+    for _ in range(1500):
+        if planner.step() == ssvplan.PlannerStatus.finished:
+            break
+    assert planner.step() == ssvplan.PlannerStatus.finished
+    assert planner.diagnostics.pairs[0].clearance_m == pytest.approx(at_goals, abs=1e-12)
+
+
+def test_goals_that_overlap_keep_the_activation_distance():
+    # Goals in contact have no clearance to arrive at (a construction with them is refused with the
+    # guard; a live goal is not): the pair keeps d_act and the rule keeps the robots apart, as before,
+    # with the guard's margin.
+    planner = ssvplan.Planner(_facing_pair(12.0), ssvplan.PlannerSettings("recommended"))
+    for i in range(2):
+        planner.set_goal(i, _ELBOW_UP)  # both tools at the middle point between the bases
+    closest = math.inf
+    for _ in range(600):
+        status = planner.step()
+        closest = min(closest, planner.diagnostics.pairs[0].clearance_m)
+    assert status != ssvplan.PlannerStatus.finished
+    assert closest >= planner.settings.activation_margin_m - 0.02  # kept well apart, not just by the guard
+
+
+def test_a_tool_change_moves_the_pairs_activation_with_the_goals():
+    # B's new tool brings the goals 1.4 mm closer (tool against A's wrist instead of the two forearms):
+    # with the activation of the goals without the tool, the pair would be in conflict at its goals.
+    planner = ssvplan.Planner(_facing_pair(12.0), ssvplan.PlannerSettings("recommended"))
+    planner.set_tool_capsule(1, [0, 0, 0], [0, 0.1, 0.1], 0.05)
+    for _ in range(1500):
+        if planner.step() == ssvplan.PlannerStatus.finished:
+            break
+    assert planner.step() == ssvplan.PlannerStatus.finished
+    pair = planner.diagnostics.pairs[0]
+    assert pair.capsules == ("L5", "tool") and 0.03 < pair.clearance_m < 0.033
+    assert not pair.conflict

@@ -71,6 +71,8 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
   if (radius == 0.0) {
     r.model.clear_tool_capsule();
     forward_kinematics(r.model, r.data, r.filter.position());
+    forward_kinematics(r.model, r.scratch, r.goal);
+    impl.measure_goal_pairs(robot);
     impl.measure_goal_obstacles(robot);
     impl.obstacle_cache[static_cast<std::size_t>(robot)].valid = false;
     return PlannerStatus::Ok;
@@ -89,6 +91,8 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
     return PlannerStatus::Rejected;
   }
   forward_kinematics(r.model, r.data, r.filter.position());
+  forward_kinematics(r.model, r.scratch, r.goal);
+  impl.measure_goal_pairs(robot);      // the goal's capsules and its pairs' activations, with the new tool
   impl.measure_goal_obstacles(robot);  // the goal's clearances and capsules, with the new tool
   impl.obstacle_cache[static_cast<std::size_t>(robot)].valid = false;
   return PlannerStatus::Ok;

@@ -324,6 +324,11 @@ struct Planner::Impl {
   std::array<ObstacleCache, kMaxRobots> obstacle_cache{};
   std::vector<NamedObstacle> obstacles;
   std::vector<std::pair<int, int>> pairs;
+  // Each robot's capsules at its goal (with its tool), and per pair the activation distance of the ssv
+  // rule: d_act, or just below the clearance of the two goals where that is under d_act (measure_goal_pairs).
+  std::array<std::array<Capsule, kMaxCapsules>, kMaxRobots> goal_capsules{};
+  std::array<int, kMaxRobots> goal_capsule_count{};  // 0: not formed yet (or no capsules)
+  std::array<double, kMaxRobotPairs> pair_activation{};
   // Every capsule pair's clearance (pairs x kMaxCapsules^2), computed only where it is read (pair_matrix):
   // sense_pairs() finds each pair's minimum by branch and bound, and the guard needs the whole matrix only
   // for robots that come near each other.
@@ -377,6 +382,12 @@ struct Planner::Impl {
   void advance_obstacle_cache(int i) noexcept;  // the current state (data), before obstacle_clearances
   double obstacle_activation(int i, int o) const noexcept;
   void measure_goal_obstacles(int i) noexcept;
+  /// The capsules of robot i at its goal (robot.scratch holds its FK there) and the activation of its pairs.
+  void measure_goal_pairs(int i) noexcept;
+  /// The ssv rule's activation distance of pair p (d_act outside the ssv mode).
+  double activation_of_pair(std::size_t p) const noexcept {
+    return settings.mode == PlannerMode::Ssv ? pair_activation[p] : settings.activation_margin_m;
+  }
   /// Robot i's goal pose (FK of robot.goal) and its obstacle clearances (measure_goal_obstacles): what
   /// every change of goal (construction, set_goal, reset, a coordination snapshot) forms.
   void form_goal(int i) noexcept;

@@ -107,14 +107,15 @@ bool Planner::Impl::sense_pairs() noexcept {
     pd.point_a = result.point_a;
     pd.point_b = result.point_b;
     pd.direction = result.direction;
-    pd.conflict = result.clearance < settings.activation_margin_m;
+    const double activation = activation_of_pair(p);
+    pd.conflict = result.clearance < activation;
     if (settings.lookahead_s > 0.0) {
       // The extrapolated capsules are within the two shifts of the current ones, so the lookahead
       // clearance is at least the current one minus both: where that clears d_act, no rule reads the
       // exact value (it is only read in conflict), and the bound is reported instead.
       const double bound = result.clearance - lookahead[static_cast<std::size_t>(a)].shift -
                            lookahead[static_cast<std::size_t>(b)].shift;
-      if (bound >= settings.activation_margin_m) {
+      if (bound >= activation) {
         pd.lookahead_clearance_m = bound;
         any_conflict |= pd.conflict;
         diag.min_clearance_m = std::min(diag.min_clearance_m, result.clearance);
@@ -126,7 +127,7 @@ bool Planner::Impl::sense_pairs() noexcept {
                               lookahead[static_cast<std::size_t>(b)].extrapolated.data(),
                               static_cast<std::size_t>(db.capsule_count()), ahead) == Result::Ok) {
         pd.lookahead_clearance_m = ahead;
-        pd.conflict = pd.conflict || ahead < settings.activation_margin_m;
+        pd.conflict = pd.conflict || ahead < activation;
       }
     }
     any_conflict |= pd.conflict;
@@ -261,7 +262,35 @@ void Planner::Impl::form_goal(int i) noexcept {
   forward_kinematics(robot.model, robot.scratch, robot.goal);
   robot.goal_position = robot.scratch.tool_pose().translation();
   robot.goal_rotation = robot.scratch.tool_pose().linear();
+  measure_goal_pairs(i);
   measure_goal_obstacles(i);
+}
+
+void Planner::Impl::measure_goal_pairs(int i) noexcept {
+  // Two robots whose goals are closer than d_act: with d_act the rule pushes them apart below it, also
+  // when both rest at their goals, and they hover about d_act apart for ever (five KR6 on a pentagon with
+  // goals 28 mm apart). So such a pair reacts below the clearance of its goals, less the round-off, as a
+  // robot does to an obstacle its goal is near; the guard keeps its margin either way. Goals that
+  // overlap (no clearance) keep d_act: there is nothing to arrive at.
+  Motion& robot = robots[static_cast<std::size_t>(i)];
+  const auto u = static_cast<std::size_t>(i);
+  goal_capsule_count[u] = robot.scratch.capsule_count();
+  std::copy(robot.scratch.capsules(), robot.scratch.capsules() + goal_capsule_count[u], goal_capsules[u].begin());
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const int a = pairs[p].first;
+    const int b = pairs[p].second;
+    if (a != i && b != i) continue;
+    const auto other = static_cast<std::size_t>(a == i ? b : a);
+    pair_activation[p] = settings.activation_margin_m;
+    if (goal_capsule_count[other] <= 0 || goal_capsule_count[u] <= 0) continue;  // not formed yet, or no capsules
+    double clearance = 0.0;
+    if (min_clearance_value(goal_capsules[u].data(), static_cast<std::size_t>(goal_capsule_count[u]),
+                            goal_capsules[other].data(), static_cast<std::size_t>(goal_capsule_count[other]), clearance,
+                            settings.activation_margin_m) != Result::Ok)
+      continue;
+    if (clearance > kGoalClearanceRoundOff_m && clearance < settings.activation_margin_m)
+      pair_activation[p] = clearance - kGoalClearanceRoundOff_m;
+  }
 }
 
 void Planner::Impl::measure_goal_obstacles(int i) noexcept {

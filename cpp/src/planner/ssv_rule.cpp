@@ -98,7 +98,7 @@ void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
     const Eigen::Vector3d tau_low = low == a ? pd.direction : Eigen::Vector3d(-pd.direction);
     Motion& yielding = robots[static_cast<std::size_t>(low)];
     yielding.displacement +=
-        via_length_of(settings, settings.activation_margin_m, pd.clearance_m, pd.lookahead_clearance_m) * tau_low;
+        via_length_of(settings, activation_of_pair(p), pd.clearance_m, pd.lookahead_clearance_m) * tau_low;
     if (settings.slide_length_m > 0.0) {
       // Slide past the other robot towards the goal: the part of the goal direction across tau.
       const Eigen::Vector3d to_goal = yielding.goal_position - yielding.data.tool_pose().translation();
@@ -210,12 +210,12 @@ void Planner::Impl::plan_ssv(bool any_pair_conflict, bool& ik_failed) noexcept {
     pd.predicted_clearance_m = predicted;
     // The lower robot's modification is enough while it opens the gap; the higher one modifies too only
     // if the gap would not grow.
-    if (!(predicted < std::min(settings.activation_margin_m, pd.clearance_m))) continue;
+    if (!(predicted < std::min(activation_of_pair(p), pd.clearance_m))) continue;
     const bool a_higher = rank[static_cast<std::size_t>(a)] < rank[static_cast<std::size_t>(b)];
     const int high = a_higher ? a : b;
     const Eigen::Vector3d tau_high = high == a ? pd.direction : Eigen::Vector3d(-pd.direction);
     extra[static_cast<std::size_t>(high)] +=
-        via_length_of(settings, settings.activation_margin_m, pd.clearance_m, pd.lookahead_clearance_m) * tau_high;
+        via_length_of(settings, activation_of_pair(p), pd.clearance_m, pd.lookahead_clearance_m) * tau_high;
     pd.both_modify = true;
     modify_again[static_cast<std::size_t>(high)] = true;
   }
