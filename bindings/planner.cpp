@@ -172,6 +172,7 @@ pyb::object pair_object(const pyb::handle& cls, const Planner& planner, const Pa
   d["capsules"] =
       pyb::make_tuple(capsule_name(planner, p.robot_a, p.capsule_a), capsule_name(planner, p.robot_b, p.capsule_b));
   d["conflict"] = p.conflict;
+  d["activation_m"] = p.activation_m;
   d["both_modify"] = p.both_modify;
   d["predicted_clearance_m"] = p.predicted_clearance_m;
   d["lookahead_clearance_m"] = p.lookahead_clearance_m;

@@ -98,7 +98,10 @@ class PairDiagnostics(_DictAccess):
     capsules: Tuple[Optional[str], Optional[str]]
     """Names of the capsules of a and b attaining it (None before the first cycle)."""
     conflict: bool
-    """clearance (or the lookahead clearance) below activation_margin_m."""
+    """clearance (or the lookahead clearance) below activation_m."""
+    activation_m: float
+    """The pair's activation distance: activation_margin_m, or (the ssv mode with the guard) for a pair
+    whose goals are closer than that, their clearance less 1 um, so that the two robots arrive."""
     both_modify: bool
     """The prediction made the higher-priority robot modify too."""
     predicted_clearance_m: float

@@ -293,6 +293,7 @@ def test_two_goals_closer_than_the_activation_are_both_reached(goal_deg):
     assert settings.guard_margin_m < at_goals < settings.activation_margin_m
     assert closest >= at_goals - 1e-9  # approached from afar: never closer than where they end
     assert not planner.diagnostics.pairs[0].conflict
+    assert planner.diagnostics.pairs[0].activation_m == pytest.approx(at_goals - 1e-6, abs=1e-9)
     # The same goals set live (a program's next targets), from starts far apart: the same.
     planner = ssvplan.Planner(_facing_pair(60.0, 60.0, -30.0), ssvplan.PlannerSettings("recommended"))
     for i in range(2):
@@ -304,19 +305,29 @@ def test_two_goals_closer_than_the_activation_are_both_reached(goal_deg):
     assert planner.diagnostics.pairs[0].clearance_m == pytest.approx(at_goals, abs=1e-12)
 
 
-def test_goals_that_overlap_keep_the_activation_distance():
-    # Goals in contact have no clearance to arrive at (a construction with them is refused with the
-    # guard; a live goal is not): the pair keeps d_act and the rule keeps the robots apart, as before,
-    # with the guard's margin.
+@pytest.mark.parametrize("goal_deg", [0.0, 10.0])
+def test_goals_that_overlap_or_nearly_keep_the_activation_distance(goal_deg):
+    # Goals in contact (0 deg) have no clearance to arrive at, and goals 2.3 mm apart (10 deg) are under
+    # the guard's rest margin (6 mm), which it would never let the robots reach: a construction with them
+    # is refused, a live goal is not. The pair keeps d_act, and the rule keeps the robots apart as before
+    # (with the goals' 2.3 mm as its activation it never reacted, and the guard alone held A 6 mm off B).
     planner = ssvplan.Planner(_facing_pair(12.0), ssvplan.PlannerSettings("recommended"))
     for i in range(2):
-        planner.set_goal(i, _ELBOW_UP)  # both tools at the middle point between the bases
+        planner.set_goal(i, _ELBOW_UP + np.radians([goal_deg, 0, 0, 0, 0, 0]))
     closest = math.inf
     for _ in range(600):
         status = planner.step()
         closest = min(closest, planner.diagnostics.pairs[0].clearance_m)
     assert status != ssvplan.PlannerStatus.finished
+    assert planner.diagnostics.pairs[0].activation_m == planner.settings.activation_margin_m
     assert closest >= planner.settings.activation_margin_m - 0.02  # kept well apart, not just by the guard
+
+
+def test_without_the_guard_every_pair_keeps_the_activation_distance():
+    # The paper's preset has no guard to keep a margin on the way: the rule's own d_act stays.
+    planner = ssvplan.Planner(_facing_pair(12.0), ssvplan.PlannerSettings("recommended", guard=False))
+    planner.step()
+    assert planner.diagnostics.pairs[0].activation_m == planner.settings.activation_margin_m
 
 
 def test_a_tool_change_moves_the_pairs_activation_with_the_goals():

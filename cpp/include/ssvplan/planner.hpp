@@ -4,7 +4,8 @@
 //  1. joint state -> forward kinematics -> world-frame capsules of every robot (every capsule counts);
 //  2. for every robot pair, the minimal clearance over all capsule pairs (closed-form SSV distance), and
 //     for every robot the clearance to each static obstacle (floor, walls, tables, fixtures, fences);
-//  3. no conflict (clearance >= d_act for all pairs of a robot): the robot's reference is its goal;
+//  3. no conflict (clearance >= d_act for all pairs of a robot; for a pair whose goals are closer, the
+//     goals' clearance): the robot's reference is its goal;
 //  4. conflict: the lower-priority robot of the pair gets the via point P(t + dt) = P(t) + l tau for its
 //     tool centre point (tau: unit vector from the other robot's closest point to its own, l =
 //     k |d_act - clearance|, orientation held); IK of the via point, seeded from the current q, becomes
@@ -279,7 +280,11 @@ struct PairDiagnostics {
   double clearance_m{std::numeric_limits<double>::infinity()};  ///< min over all capsule pairs
   int capsule_a{-1};                                            ///< model capsule index of robot_a attaining it
   int capsule_b{-1};
-  bool conflict{false};     ///< clearance < d_act
+  bool conflict{false};  ///< clearance (or the lookahead clearance) < activation_m
+  /// The distance below which the pair is in conflict: d_act, or in the ssv mode with the guard, for a
+  /// pair whose goals are closer than d_act (and at least the guard's rest margin apart), their
+  /// clearance less 1 um: such robots arrive instead of hovering about d_act apart.
+  double activation_m{0.0};
   bool both_modify{false};  ///< the prediction made the higher-priority robot modify too
   double predicted_clearance_m{std::numeric_limits<double>::infinity()};  ///< next cycle, after yielding
   /// Extrapolated (lookahead_s): exact below d_act; at or above it, a lower bound (the clearance now minus

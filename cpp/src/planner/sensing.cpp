@@ -72,6 +72,8 @@ bool Planner::Impl::sense_pairs() noexcept {
     pd = PairDiagnostics{};
     pd.robot_a = a;
     pd.robot_b = b;
+    const double activation = activation_of_pair(p);
+    pd.activation_m = activation;
     ClearanceResult result;
     // A matrix read last cycle (robots near each other) is likely read again: the exhaustive loop gives
     // it with the minimum. Else the minimum by branch and bound (the same pair and value, bit for bit),
@@ -107,11 +109,10 @@ bool Planner::Impl::sense_pairs() noexcept {
     pd.point_a = result.point_a;
     pd.point_b = result.point_b;
     pd.direction = result.direction;
-    const double activation = activation_of_pair(p);
     pd.conflict = result.clearance < activation;
     if (settings.lookahead_s > 0.0) {
       // The extrapolated capsules are within the two shifts of the current ones, so the lookahead
-      // clearance is at least the current one minus both: where that clears d_act, no rule reads the
+      // clearance is at least the current one minus both: where that clears the activation, no rule reads the
       // exact value (it is only read in conflict), and the bound is reported instead.
       const double bound = result.clearance - lookahead[static_cast<std::size_t>(a)].shift -
                            lookahead[static_cast<std::size_t>(b)].shift;
@@ -270,8 +271,11 @@ void Planner::Impl::measure_goal_pairs(int i) noexcept {
   // Two robots whose goals are closer than d_act: with d_act the rule pushes them apart below it, also
   // when both rest at their goals, and they hover about d_act apart for ever (five KR6 on a pentagon with
   // goals 28 mm apart). So such a pair reacts below the clearance of its goals, less the round-off, as a
-  // robot does to an obstacle its goal is near; the guard keeps its margin either way. Goals that
-  // overlap (no clearance) keep d_act: there is nothing to arrive at.
+  // robot does to an obstacle its goal is near, where the guard is on to keep its margin on the way.
+  // Goals closer than the guard's rest margin (guard_margin_m + guard_escape_m: a construction with them
+  // is refused, a live goal is not) keep d_act: the guard would never let the robots reach them, and
+  // below it the pair would lean on the guard alone. Without the guard every pair keeps d_act, the
+  // rule's own distance (the paper's method).
   Motion& robot = robots[static_cast<std::size_t>(i)];
   const auto u = static_cast<std::size_t>(i);
   goal_capsule_count[u] = robot.scratch.capsule_count();
@@ -288,7 +292,8 @@ void Planner::Impl::measure_goal_pairs(int i) noexcept {
                             goal_capsules[other].data(), static_cast<std::size_t>(goal_capsule_count[other]), clearance,
                             settings.activation_margin_m) != Result::Ok)
       continue;
-    if (clearance > kGoalClearanceRoundOff_m && clearance < settings.activation_margin_m)
+    if (settings.guard && clearance >= internal::guard_rest_margin(settings) && clearance > kGoalClearanceRoundOff_m &&
+        clearance < settings.activation_margin_m)
       pair_activation[p] = clearance - kGoalClearanceRoundOff_m;
   }
 }
