@@ -25,11 +25,7 @@ ELBOW_UP = np.radians([0, -75.26, 100.61, 0, 64.65, 0])  # README's first exampl
 
 
 def base(x: float, y: float, yaw_deg: float) -> np.ndarray:
-    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
-    pose = np.eye(4)
-    pose[:2, :2] = [[c, -s], [s, c]]
-    pose[:2, 3] = [x, y]
-    return pose
+    return ssvplan.pose_matrix([x, y, 0.0], ssvplan.rpy_matrix(0.0, 0.0, math.radians(yaw_deg)))
 
 
 def goal_clearances(models, goals) -> list:
