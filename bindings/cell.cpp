@@ -347,7 +347,8 @@ void bind_cell(pyb::module_& m) {
           },
           pyb::arg("max_cycles"), pyb::arg("stop_when_finished") = true, pyb::arg("pair_clearances") = true,
           "Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, "
-          "min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, "
+          "min_clearance, at_goal, step_time_s, guard_evaluations, status, robot_status, "
+          "yielded/modified/waiting/braking, "
           "pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without "
           "pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 "
           "moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program, 5 waiting_for_target), target, task_priority "

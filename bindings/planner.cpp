@@ -1057,7 +1057,8 @@ void bind_planner(pyb::module_& m) {
           pyb::arg("max_cycles"), pyb::arg("stop_when_finished") = true,
           "Runs up to max_cycles cycles in C++ and returns the log as numpy arrays: t (K,), q/qd/qdd "
           "(K, robots, dof), tcp (K, robots, 3), min_clearance (K,), at_goal (K, robots), per cycle "
-          "step_time_s, status (PlannerStatus codes), yielded/modified/waiting/braking (cycles, robots), and "
+          "step_time_s, guard_evaluations (the guard's interval evaluations), status (PlannerStatus codes), "
+          "yielded/modified/waiting/braking (cycles, robots), and "
           "pair_clearances "
           "(per robot pair (K, na, nb), every capsule), obstacle_clearance (K, robots) with obstacle_pair (K, robots, "
           "2: capsule, obstacle index; -1 without obstacles) and robot_status (cycles, robots; RobotStatus codes). "

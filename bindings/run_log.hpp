@@ -99,6 +99,7 @@ class RunLog {
   void record_cycle(PlannerStatus status, const CycleDiagnostics& d) {
     status_.push_back(static_cast<int>(status));
     step_time_.push_back(d.step_time_s);
+    guard_evaluations_.push_back(d.guard_evaluations);
     for (int i = 0; i < robots_; ++i) {
       const RobotDiagnostics& rd = d.robots[static_cast<std::size_t>(i)];
       yielded_.push_back(rd.yielded);
@@ -127,6 +128,7 @@ class RunLog {
     out["tcp"] = to_array<double>(tcp_, {k, r, 3});
     out["min_clearance"] = to_array<double>(min_clearance_, {k});
     out["step_time_s"] = to_array<double>(step_time_, {cycles});
+    out["guard_evaluations"] = to_array<int>(guard_evaluations_, {cycles});
     out["at_goal"] = to_array<bool>(at_goal_, {k, r});
     out["yielded"] = to_array<bool>(yielded_, {cycles, r});
     out["modified"] = to_array<bool>(modified_, {cycles, r});
@@ -149,7 +151,7 @@ class RunLog {
   bool pair_clearances_{true};
   std::vector<std::pair<int, int>> shape_;  // capsules logged per robot pair
   std::vector<double> t_, q_, qd_, qdd_, tcp_, min_clearance_, step_time_, obstacle_clearance_;
-  std::vector<int> status_, robot_status_, obstacle_pair_;
+  std::vector<int> status_, robot_status_, obstacle_pair_, guard_evaluations_;
   std::vector<std::uint8_t> at_goal_, yielded_, modified_, waiting_, braking_;
   std::vector<std::vector<double>> pairs_;
 };

@@ -848,7 +848,7 @@ class Planner:
         """
     def run(self, max_cycles: typing.SupportsInt | typing.SupportsIndex, stop_when_finished: bool = True) -> dict:
         """
-        Runs up to max_cycles cycles in C++ and returns the log as numpy arrays: t (K,), q/qd/qdd (K, robots, dof), tcp (K, robots, 3), min_clearance (K,), at_goal (K, robots), per cycle step_time_s, status (PlannerStatus codes), yielded/modified/waiting/braking (cycles, robots), and pair_clearances (per robot pair (K, na, nb), every capsule), obstacle_clearance (K, robots) with obstacle_pair (K, robots, 2: capsule, obstacle index; -1 without obstacles) and robot_status (cycles, robots; RobotStatus codes). State k is the one after k cycles.
+        Runs up to max_cycles cycles in C++ and returns the log as numpy arrays: t (K,), q/qd/qdd (K, robots, dof), tcp (K, robots, 3), min_clearance (K,), at_goal (K, robots), per cycle step_time_s, guard_evaluations (the guard's interval evaluations), status (PlannerStatus codes), yielded/modified/waiting/braking (cycles, robots), and pair_clearances (per robot pair (K, na, nb), every capsule), obstacle_clearance (K, robots) with obstacle_pair (K, robots, 2: capsule, obstacle index; -1 without obstacles) and robot_status (cycles, robots; RobotStatus codes). State k is the one after k cycles.
         """
     def set_enabled(self, robot: typing.SupportsInt | typing.SupportsIndex, on: bool) -> None:
         """
@@ -983,7 +983,7 @@ class Cell:
         ...
     def run(self, max_cycles: typing.SupportsInt | typing.SupportsIndex, stop_when_finished: bool = True, pair_clearances: bool = True) -> dict:
         """
-        Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, min_clearance, at_goal, step_time_s, status, robot_status, yielded/modified/waiting/braking, pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program, 5 waiting_for_target), target, task_priority (K, robots), tool_capsule (K, robots, 7: p0, p1 in the flange frame and the radius, NaN without a tool; the workpiece while one is held) and zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).
+        Runs up to max_cycles cell cycles in C++ and returns the log as Planner.run does (t, q, qd, qdd, tcp, min_clearance, at_goal, step_time_s, guard_evaluations, status, robot_status, yielded/modified/waiting/braking, pair_clearances (per robot pair (K, na, nb), the tool slot NaN while empty; (0, na, nb) without pair_clearances), obstacle_clearance, obstacle_pair) plus per state cell_state (CellRobotState codes: 0 moving, 1 dwelling, 2 waiting_for_zone, 3 done, 4 no_program, 5 waiting_for_target), target, task_priority (K, robots), tool_capsule (K, robots, 7: p0, p1 in the flange frame and the radius, NaN without a tool; the workpiece while one is held) and zone_holder (K, zones; -1 free). Stops when every program is done (stop_when_finished).
         """
     def state(self, robot: typing.SupportsInt | typing.SupportsIndex) -> str:
         """

@@ -90,6 +90,22 @@ def test_run_log_shapes_and_limits():
     assert log["robot_status"].shape == (K - 1, 2)
 
 
+def test_run_log_has_every_cycles_guard_evaluations():
+    # The log's per-cycle guard evaluations are the cycle diagnostics' count, cycle by cycle: run() of one
+    # planner against step() and diagnostics of a second one, same robots and settings.
+    settings = ssvplan.PlannerSettings(preset="recommended", activation_margin_m=D_ACT)
+    log = ssvplan.Planner(robots(base(*HEAD_ON)), settings).run(300)
+    stepped = ssvplan.Planner(robots(base(*HEAD_ON)), settings)
+    counts = []
+    for _ in range(len(log["status"])):
+        stepped.step()
+        counts.append(stepped.diagnostics["guard_evaluations"])
+    assert log["guard_evaluations"].shape == (len(log["status"]),)
+    assert log["guard_evaluations"].dtype.kind == "i"
+    np.testing.assert_array_equal(log["guard_evaluations"], counts)
+    assert log["guard_evaluations"].max() > 0  # the head-on start makes the guard work
+
+
 def test_three_robots():
     rs = robots(base(*HEAD_ON))
     c = ssvplan.load_robot("kr6r700sixx", base_pose=base(0.0, 5.0, 0))

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "planner_internal.hpp"
 
@@ -185,8 +186,32 @@ struct RestCheck {
                            ///< obstacle comes closest at rest)
 };
 
-/// The guard's proof over time intervals, depth first: `interval_clear(n0, n1)` says whether the motion
-/// over [n0, n1] keeps the margin (one evaluation: FK and inflated clearances); one that does not is split
+/// What an interval's evaluation measured besides its answer (for the next cycle's partition): the smallest
+/// inflated clearance less the margin (for obstacles the lower bound where that sufficed), and the largest
+/// inflation, over the capsule pairs it checked.
+struct IntervalSlack {
+  double slack{std::numeric_limits<double>::infinity()};
+  double inflation{0.0};
+  void add(double clearance_less_margin, double inflated_by) noexcept {
+    slack = std::min(slack, clearance_less_margin);
+    inflation = std::max(inflation, inflated_by);
+  }
+};
+
+/// Whether two adjacent intervals of a kept partition are joined again for the next proof (`slack` and
+/// `inflation` as in IntervalSlack). Joined, the box spans both halves: its swept bound is about the sum of
+/// theirs, w0 + w1, and the clearance at its centre about the mean of theirs, margin + ((s0 + w0) + (s1 +
+/// w1)) / 2. The joined interval is likely to keep the margin where that exceeds margin + w0 + w1, that is
+/// s0 + s1 >= w0 + w1. A join that fails costs an evaluation and splits where the halves were: in the
+/// paper's conflict every cycle joined and split again the same two or three pairs (8 evaluations where 6
+/// held the proof). A passing proof is valid from any partition; the choice changes the evaluations and,
+/// within guard_max_evaluations, whether a proof finishes.
+inline bool worth_joining(float slack0, float inflation0, float slack1, float inflation1) noexcept {
+  return slack0 + slack1 >= inflation0 + inflation1;
+}
+
+/// The guard's proof over time intervals, depth first: `interval_clear(n0, n1, slack)` says whether the
+/// motion over [n0, n1] keeps the margin (one evaluation: FK and inflated clearances); one that does not is split
 /// where half of its braking travel is done, down to single cycles. Every evaluation pops one interval and
 /// pushes at most two, so the stack grows by one per evaluation; at most `budget` evaluations, and the
 /// proof gives up as soon as the intervals left outnumber the evaluations left (each needs one): the
@@ -200,7 +225,8 @@ struct RestCheck {
 /// is one evaluation more, so it is asked only where a failure is likely.
 ///
 /// `partition` holds the intervals of this proof's last success (last cycle's, usually), one level
-/// coarser: each pair of halves at the deepest level of its splits joined again. The proof starts from
+/// coarser: each pair of halves at the deepest level of its splits joined again where their room above the
+/// margin covers their inflation (worth_joining), split afresh otherwise. The proof starts from
 /// those instead of from the whole motion [-1, last], their ends scaled from the last proof's `last` to
 /// this one's (split points sit at fractions of the braking travel, see split_point). Where the robots
 /// keep their course, the intervals the last proof split above that level are not evaluated again; the
@@ -232,6 +258,8 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, int
     // become one interval.
     std::array<int, kMaxGuardEvaluations> start{};
     std::array<int, kMaxGuardEvaluations> depth{};
+    std::array<float, kMaxGuardEvaluations> slack{};
+    std::array<float, kMaxGuardEvaluations> inflation{};
     int count = 0;
     int deepest = 0;
     const double scale = static_cast<double>(last + 1) / static_cast<double>(partition.last + 1);
@@ -244,16 +272,22 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, int
         const auto p = static_cast<std::size_t>(count - 1);
         if (!(s0 > start[p] && s0 < last)) {
           depth[p] = std::min(depth[p], d);
+          slack[p] = std::min(slack[p], partition.slack[u]);  // as one interval: at most the least room
+          inflation[p] += partition.inflation[u];             // and at most both inflations
           continue;
         }
         start[static_cast<std::size_t>(count)] = s0;
       } else {
         start[0] = -1;
       }
+      slack[static_cast<std::size_t>(count)] = partition.slack[u];
+      inflation[static_cast<std::size_t>(count)] = partition.inflation[u];
       depth[static_cast<std::size_t>(count++)] = d;
     }
-    // One level coarser: in time order, the halves of a deepest split come as a pair, the earlier first
-    // (a deepest interval's sibling cannot have been split: its halves would lie deeper).
+    // One level coarser where it is worth it: in time order, the halves of a deepest split come as a pair,
+    // the earlier first (a deepest interval's sibling cannot have been split: its halves would lie
+    // deeper). A pair not worth joining (worth_joining) is split again where a failed join would split it,
+    // half of its braking travel (split_point of this `last`), without evaluating the join.
     int joined = 0;
     for (int c = 0; c < count; ++c) {
       const auto u = static_cast<std::size_t>(c);
@@ -261,7 +295,13 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, int
       start[w] = start[u];
       depth[w] = depth[u];
       if (deepest > 0 && depth[u] == deepest && c + 1 < count && depth[u + 1] == deepest) {
-        depth[w] = deepest - 1;
+        if (worth_joining(slack[u], inflation[u], slack[u + 1], inflation[u + 1])) {
+          depth[w] = deepest - 1;
+        } else {
+          const int pair_end = c + 2 < count ? start[u + 2] : last;
+          start[static_cast<std::size_t>(joined)] = split_point(start[u], pair_end, last);
+          depth[static_cast<std::size_t>(joined++)] = deepest;
+        }
         ++c;
       }
     }
@@ -290,11 +330,14 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, int
     const int n0 = interval.n0;
     const int n1 = interval.n1;
     ++used;
-    if (interval_clear(n0, n1)) {
+    IntervalSlack measured;
+    if (interval_clear(n0, n1, measured)) {
       // Depth first, the earlier half first: the intervals that keep the margin come in time order.
       const auto u = static_cast<std::size_t>(kept++);  // kept <= used <= budget <= kMaxGuardEvaluations
       if (u > 0) partition.split[u - 1] = static_cast<std::int16_t>(n0);
       partition.depth[u] = static_cast<std::uint8_t>(std::min(interval.depth, 255));
+      partition.slack[u] = static_cast<float>(measured.slack);
+      partition.inflation[u] = static_cast<float>(measured.inflation);
       continue;
     }
     if (n1 - n0 <= 1 || top + 2 > stack.size()) {
@@ -373,15 +416,18 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held, int
       needed_b[static_cast<std::size_t>(l)] = true;
     }
   if (open_count == 0) return true;
-  const auto interval_clear = [&](int n0, int n1) {
+  const auto interval_clear = [&](int n0, int n1, IntervalSlack& measured) {
     inflate_interval(a, n0, n1, needed_a.data());
     inflate_interval(b, n0, n1, needed_b.data());
     // Non-finite capsules fail the comparison: braking is the safe answer.
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
-      if (!(capsule_clearance_value(ba.inflated[static_cast<std::size_t>(e / kMaxCapsules)],
-                                    bb.inflated[static_cast<std::size_t>(e % kMaxCapsules)]) >= margin))
-        return false;
+      const Capsule& ca = ba.inflated[static_cast<std::size_t>(e / kMaxCapsules)];
+      const Capsule& cb = bb.inflated[static_cast<std::size_t>(e % kMaxCapsules)];
+      const double clearance = capsule_clearance_value(ca, cb);
+      if (!(clearance >= margin)) return false;
+      measured.add(clearance - margin, ca.radius - ra.data.capsules()[e / kMaxCapsules].radius + cb.radius -
+                                           rb.data.capsules()[e % kMaxCapsules].radius);
     }
     return true;
   };
@@ -440,15 +486,22 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, int varia
     }
   }
   if (open_count == 0) return true;
-  const auto interval_clear = [&](int n0, int n1) {
+  const auto interval_clear = [&](int n0, int n1, IntervalSlack& measured) {
     inflate_interval(i, n0, n1, needed.data());
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
       const Obstacle& shape = obstacles[static_cast<std::size_t>(e % kMaxObstacles)].shape;
       const Capsule& c = box.inflated[static_cast<std::size_t>(e / kMaxObstacles)];
-      if (capsule_obstacle_lower_bound(c, shape) >= margin) continue;
+      const double inflated_by = c.radius - robot.data.capsules()[e / kMaxObstacles].radius;
+      const double bound = capsule_obstacle_lower_bound(c, shape);
+      if (bound >= margin) {  // the bound as the slack: no exact query only for the partition
+        measured.add(bound - margin, inflated_by);
+        continue;
+      }
       ++diagnostics.obstacle_queries;
-      if (!(capsule_obstacle_clearance(c, shape).clearance >= margin)) return false;
+      const double clearance = capsule_obstacle_clearance(c, shape).clearance;
+      if (!(clearance >= margin)) return false;
+      measured.add(clearance - margin, inflated_by);
     }
     return true;
   };

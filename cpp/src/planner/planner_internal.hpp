@@ -67,8 +67,13 @@ std::string blocked_first_joint_way(const RobotModel& model, const JointVector& 
 struct ProofPartition {
   std::array<std::int16_t, kMaxGuardEvaluations> split{};  ///< start of interval c + 1, increasing
   std::array<std::uint8_t, kMaxGuardEvaluations> depth{};  ///< splits from [-1, last] to interval c
-  int count{0};                                            ///< intervals
-  int last{-1};                                            ///< the proof's `last`
+  /// Interval c's smallest inflated clearance (or obstacle lower bound) less the margin (>= 0: it kept
+  /// it), and its largest inflation (the swept bounds added to the radii of a pair it checked): whether
+  /// two halves are worth joining again (see prove_intervals).
+  std::array<float, kMaxGuardEvaluations> slack{};
+  std::array<float, kMaxGuardEvaluations> inflation{};
+  int count{0};  ///< intervals
+  int last{-1};  ///< the proof's `last`
   bool valid{false};
 };
 
