@@ -124,8 +124,10 @@ BENCHMARK(BM_InverseKinematicsPoseFarSeed)->Unit(benchmark::kMicrosecond);
 void BM_InverseKinematicsPositionOnly(benchmark::State& state) { ik_benchmark(state, IkMode::PositionOnly, 0.2); }
 BENCHMARK(BM_InverseKinematicsPositionOnly)->Unit(benchmark::kMicrosecond);
 
-/// Closed-form OPW IK, all solutions within the limits, unwrapped and sorted nearest the seed first.
-void BM_OpwInverseAllSolutions(benchmark::State& state) {
+/// Closed-form OPW IK, all solutions within the limits, unwrapped and sorted nearest the seed first
+/// (opw_inverse), or only the nearest (opw_nearest, what solve_ik and the planner's via points take).
+template <bool kNearestOnly>
+void opw_benchmark(benchmark::State& state) {
   const RobotModel m = kr6();
   std::vector<Eigen::Isometry3d> targets;
   std::vector<JointVector> seeds;
@@ -140,7 +142,11 @@ void BM_OpwInverseAllSolutions(benchmark::State& state) {
     const std::size_t k = static_cast<std::size_t>(calls++ % kCases);
     const OpwJoints seed(seeds[k]);
     const auto t0 = std::chrono::steady_clock::now();
-    opw_inverse(m.opw_kinematics(), targets[k], seed, lower, upper, solutions);
+    if (kNearestOnly) {
+      opw_nearest(m.opw_kinematics(), targets[k], seed, lower, upper, solutions);
+    } else {
+      opw_inverse(m.opw_kinematics(), targets[k], seed, lower, upper, solutions);
+    }
     const auto t1 = std::chrono::steady_clock::now();
     benchmark::DoNotOptimize(solutions.q[0].data());
     times_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
@@ -149,7 +155,10 @@ void BM_OpwInverseAllSolutions(benchmark::State& state) {
   report_times(state, times_us);
   state.counters["solutions"] = static_cast<double>(count) / calls;
 }
+void BM_OpwInverseAllSolutions(benchmark::State& state) { opw_benchmark<false>(state); }
 BENCHMARK(BM_OpwInverseAllSolutions)->Unit(benchmark::kMicrosecond);
+void BM_OpwNearestSolution(benchmark::State& state) { opw_benchmark<true>(state); }
+BENCHMARK(BM_OpwNearestSolution)->Unit(benchmark::kMicrosecond);
 
 /// solve_ik() as the planner calls it: OPW nearest solution, then FK for data and the residuals.
 void dispatch_benchmark(benchmark::State& state, IkMode mode) {

@@ -404,6 +404,147 @@ TEST(OpwRoundTrip, NumericSolutionsAreAmongTheOpwSolutions) {
 
 // ---- special poses
 
+namespace {
+
+/// opw_nearest() against opw_inverse()'s first solution on one pose: the same status class (error or
+/// not, and the same error), the same free joints 1 and 2, and the same solution bit for bit. Returns
+/// whether the pose had a solution.
+bool nearest_matches_inverse(const RobotModel& m, const Eigen::Isometry3d& target, const OpwJoints& seed,
+                             const OpwJoints& lower, const OpwJoints& upper) {
+  OpwSolutions all;
+  OpwSolutions nearest;
+  const OpwStatus a = opw_inverse(m.opw_kinematics(), target, seed, lower, upper, all);
+  const OpwStatus b = opw_nearest(m.opw_kinematics(), target, seed, lower, upper, nearest);
+  EXPECT_EQ(is_error(a), is_error(b)) << to_string(a) << " / " << to_string(b);
+  if (is_error(a)) {
+    EXPECT_EQ(a, b);
+    EXPECT_EQ(nearest.count, 0);
+    return false;
+  }
+  EXPECT_EQ(nearest.count, 1);
+  EXPECT_EQ(all.free_joints & 3, nearest.free_joints & 3);
+  for (int j = 0; j < 6; ++j) EXPECT_EQ(all.q[0][j], nearest.q[0][j]) << "joint " << j << ", seed " << seed.transpose();
+  return true;
+}
+
+/// Robot joint values of OPW angles t (the inverse of t_j = sign_j q_j - offset_j).
+JointVector robot_joints(const OpwParameters& p, const double* t) {
+  JointVector q(6);
+  for (int j = 0; j < 6; ++j)
+    q[j] = p.sign_corrections[static_cast<std::size_t>(j)] * (t[j] + p.offsets_rad[static_cast<std::size_t>(j)]);
+  return q;
+}
+
+/// A joint vector whose wrist centre lies on the |b| cylinder around joint 1 (the front and back arms then
+/// coincide): t2 solves a1 + c2 sin t2 + c3 sin(t2 + t3) + a2 cos(t2 + t3) = 0 by bisection, from a t3
+/// where it changes sign. False when none was found for this draw.
+bool cylinder_joints(const OpwParameters& p, std::mt19937_64& rng, JointVector& q) {
+  std::uniform_real_distribution<double> u(-kPi, kPi);
+  const double t3 = u(rng);
+  const auto x = [&](double t2) {
+    return p.a1 + p.c2 * std::sin(t2) + p.c3 * std::sin(t2 + t3) + p.a2 * std::cos(t2 + t3);
+  };
+  double lo = u(rng);
+  double hi = lo + 0.5;
+  for (int k = 0; k < 12 && x(lo) * x(hi) > 0.0; ++k) hi += 0.5;
+  if (x(lo) * x(hi) > 0.0) return false;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (x(lo) * x(mid) <= 0.0 ? hi : lo) = mid;
+  }
+  const double t[6] = {u(rng), 0.5 * (lo + hi), t3, u(rng), u(rng), u(rng)};
+  q = robot_joints(p, t);
+  return true;
+}
+
+}  // namespace
+
+// The planner's via points take opw_nearest(): it must be opw_inverse()'s first solution exactly, on
+// poses from random joint vectors with seeds near and far and at the pose's own joints, at the wrist
+// singularity (t5 = 0) and near it, with the wrist centre on the |b| cylinder around joint 1 (front and back
+// arms coincide; seeds at the pose and 1e-9 from it), and with limits narrowed so that some arms, or
+// every one, fall outside them.
+TEST(OpwNearest, IsTheFirstSolutionOfOpwInverseBitForBit) {
+  std::vector<RobotModel> robots;
+  for (const std::string& file : shipped_robot_files()) {
+    RobotModel m = RobotModel::from_description_file(file);
+    if (m.ik_kind() == IkKind::Opw) robots.push_back(std::move(m));
+  }
+  const std::size_t shipped = robots.size();
+  for (int index = 0; index < 10; ++index) robots.push_back(synthetic_opw_robot(index));
+  ASSERT_GE(shipped, 1u);
+  int solved = 0;
+  int unsolved = 0;
+  int cylinder = 0;
+  int wrist_singular = 0;
+  for (std::size_t r = 0; r < robots.size(); ++r) {
+    const RobotModel& m = robots[r];
+    const OpwParameters& p = m.opw_kinematics().parameters;
+    RobotData d(m);
+    std::mt19937_64 rng(77 + r);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (int k = 0; k < 3000; ++k) {
+      JointVector q = random_q(m, rng);
+      const int kind = k % 10;
+      if (kind == 1) q[4] = p.sign_corrections[4] * p.offsets_rad[4];  // t5 = 0: the wrist singularity
+      if (kind == 2) q[4] = p.sign_corrections[4] * (p.offsets_rad[4] + 1e-7 * u(rng));  // near it
+      const bool on_cylinder = (kind == 3 || kind == 4) && p.b != 0.0 && cylinder_joints(p, rng, q);
+      forward_kinematics(m, d, q);
+      const Eigen::Isometry3d target = d.tool_pose();
+      JointVector seed = random_q(m, rng);
+      if (k % 3 == 0) seed = q + 0.3 * JointVector::NullaryExpr(6, [&] { return u(rng); });
+      if (k % 7 == 0 || kind == 3) seed = q;  // the nearest solution at distance 0 (rounding aside)
+      if (kind == 4) {                        // joints 1 to 3 a rounding's width from the pose's
+        seed = q;
+        for (int j = 0; j < 3; ++j) seed[j] += 1e-9 * u(rng);
+      }
+      OpwJoints lower = lower6(m);
+      OpwJoints upper = upper6(m);
+      if (k % 4 == 3 && !on_cylinder) {  // narrowed around q, or away from it: arms outside the limits
+        for (int j = 0; j < 6; ++j) {
+          const double centre = k % 8 == 3 ? q[j] : q[j] + 2.0;
+          lower[j] = std::max(lower[j], centre - 0.5 - std::abs(u(rng)));
+          upper[j] = std::min(upper[j], centre + 0.5 + std::abs(u(rng)));
+          if (lower[j] > upper[j]) std::swap(lower[j], upper[j]);
+        }
+      }
+      const bool had = nearest_matches_inverse(m, target, OpwJoints(seed), lower, upper);
+      (had ? solved : unsolved) += 1;
+      cylinder += on_cylinder ? 1 : 0;
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
+  // At t5 = 0 with the seed at the pose (joint 5's value within its limits), the nearest solution is the
+  // singular one: status Singular with joint 4 free.
+  for (std::size_t r = 0; r < shipped; ++r) {
+    const RobotModel& m = robots[r];
+    const OpwParameters& p = m.opw_kinematics().parameters;
+    RobotData d(m);
+    std::mt19937_64 rng(5 + r);
+    JointVector q = random_q(m, rng);
+    q[4] = p.sign_corrections[4] * p.offsets_rad[4];
+    if (!(q[4] >= m.lower()[4] && q[4] <= m.upper()[4])) continue;
+    forward_kinematics(m, d, q);
+    OpwSolutions nearest;
+    if (opw_nearest(m.opw_kinematics(), d.tool_pose(), OpwJoints(q), lower6(m), upper6(m), nearest) ==
+        OpwStatus::Singular)
+      wrist_singular += (nearest.free_joints & 8) != 0 ? 1 : 0;
+    nearest_matches_inverse(m, d.tool_pose(), OpwJoints(q), lower6(m), upper6(m));
+  }
+  EXPECT_GT(solved, 10000);
+  EXPECT_GT(unsolved, 1000) << "the narrowed limits should leave some poses without a solution";
+  EXPECT_GT(cylinder, 2000) << "the synthetic arms (b != 0) should give poses on the |b| cylinder";
+  EXPECT_GE(wrist_singular, 1) << "a nearest solution at t5 = 0 has a free joint 4";
+  // Poses out of reach and invalid input give the same errors.
+  const RobotModel& first = robots[0];
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(5.0, 0.0, 0.0);
+  nearest_matches_inverse(first, far, OpwJoints::Zero(), lower6(first), upper6(first));
+  Eigen::Isometry3d bad = far;
+  bad.translation().x() = std::numeric_limits<double>::quiet_NaN();
+  nearest_matches_inverse(first, bad, OpwJoints::Zero(), lower6(first), upper6(first));
+}
+
 TEST(OpwSpecialPoses, WristSingularityKeepsTheSeedsJoint4) {
   const RobotModel m = RobotModel::from_description_file(kr6_description());
   RobotData d(m);

@@ -206,32 +206,19 @@ inline Eigen::Isometry3d opw_tool_pose(const OpwKinematics& k, const OpwJoints& 
   return k.opw_base_pose * opw_flange_pose(k.parameters, q) * k.tool_in_flange;
 }
 
-/// Inverse kinematics: every joint vector within [lower, upper] whose tool frame (chain base frame) is
-/// `tool_pose`, at most 8. Each angle is the value nearest the seed among q_j + 2 pi k within the limits
-/// (so a joint with more than 2 pi of travel is unwrapped towards the seed; -inf/+inf limits are fine).
-/// Solutions are sorted by their Euclidean joint-space distance to the seed, nearest first.
-///
-/// Singular poses (status Singular; solutions.free_joints says which joint was free): the solution set is
-/// infinite, and a finite representative one is returned with the free joint set to the seed's value:
-///  - wrist (t5 = 0 or pi): t4 = the seed's t4, t6 takes the rest; one wrist solution per arm solution
-///    (the t5 and -t5 branches coincide), so at most 4 solutions;
-///  - shoulder (b = 0 and the wrist centre on the joint 1 axis): t1 = the seed's t1, and t1 - pi;
-///  - wrist centre on the joint 2 axis (only possible when |(a2, c3)| = c2): t2 = the seed's t2.
-/// Coinciding solutions at an elbow or shoulder boundary (t3 stretched, or the wrist centre on the
-/// |b| cylinder around joint 1) are listed once. A singularity is detected when the relevant sine or
-/// distance is below 1e-12, so nearby poses are solved by the regular branch, to rounding error.
-///
-/// Returns solutions.status; count = 0 for every error. noexcept, no allocation, bounded time.
-inline OpwStatus opw_inverse(const OpwKinematics& k, const Eigen::Isometry3d& tool_pose, const OpwJoints& seed,
-                             const OpwJoints& lower, const OpwJoints& upper, OpwSolutions& solutions) noexcept {
+namespace internal {
+
+template <bool kNearestOnly>
+OpwStatus opw_solve(const OpwKinematics& k, const Eigen::Isometry3d& tool_pose, const OpwJoints& seed,
+                    const OpwJoints& lower, const OpwJoints& upper, OpwSolutions& solutions) noexcept {
   constexpr double kPi = 3.14159265358979323846;
   constexpr double kSlack = 1e-12;  // metres (distances) or unitless (cosines)
   solutions.count = 0;
   solutions.free_joints = 0;
   solutions.status = OpwStatus::ErrorInvalidInput;
   const OpwParameters& p = k.parameters;
-  if (!tool_pose.matrix().allFinite() || !internal::opw_rotation_ok(tool_pose.linear()) || !seed.allFinite() ||
-      !internal::opw_parameters_usable(p) || (lower.array().isNaN()).any() || (upper.array().isNaN()).any() ||
+  if (!tool_pose.matrix().allFinite() || !opw_rotation_ok(tool_pose.linear()) || !seed.allFinite() ||
+      !opw_parameters_usable(p) || (lower.array().isNaN()).any() || (upper.array().isNaN()).any() ||
       (lower.array() > upper.array()).any())
     return solutions.status;
 
@@ -292,7 +279,7 @@ inline OpwStatus opw_inverse(const OpwKinematics& k, const Eigen::Isometry3d& to
     // Triangle angles by the half-angle form: 1 -/+ cos as products of differences of lengths, which
     // stay exact near the stretched and folded elbow, where acos loses half the digits.
     double inner = 0.0;  // the triangle's angle at the joint 3 axis
-    if (!internal::opw_triangle_angle(p.c2, kk, s, kSlack, inner)) continue;
+    if (!opw_triangle_angle(p.c2, kk, s, kSlack, inner)) continue;
     const double elbow = kPi - inner;  // the bend from the upper arm's direction to the forearm's
     const double direction = side == 0 ? std::atan2(x, dz) : -std::atan2(x, dz);
     if (s < kSlack) {
@@ -303,7 +290,7 @@ inline OpwStatus opw_inverse(const OpwKinematics& k, const Eigen::Isometry3d& to
       continue;
     }
     double opening = 0.0;  // angle at the joint 2 axis between the upper arm and the wrist centre
-    internal::opw_triangle_angle(s, p.c2, kk, kSlack, opening);
+    opw_triangle_angle(s, p.c2, kk, kSlack, opening);
     arms[arm_count++] = Arm{t1, direction - opening, elbow - psi};
     if (elbow > 0.0) arms[arm_count++] = Arm{t1, direction + opening, -elbow - psi};
   }
@@ -312,17 +299,43 @@ inline OpwStatus opw_inverse(const OpwKinematics& k, const Eigen::Isometry3d& to
     return solutions.status;
   }
 
-  // Joints 4 to 6 from the wrist rotation W = (Rz(t1) Ry(t2 + t3))^T R, two branches each.
+  // Joints 1 to 3 within the limits first: an arm outside them needs no wrist.
+  OpwJoints arm_q[4];
+  double arm_partial[4];  // squared distance of joints 1 to 3 from the seed's
+  int order[4];
+  int within_count = 0;
   for (int a = 0; a < arm_count; ++a) {
-    const Arm& arm = arms[a];
-    OpwJoints q;
-    bool arm_within = true;  // joints 1 to 3 first: an arm outside the limits needs no wrist
+    bool arm_within = true;
     for (int j = 0; j < 3 && arm_within; ++j) {
-      const double t = j == 0 ? arm.t1 : (j == 1 ? arm.t2 : arm.t3);
-      arm_within =
-          internal::opw_unwrap(p.sign_corrections[j] * (t + p.offsets_rad[j]), seed[j], lower[j], upper[j], q[j]);
+      const double t = j == 0 ? arms[a].t1 : (j == 1 ? arms[a].t2 : arms[a].t3);
+      arm_within = opw_unwrap(p.sign_corrections[j] * (t + p.offsets_rad[j]), seed[j], lower[j], upper[j], arm_q[a][j]);
     }
     if (!arm_within) continue;
+    arm_partial[a] = (arm_q[a].head<3>() - seed.head<3>()).squaredNorm();
+    order[within_count++] = a;
+  }
+  if (kNearestOnly) {
+    // Nearest partial distance first (ties in generation order): an arm whose joints 1 to 3 are already
+    // farther than the best solution found cannot beat it, and its wrist is not formed.
+    for (int i = 1; i < within_count; ++i)
+      for (int j = i; j > 0 && arm_partial[order[j - 1]] > arm_partial[order[j]]; --j)
+        std::swap(order[j - 1], order[j]);
+  }
+  double best_distance = std::numeric_limits<double>::infinity();
+  int best_index = 0;  // generation index (2 arm + branch) of solutions.q[0] in kNearestOnly
+  int best_free = 0;   // the wrist bit of that solution
+  // Joints 4 to 6 from the wrist rotation W = (Rz(t1) Ry(t2 + t3))^T R, two branches each.
+  for (int o = 0; o < within_count; ++o) {
+    const int a = order[o];
+    // An arm whose joints 1 to 3 alone are farther from the seed than the best solution cannot hold a nearer
+    // one (beyond rounding: the partial sum is grouped unlike the full one), unless it is the earlier copy
+    // of the best solution itself, which opw_inverse() keeps (front and back arms coincide on the |b|
+    // cylinder around joint 1).
+    if (kNearestOnly && arm_partial[a] > best_distance * (1.0 + 1e-12) &&
+        !(2 * a < best_index && (arm_q[a].head<3>() - solutions.q[0].head<3>()).cwiseAbs().maxCoeff() < 1e-9))
+      continue;
+    const Arm& arm = arms[a];
+    OpwJoints q = arm_q[a];
     // R_arm = Rz(t1) Ry(t23); W = R_arm^T R, written out.
     const double s1 = std::sin(arm.t1), c1 = std::cos(arm.t1);
     const double s23 = std::sin(arm.t2 + arm.t3), c23 = std::cos(arm.t2 + arm.t3);
@@ -330,17 +343,31 @@ inline OpwStatus opw_inverse(const OpwKinematics& k, const Eigen::Isometry3d& to
     r_arm << c1 * c23, -s1, c1 * s23, s1 * c23, c1, s1 * s23, -s23, 0.0, c23;
     const Eigen::Matrix3d w = r_arm.transpose() * r;
     double t4 = 0.0, t5 = 0.0, t6 = 0.0;
-    const bool regular = internal::opw_wrist(w, t_seed[3], t4, t5, t6);
-    if (!regular) free_mask |= 8;
+    const bool regular = opw_wrist(w, t_seed[3], t4, t5, t6);
+    if (!regular && !kNearestOnly) free_mask |= 8;
     for (int branch = 0; branch < 2; ++branch) {
       const double t[6] = {
           arm.t1, arm.t2, arm.t3, branch == 0 ? t4 : t4 + kPi, branch == 0 ? t5 : -t5, branch == 0 ? t6 : t6 - kPi};
       bool within = true;
       for (int j = 3; j < 6 && within; ++j) {
         const double raw = p.sign_corrections[j] * (t[j] + p.offsets_rad[j]);
-        within = internal::opw_unwrap(raw, seed[j], lower[j], upper[j], q[j]);
+        within = opw_unwrap(raw, seed[j], lower[j], upper[j], q[j]);
       }
-      if (within) {
+      if (within && kNearestOnly) {
+        // The solution opw_inverse() lists first: the least distance, the earliest generated among equal
+        // ones, and of two that coincide (within 1e-9) the earlier, which opw_inverse() keeps.
+        const int index = 2 * a + branch;
+        const double d = (q - seed).squaredNorm();
+        const bool same = solutions.count > 0 && (solutions.q[0] - q).cwiseAbs().maxCoeff() < 1e-9;
+        if (solutions.count == 0 ||
+            (same ? index < best_index : (d < best_distance || (d == best_distance && index < best_index)))) {
+          solutions.q[0] = q;
+          solutions.count = 1;
+          best_distance = d;
+          best_index = index;
+          best_free = regular ? 0 : 8;
+        }
+      } else if (within) {
         bool duplicate = false;
         for (int i = 0; i < solutions.count && !duplicate; ++i)
           duplicate = (solutions.q[static_cast<std::size_t>(i)] - q).cwiseAbs().maxCoeff() < 1e-9;
@@ -349,8 +376,14 @@ inline OpwStatus opw_inverse(const OpwKinematics& k, const Eigen::Isometry3d& to
       if (!regular) break;  // t5 and -t5 coincide: one wrist solution
     }
   }
+  if (kNearestOnly) free_mask |= best_free;
   if (solutions.count == 0) {
     solutions.status = OpwStatus::ErrorJointLimits;
+    return solutions.status;
+  }
+  if (kNearestOnly) {
+    solutions.free_joints = free_mask;
+    solutions.status = free_mask != 0 ? OpwStatus::Singular : OpwStatus::Ok;
     return solutions.status;
   }
   // Insertion sort by distance to the seed (at most 8 entries).
@@ -371,6 +404,40 @@ inline OpwStatus opw_inverse(const OpwKinematics& k, const Eigen::Isometry3d& to
   solutions.free_joints = free_mask;
   solutions.status = free_mask != 0 ? OpwStatus::Singular : OpwStatus::Ok;
   return solutions.status;
+}
+
+}  // namespace internal
+
+/// Inverse kinematics: every joint vector within [lower, upper] whose tool frame (chain base frame) is
+/// `tool_pose`, at most 8. Each angle is the value nearest the seed among q_j + 2 pi k within the limits
+/// (so a joint with more than 2 pi of travel is unwrapped towards the seed; -inf/+inf limits are fine).
+/// Solutions are sorted by their Euclidean joint-space distance to the seed, nearest first.
+///
+/// Singular poses (status Singular; solutions.free_joints says which joint was free): the solution set is
+/// infinite, and a finite representative one is returned with the free joint set to the seed's value:
+///  - wrist (t5 = 0 or pi): t4 = the seed's t4, t6 takes the rest; one wrist solution per arm solution
+///    (the t5 and -t5 branches coincide), so at most 4 solutions;
+///  - shoulder (b = 0 and the wrist centre on the joint 1 axis): t1 = the seed's t1, and t1 - pi;
+///  - wrist centre on the joint 2 axis (only possible when |(a2, c3)| = c2): t2 = the seed's t2.
+/// Coinciding solutions at an elbow or shoulder boundary (t3 stretched, or the wrist centre on the
+/// |b| cylinder around joint 1) are listed once. A singularity is detected when the relevant sine or
+/// distance is below 1e-12, so nearby poses are solved by the regular branch, to rounding error.
+///
+/// Returns solutions.status; count = 0 for every error. noexcept, no allocation, bounded time.
+inline OpwStatus opw_inverse(const OpwKinematics& k, const Eigen::Isometry3d& tool_pose, const OpwJoints& seed,
+                             const OpwJoints& lower, const OpwJoints& upper, OpwSolutions& solutions) noexcept {
+  return internal::opw_solve<false>(k, tool_pose, seed, lower, upper, solutions);
+}
+
+/// The solution opw_inverse() lists first (nearest the seed), alone: solutions.q[0], count 1, or count 0
+/// with the same error status. The same arithmetic, bit for bit, without the wrists of the arms whose
+/// joints 1 to 3 alone are already farther from the seed than a solution found (most of the work: the
+/// planner's via points need only this one). status is Singular when the pose is singular at joint 1 or 2,
+/// or the returned solution's wrist is (free_joints says which), Ok otherwise.
+/// noexcept, no allocation, bounded time.
+inline OpwStatus opw_nearest(const OpwKinematics& k, const Eigen::Isometry3d& tool_pose, const OpwJoints& seed,
+                             const OpwJoints& lower, const OpwJoints& upper, OpwSolutions& solutions) noexcept {
+  return internal::opw_solve<true>(k, tool_pose, seed, lower, upper, solutions);
 }
 
 }  // namespace ssvplan

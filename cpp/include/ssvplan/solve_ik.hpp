@@ -22,7 +22,8 @@ namespace ssvplan {
 ///    limits IkStatus::ErrorOutsideLimits, both with q_out untouched and without spending the numeric
 ///    iteration budget (the numeric IK could not converge there either: every exact solution it can
 ///    find is among the OPW solutions).
-/// Cost: one opw_inverse() (all solutions) plus one or two forward_kinematics() passes, about 1 us in all,
+/// Cost: one opw_nearest() (opw_inverse()'s first solution, without the wrists of arms that cannot be
+/// nearer) plus one or two forward_kinematics() passes, about 1 us in all,
 /// bounded (see README, "Closed-form IK"), against up to options.max_iterations FK + 6x6 solves.
 ///
 /// Otherwise (IkKind::Numeric, or IkMode::PositionOnly, where the solution set is not finite): exactly
@@ -55,7 +56,7 @@ inline IkResult solve_ik(const RobotModel& model, RobotData& data, const Eigen::
   // the limits (it was ErrorOutsideLimits for a reachable pose; blind test).
   const OpwJoints seed_within = OpwJoints(seed).cwiseMax(OpwJoints(model.lower())).cwiseMin(OpwJoints(model.upper()));
   OpwSolutions solutions;
-  const OpwStatus status = opw_inverse(model.opw_kinematics(), target_in_base, seed_within, OpwJoints(model.lower()),
+  const OpwStatus status = opw_nearest(model.opw_kinematics(), target_in_base, seed_within, OpwJoints(model.lower()),
                                        OpwJoints(model.upper()), solutions);
   if (is_error(status)) {
     result.status = status == OpwStatus::ErrorUnreachable   ? IkStatus::ErrorUnreachable
