@@ -764,10 +764,10 @@ TEST(Guard, SsvWithTheGuardKeepsTheMarginAndStaysAllocationFree) {
   }
 }
 
-// The guard starts each proof from the intervals of the same proof's last success (prove_intervals):
-// what a run did before must not leak into a run after reset(). The runs start where two robots of a
-// task came within 40 mm of each other, so that the first proofs after reset() split intervals, where a
-// partition kept from before would change their evaluations.
+// The guard starts each proof from the intervals of the same proof's last success, or the frontier where it
+// failed (prove_intervals): what a run did before must not leak into a run after reset(). The runs start
+// where two robots of a task came within 40 mm of each other, so that the first proofs after reset() split
+// intervals, where a partition kept from before would change their evaluations.
 TEST(Guard, ARunAfterResetDoesNotDependOnTheProofsBeforeIt) {
   const std::vector<Task> tasks = sample_tasks(24, 7);
   PlannerSettings settings = PlannerSettings::preset("recommended");

@@ -4,7 +4,8 @@
 //   sensing.cpp       clearances of the current state: robot pairs, robot-obstacle, lookahead
 //   ssv_rule.cpp      the paper's via points (and obstacles as robots that never yield)
 //   baselines.cpp     stop_and_wait and zone_blocking
-//   guard.cpp         the braking proof that keeps guard_margin_m
+//   guard.cpp         the braking proof that keeps guard_margin_m (its search over time intervals:
+//                     guard_proof.hpp)
 //   goal_blocking.cpp the goal-blocking priority measure
 //   deadlock.cpp      progress, stall timers and the priority swap
 //   tracking.cpp      measured states: synchronisation, latency, tolerance, faults
@@ -24,6 +25,7 @@
 #include <utility>
 #include <vector>
 
+#include "guard_proof.hpp"
 #include "ssvplan/planner.hpp"
 #include "ssvplan/swept_bound.hpp"
 
@@ -59,23 +61,6 @@ inline bool moved_by_first_joint_only(const RobotModel& model, int k) noexcept {
 std::string blocked_first_joint_way(const RobotModel& model, const JointVector& a, const JointVector& b, double need,
                                     int obstacle_count, const std::function<const Obstacle&(int)>& obstacle,
                                     const std::function<std::string(int)>& obstacle_name);
-
-/// The intervals of a guard proof's last success, and where each sits in its tree of splits: the next
-/// cycle's proof of the same pair, or of the robot against the obstacles, at the same margin starts from
-/// them (prove_intervals in guard.cpp). Any partition of the motion into intervals that each keep the
-/// margin is a proof, so a stale one can cost evaluations, never safety.
-struct ProofPartition {
-  std::array<std::int16_t, kMaxGuardEvaluations> split{};  ///< start of interval c + 1, increasing
-  std::array<std::uint8_t, kMaxGuardEvaluations> depth{};  ///< splits from [-1, last] to interval c
-  /// Interval c's smallest inflated clearance (or obstacle lower bound) less the margin (>= 0: it kept
-  /// it), and its largest inflation (the swept bounds added to the radii of a pair it checked): whether
-  /// two halves are worth joining again (see prove_intervals).
-  std::array<float, kMaxGuardEvaluations> slack{};
-  std::array<float, kMaxGuardEvaluations> inflation{};
-  int count{0};  ///< intervals
-  int last{-1};  ///< the proof's `last`
-  bool valid{false};
-};
 
 }  // namespace internal
 
