@@ -185,6 +185,14 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, Pro
   }
   partition.valid = false;
   int kept = 0;  // intervals of this proof that keep the margin, in time order, into `partition`
+  const auto keep = [&partition, &kept](const Interval& interval, float slack, float inflation) {
+    // While clearing, kept <= used <= budget <= kMaxGuardEvaluations; the frontier is checked below.
+    const auto u = static_cast<std::size_t>(kept++);
+    if (u > 0) partition.split[u - 1] = static_cast<std::int16_t>(interval.n0);
+    partition.depth[u] = static_cast<std::uint8_t>(std::min(interval.depth, 255));
+    partition.slack[u] = slack;
+    partition.inflation[u] = inflation;
+  };
   int used = 0;
   int tail_failures = 0;
   bool safe = true;
@@ -203,11 +211,7 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, Pro
     IntervalSlack measured;
     if (interval_clear(n0, n1, measured)) {
       // Depth first, the earlier half first: the intervals that keep the margin come in time order.
-      const auto u = static_cast<std::size_t>(kept++);  // kept <= used <= budget <= kMaxGuardEvaluations
-      if (u > 0) partition.split[u - 1] = static_cast<std::int16_t>(n0);
-      partition.depth[u] = static_cast<std::uint8_t>(std::min(interval.depth, 255));
-      partition.slack[u] = static_cast<float>(measured.slack);
-      partition.inflation[u] = static_cast<float>(measured.inflation);
+      keep(interval, static_cast<float>(measured.slack), static_cast<float>(measured.inflation));
       continue;
     }
     if (n1 - n0 <= 1 || top + 2 > stack.size()) {
@@ -233,16 +237,9 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, Pro
     return false;
   }
   // On failure, the frontier: after the intervals this proof cleared, those it had still to clear (the
-  // stack's top is the earliest), a partition of [-1, last] in time order. Those not cleared get no room
-  // to be joined again.
-  while (top > 0) {
-    const Interval interval = stack[--top];
-    const auto u = static_cast<std::size_t>(kept++);
-    if (u > 0) partition.split[u - 1] = static_cast<std::int16_t>(interval.n0);
-    partition.depth[u] = static_cast<std::uint8_t>(std::min(interval.depth, 255));
-    partition.slack[u] = -std::numeric_limits<float>::infinity();
-    partition.inflation[u] = 0.0f;
-  }
+  // stack's top is the earliest), a partition of [-1, last] in time order (at most kMaxGuardEvaluations,
+  // checked above). Those not cleared get no room to be joined again.
+  while (top > 0) keep(stack[--top], -std::numeric_limits<float>::infinity(), 0.0f);
   partition.valid = true;
   partition.count = kept;
   partition.last = last;
