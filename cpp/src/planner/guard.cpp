@@ -164,9 +164,15 @@ void Planner::Impl::inflate_interval(int i, int n0, int n1, const bool* needed) 
 }
 
 void Planner::Impl::state_kinematics(int i, int n) noexcept {
-  // FK (into scratch) at the commanded state n of the guarded motion (see guarded_position).
-  Motion& robot = robots[static_cast<std::size_t>(i)];
-  forward_kinematics(robot.model, robot.scratch, n < 0 ? robot.before.position() : braked_positions(i, n));
+  // FK (into the box's state_data) at the commanded state n of the guarded motion (see guarded_position),
+  // kept for the state: a proof's rest check and pair_moves_away ask for the same `last`, and a robot's
+  // state after braking_cycles is its rest position whatever n (see sweep_whole_motion).
+  const Motion& robot = robots[static_cast<std::size_t>(i)];
+  GuardBox& box = boxes[static_cast<std::size_t>(i)];
+  const int key = n < 0 ? -1 : std::min(n, brake_cycles(i));
+  if (box.state_n == key) return;
+  forward_kinematics(robot.model, box.state_data, key < 0 ? robot.before.position() : braked_positions(i, key));
+  box.state_n = key;
 }
 
 namespace {
@@ -248,10 +254,11 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held, int
   const auto state_close = [&](int n) {
     state_kinematics(a, n);
     state_kinematics(b, n);
+    const Capsule* at_a = ba.state_data.capsules();
+    const Capsule* at_b = bb.state_data.capsules();
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
-      if (capsule_clearance_value(ra.scratch.capsules()[e / kMaxCapsules], rb.scratch.capsules()[e % kMaxCapsules]) <
-          margin - kStateCloseSlack_m)
+      if (capsule_clearance_value(at_a[e / kMaxCapsules], at_b[e % kMaxCapsules]) < margin - kStateCloseSlack_m)
         return true;
     }
     return false;
@@ -324,7 +331,7 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, int varia
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
       ++diagnostics.obstacle_queries;
-      if (capsule_obstacle_clearance(robot.scratch.capsules()[e / kMaxObstacles],
+      if (capsule_obstacle_clearance(box.state_data.capsules()[e / kMaxObstacles],
                                      obstacles[static_cast<std::size_t>(e % kMaxObstacles)].shape)
               .clearance < margin - kStateCloseSlack_m)
         return true;
@@ -358,27 +365,38 @@ bool Planner::Impl::obstacles_guarded(int i, int& evaluations, bool held) noexce
 
 bool Planner::Impl::pair_moves_away(std::size_t pair) noexcept {
   // The pair's exact clearance at the rest state of the guarded motion (`last`, as in pair_safe) against
-  // now (data: FK of the current command). Non-finite values fail.
+  // now (data: FK of the current command, the same for every candidate of this guard()). Non-finite
+  // values fail.
   const auto [a, b] = pairs[pair];
-  Motion& ra = robots[static_cast<std::size_t>(a)];
-  Motion& rb = robots[static_cast<std::size_t>(b)];
+  const Motion& ra = robots[static_cast<std::size_t>(a)];
+  const Motion& rb = robots[static_cast<std::size_t>(b)];
   const auto count_a = static_cast<std::size_t>(ra.data.capsule_count());
   const auto count_b = static_cast<std::size_t>(rb.data.capsule_count());
-  double now = 0.0;
-  if (min_clearance_value(ra.data.capsules(), count_a, rb.data.capsules(), count_b, now) != Result::Ok) return false;
+  if (!pair_now_formed[pair]) {
+    pair_now_formed[pair] = true;
+    if (min_clearance_value(ra.data.capsules(), count_a, rb.data.capsules(), count_b, pair_now_clearance[pair]) !=
+        Result::Ok)
+      pair_now_clearance[pair] = std::numeric_limits<double>::quiet_NaN();
+  }
+  const double now = pair_now_clearance[pair];
+  if (std::isnan(now)) return false;
   const int last = std::max({brake_cycles(a), brake_cycles(b), 0});
   state_kinematics(a, last);
   state_kinematics(b, last);
+  // With `now` as the limit, `next` is min(now, the rest state's minimum), and only capsule pairs that may
+  // lie below now are evaluated: the same answer.
   double next = 0.0;
-  if (min_clearance_value(ra.scratch.capsules(), count_a, rb.scratch.capsules(), count_b, next) != Result::Ok)
+  if (min_clearance_value(boxes[static_cast<std::size_t>(a)].state_data.capsules(), count_a,
+                          boxes[static_cast<std::size_t>(b)].state_data.capsules(), count_b, next, now) != Result::Ok)
     return false;
   return next >= now;
 }
 
 bool Planner::Impl::obstacles_move_away(int i) noexcept {
   // The same for the robot's moving capsules against every obstacle.
-  Motion& robot = robots[static_cast<std::size_t>(i)];
+  const Motion& robot = robots[static_cast<std::size_t>(i)];
   state_kinematics(i, std::max(brake_cycles(i), 0));
+  const RobotData& rest = boxes[static_cast<std::size_t>(i)].state_data;
   double now = std::numeric_limits<double>::infinity();
   double next = std::numeric_limits<double>::infinity();
   for (int k = 0; k < robot.data.capsule_count(); ++k) {
@@ -387,7 +405,7 @@ bool Planner::Impl::obstacles_move_away(int i) noexcept {
       const Obstacle& shape = obstacles[static_cast<std::size_t>(o)].shape;
       diagnostics.obstacle_queries += 2;
       const double c_now = capsule_obstacle_clearance(robot.data.capsules()[k], shape).clearance;
-      const double c_next = capsule_obstacle_clearance(robot.scratch.capsules()[k], shape).clearance;
+      const double c_next = capsule_obstacle_clearance(rest.capsules()[k], shape).clearance;
       if (std::isnan(c_now) || std::isnan(c_next)) return false;
       now = std::min(now, c_now);
       next = std::min(next, c_next);
@@ -412,6 +430,7 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
   // checked last cycle, unless its state was just replaced from a measurement, which no proof covers.
   int evaluations = 0;
   for (GuardBox& box : boxes) box.state_changed();
+  pair_now_formed.fill(false);
   std::array<bool, kMaxRobotPairs> verified{};
   const auto start_braking = [&](int i, std::size_t pair) {
     brake(i, braking);

@@ -139,6 +139,11 @@ struct Planner::Impl {
     int inflated_n0{-3};
     int inflated_n1{-3};
     std::array<bool, kMaxCapsules> inflated_formed{};
+    // FK at one state of the guarded motion (state_kinematics): a proof's rest check and the escape's
+    // pair_moves_away ask for the same rest state. state_n: that state, as min(n, braking_cycles) (every
+    // later state is the same rest position, bit for bit); -3: none.
+    RobotData state_data;
+    int state_n{-3};
 
     /// The filter state was replaced: the sweep, the braking cycles and the inflated capsules formed from
     /// it are gone.
@@ -147,9 +152,11 @@ struct Planner::Impl {
       braking_cycles = -1;
       brake_state.fill(-1);
       inflated_n0 = -3;
+      state_n = -3;
     }
 
-    GuardBox(const DynamicNonlinearFilter& filter, const RobotModel& model) : candidate(filter), centre_data(model) {
+    GuardBox(const DynamicNonlinearFilter& filter, const RobotModel& model)
+        : candidate(filter), centre_data(model), state_data(model) {
       brake_state.fill(-1);
     }
   };
@@ -295,6 +302,10 @@ struct Planner::Impl {
   // Whether a proof of the pair, and the robot's obstacle proof, failed in the guard's last cycle.
   std::array<bool, kMaxRobotPairs> pair_held{};
   std::array<bool, kMaxRobots> obstacle_held{};
+  // The pair's exact clearance at the robots' commands (data), formed once per guard() for the escape
+  // (pair_moves_away): every candidate of the pair compares with it, and braking does not change data.
+  std::array<double, kMaxRobotPairs> pair_now_clearance{};
+  std::array<bool, kMaxRobotPairs> pair_now_formed{};
   // [pair or robot][0: the margin with the escape, 1: the margin alone]
   std::array<std::array<internal::ProofPartition, 2>, kMaxRobotPairs> pair_partition{};
   std::array<std::array<internal::ProofPartition, 2>, kMaxRobots> obstacle_partition{};
@@ -411,7 +422,7 @@ struct Planner::Impl {
   void sweep_whole_motion(int i, int last) noexcept;  // motion_box(i, -1, last) and its sweep, once per state
   void inflate_box(int i, const bool* needed, bool kinematics) noexcept;      // needed: per capsule, or all
   void inflate_interval(int i, int n0, int n1, const bool* needed) noexcept;  // motion_box + inflate_box, kept
-  void state_kinematics(int i, int n) noexcept;  // FK into scratch at the state n of the guarded motion
+  void state_kinematics(int i, int n) noexcept;  // FK into the box's state_data at the state n of the guarded motion
   int brake_cycles(int i) noexcept;
   double guarded_position(int i, int j, int n) noexcept;
   /// Every joint's guarded_position at state n >= 0, kept for the robot's other intervals of this state.
