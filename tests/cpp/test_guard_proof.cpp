@@ -205,8 +205,8 @@ TEST(GuardProof, AFrontierLongerThanThePartitionHoldsIsDropped) {
   EXPECT_GT(dropped, 100);
 }
 
-// A rest state closer than the margin ends a proof before any interval (the pair was held), and the
-// partition is dropped: by the time the rest check passes, the motion is another.
+// A rest state closer than the margin ends a proof before any interval (the pair was held), and a
+// partition from an earlier cycle is dropped: by the time the rest check passes, the motion is another.
 TEST(GuardProof, AFailedRestCheckEndsTheProofAndDropsThePartition) {
   Motion m;
   m.last = 20;
@@ -215,6 +215,8 @@ TEST(GuardProof, AFailedRestCheckEndsTheProofAndDropsThePartition) {
   ProofPartition partition;
   ASSERT_TRUE(prove(m, 12, partition).safe);
   ASSERT_TRUE(partition.valid);
+  EXPECT_TRUE(partition.fresh);
+  partition.fresh = false;  // the next cycle (the guard clears it)
   m.clearance.back() = -0.001;
   const Proof held = prove(m, 12, partition, RestCheck{true, false});
   EXPECT_FALSE(held.safe);
@@ -229,6 +231,47 @@ TEST(GuardProof, AFailedRestCheckEndsTheProofAndDropsThePartition) {
   EXPECT_FALSE(tail.safe);
   EXPECT_EQ(tail.evaluations, tail.interval_evaluations + 1);
   EXPECT_FALSE(partition.valid);
+}
+
+// Within one cycle the pair's candidates follow each other on one partition: a candidate whose rest check
+// fails leaves it as the one before left it (a frontier, say), for the next candidate and next cycle's
+// first; only the next cycle's failed rest check drops it. (In the 8-robot rows' standoff the frontier of
+// the "high brakes" candidate was dropped by the next candidate's rest check, and the next cycle's first
+// proof ran out of budget from scratch: 20 evaluations a pair where 8 did.)
+TEST(GuardProof, AFailedRestCheckKeepsThisCyclesPartition) {
+  std::mt19937 rng(7);
+  int kept_and_used = 0;
+  for (int task = 0; task < 2000; ++task) {
+    const Motion m = random_motion(rng);
+    ProofPartition partition;
+    prove(m, 12, partition);  // success or frontier, written this cycle
+    if (!partition.valid) continue;
+    ASSERT_TRUE(partition.fresh);
+    const ProofPartition before = partition;
+    Motion held = m;
+    held.clearance.back() = -0.001;  // another candidate, whose rest state is too close
+    const Proof rest = prove(held, 12, partition, RestCheck{true, false});
+    ASSERT_FALSE(rest.safe);
+    ASSERT_EQ(rest.interval_evaluations, 0);
+    ASSERT_TRUE(partition.valid) << "task " << task;
+    ASSERT_EQ(partition.count, before.count);
+    ASSERT_EQ(partition.last, before.last);
+    for (int c = 0; c + 1 < partition.count; ++c)
+      ASSERT_EQ(partition.split[static_cast<std::size_t>(c)], before.split[static_cast<std::size_t>(c)]);
+    // The next proof (next cycle's) starts from it, and a success is still a tiling of clear intervals.
+    partition.fresh = false;
+    const Proof next = prove(m, 12, partition);
+    if (next.safe) {
+      const Tiling t = tiling(partition, m.last);
+      for (std::size_t c = 0; c < t.starts.size(); ++c) ASSERT_TRUE(m.clear(t.starts[c], t.ends[c]));
+      ++kept_and_used;
+    }
+    // An older partition is dropped by a failed rest check.
+    partition.fresh = false;
+    prove(held, 12, partition, RestCheck{true, false});
+    ASSERT_FALSE(partition.valid);
+  }
+  EXPECT_GT(kept_and_used, 500);
 }
 
 }  // namespace

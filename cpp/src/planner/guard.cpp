@@ -431,6 +431,10 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
   int evaluations = 0;
   for (GuardBox& box : boxes) box.state_changed();
   pair_now_formed.fill(false);
+  for (auto& partitions : pair_partition)
+    for (internal::ProofPartition& p : partitions) p.fresh = false;
+  for (auto& partitions : obstacle_partition)
+    for (internal::ProofPartition& p : partitions) p.fresh = false;
   std::array<bool, kMaxRobotPairs> verified{};
   const auto start_braking = [&](int i, std::size_t pair) {
     brake(i, braking);
