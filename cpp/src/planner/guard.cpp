@@ -431,10 +431,10 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
   int evaluations = 0;
   for (GuardBox& box : boxes) box.state_changed();
   pair_now_formed.fill(false);
-  for (auto& partitions : pair_partition)
-    for (internal::ProofPartition& p : partitions) p.fresh = false;
-  for (auto& partitions : obstacle_partition)
-    for (internal::ProofPartition& p : partitions) p.fresh = false;
+  for (std::size_t p = 0; p < pairs.size(); ++p)
+    for (internal::ProofPartition& partition : pair_partition[p]) partition.fresh = false;
+  for (int i = 0; i < robot_count(); ++i)
+    for (internal::ProofPartition& partition : obstacle_partition[static_cast<std::size_t>(i)]) partition.fresh = false;
   std::array<bool, kMaxRobotPairs> verified{};
   const auto start_braking = [&](int i, std::size_t pair) {
     brake(i, braking);
