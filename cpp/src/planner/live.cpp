@@ -68,14 +68,19 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
   if (!valid_robot(*this, robot) || !p0.allFinite() || !p1.allFinite() || !std::isfinite(radius) || radius < 0.0)
     return PlannerStatus::ErrorInvalidInput;
   Impl::Motion& r = impl.robots[static_cast<std::size_t>(robot)];
-  if (radius == 0.0) {
-    r.model.clear_tool_capsule();
+  // With the tool changed: the capsules now, the goal's capsules and its pairs' activations and
+  // clearances, and the obstacle clearances, formed again.
+  const auto tool_changed = [&]() {
     forward_kinematics(r.model, r.data, r.filter.position());
     forward_kinematics(r.model, r.scratch, r.goal);
     impl.measure_goal_pairs(robot);
     impl.measure_goal_obstacles(robot);
     impl.obstacle_cache[static_cast<std::size_t>(robot)].valid = false;
     return PlannerStatus::Ok;
+  };
+  if (radius == 0.0) {
+    r.model.clear_tool_capsule();
+    return tool_changed();
   }
   if (r.model.link_capsule_count() >= kMaxCapsules) return PlannerStatus::ErrorInvalidInput;
   const bool had_tool = r.model.has_tool_capsule();
@@ -90,12 +95,7 @@ PlannerStatus Planner::set_tool_capsule(int robot, const Eigen::Vector3d& p0, co
     forward_kinematics(r.model, r.data, r.filter.position());
     return PlannerStatus::Rejected;
   }
-  forward_kinematics(r.model, r.data, r.filter.position());
-  forward_kinematics(r.model, r.scratch, r.goal);
-  impl.measure_goal_pairs(robot);      // the goal's capsules and its pairs' activations, with the new tool
-  impl.measure_goal_obstacles(robot);  // the goal's clearances and capsules, with the new tool
-  impl.obstacle_cache[static_cast<std::size_t>(robot)].valid = false;
-  return PlannerStatus::Ok;
+  return tool_changed();
 }
 
 PlannerStatus Planner::set_speed_override(int robot, double fraction) noexcept {
