@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <random>
 #include <vector>
@@ -213,21 +214,20 @@ TEST(GuardProof, AFailedRestCheckEndsTheProofAndDropsThePartition) {
   m.inflation_per_cycle = 0.001;
   for (int n = -1; n <= m.last; ++n) m.clearance.push_back(0.05 - 0.002 * (n + 1));  // 8 mm at rest
   ProofPartition partition;
-  ASSERT_TRUE(prove(m, 12, partition).safe);
+  ASSERT_TRUE(prove(m, 12, partition, RestCheck{false, false, 4}).safe);
   ASSERT_TRUE(partition.valid);
-  EXPECT_TRUE(partition.fresh);
-  partition.fresh = false;  // the next cycle (the guard clears it)
+  EXPECT_EQ(partition.written, 4u);
   m.clearance.back() = -0.001;
-  const Proof held = prove(m, 12, partition, RestCheck{true, false});
+  const Proof held = prove(m, 12, partition, RestCheck{true, false, 5});  // the next cycle
   EXPECT_FALSE(held.safe);
   EXPECT_EQ(held.evaluations, 1);
   EXPECT_EQ(held.interval_evaluations, 0);
   EXPECT_FALSE(partition.valid);
   // The same where the rest state is checked when the tail fails a second time (a robot heading at an
   // obstacle): after two tail failures, one rest check, and the partition is dropped.
-  ASSERT_FALSE(prove(m, 12, partition).safe);
+  ASSERT_FALSE(prove(m, 12, partition, RestCheck{false, false, 6}).safe);
   ASSERT_TRUE(partition.valid);  // the frontier of a proof that failed without the rest check
-  const Proof tail = prove(m, 12, partition, RestCheck{false, true});
+  const Proof tail = prove(m, 12, partition, RestCheck{false, true, 6});  // the same cycle: dropped all the same
   EXPECT_FALSE(tail.safe);
   EXPECT_EQ(tail.evaluations, tail.interval_evaluations + 1);
   EXPECT_FALSE(partition.valid);
@@ -244,31 +244,39 @@ TEST(GuardProof, AFailedRestCheckKeepsThisCyclesPartition) {
   for (int task = 0; task < 2000; ++task) {
     const Motion m = random_motion(rng);
     ProofPartition partition;
-    prove(m, 12, partition);  // success or frontier, written this cycle
+    const std::uint64_t cycle = 10 + static_cast<std::uint64_t>(task);
+    prove(m, 12, partition, RestCheck{false, false, cycle});  // success or frontier, written this cycle
     if (!partition.valid) continue;
-    ASSERT_TRUE(partition.fresh);
+    ASSERT_EQ(partition.written, cycle);
     const ProofPartition before = partition;
     Motion held = m;
     held.clearance.back() = -0.001;  // another candidate, whose rest state is too close
-    const Proof rest = prove(held, 12, partition, RestCheck{true, false});
+    const Proof rest = prove(held, 12, partition, RestCheck{true, false, cycle});
     ASSERT_FALSE(rest.safe);
     ASSERT_EQ(rest.interval_evaluations, 0);
     ASSERT_TRUE(partition.valid) << "task " << task;
     ASSERT_EQ(partition.count, before.count);
     ASSERT_EQ(partition.last, before.last);
-    for (int c = 0; c + 1 < partition.count; ++c)
-      ASSERT_EQ(partition.split[static_cast<std::size_t>(c)], before.split[static_cast<std::size_t>(c)]);
-    // The next proof (next cycle's) starts from it, and a success is still a tiling of clear intervals.
-    partition.fresh = false;
-    const Proof next = prove(m, 12, partition);
+    ASSERT_EQ(partition.written, before.written);
+    for (int c = 0; c < partition.count; ++c) {
+      const auto u = static_cast<std::size_t>(c);
+      if (c + 1 < partition.count) {
+        ASSERT_EQ(partition.split[u], before.split[u]);
+      }
+      ASSERT_EQ(partition.depth[u], before.depth[u]);
+      ASSERT_EQ(partition.slack[u], before.slack[u]);  // what the next proof's joins read
+      ASSERT_EQ(partition.inflation[u], before.inflation[u]);
+    }
+    // The next cycle's proof starts from it, and a success is still a tiling of clear intervals.
+    const Proof next = prove(m, 12, partition, RestCheck{false, false, cycle + 1});
     if (next.safe) {
       const Tiling t = tiling(partition, m.last);
       for (std::size_t c = 0; c < t.starts.size(); ++c) ASSERT_TRUE(m.clear(t.starts[c], t.ends[c]));
       ++kept_and_used;
     }
-    // An older partition is dropped by a failed rest check.
-    partition.fresh = false;
-    prove(held, 12, partition, RestCheck{true, false});
+    // A failed rest check a cycle later drops it: an older partition.
+    if (!partition.valid) continue;
+    prove(held, 12, partition, RestCheck{true, false, cycle + 2});
     ASSERT_FALSE(partition.valid);
   }
   EXPECT_GT(kept_and_used, 500);

@@ -4,6 +4,7 @@
 // from the last checked state is always safe.
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 
@@ -163,16 +164,21 @@ void Planner::Impl::inflate_interval(int i, int n0, int n1, const bool* needed) 
   box.inflated_n1 = k1;
 }
 
-void Planner::Impl::state_kinematics(int i, int n) noexcept {
+bool Planner::Impl::state_kinematics(int i, int n) noexcept {
   // FK (into the box's state_data) at the commanded state n of the guarded motion (see guarded_position),
   // kept for the state: a proof's rest check and pair_moves_away ask for the same `last`, and a robot's
-  // state after braking_cycles is its rest position whatever n (see sweep_whole_motion).
+  // state after braking_cycles is its rest position whatever n (see sweep_whole_motion). False where the
+  // FK fails (a non-finite state): nothing is kept, and the callers take the unsafe answer.
   const Motion& robot = robots[static_cast<std::size_t>(i)];
   GuardBox& box = boxes[static_cast<std::size_t>(i)];
   const int key = n < 0 ? -1 : std::min(n, brake_cycles(i));
-  if (box.state_n == key) return;
-  forward_kinematics(robot.model, box.state_data, key < 0 ? robot.before.position() : braked_positions(i, key));
+  if (box.state_n == key) return true;
+  box.state_n = -3;
+  if (forward_kinematics(robot.model, box.state_data, key < 0 ? robot.before.position() : braked_positions(i, key)) !=
+      Result::Ok)
+    return false;
   box.state_n = key;
+  return true;
 }
 
 namespace {
@@ -252,8 +258,7 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held, int
     return true;
   };
   const auto state_close = [&](int n) {
-    state_kinematics(a, n);
-    state_kinematics(b, n);
+    if (!state_kinematics(a, n) || !state_kinematics(b, n)) return true;  // no FK: as close
     const Capsule* at_a = ba.state_data.capsules();
     const Capsule* at_b = bb.state_data.capsules();
     for (int m = 0; m < open_count; ++m) {
@@ -265,7 +270,7 @@ bool Planner::Impl::pair_safe(std::size_t pair, int& evaluations, bool held, int
   };
   // Two robots may come closest anywhere on their motions: the rest state is checked first only where
   // this pair's proof failed last cycle.
-  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, false},
+  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, false, guard_cycle},
                          pair_partition[pair][static_cast<std::size_t>(variant)], interval_clear, state_close);
 }
 
@@ -327,7 +332,7 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, int varia
     return true;
   };
   const auto state_close = [&](int n) {
-    state_kinematics(i, n);
+    if (!state_kinematics(i, n)) return true;  // no FK: as close
     for (int m = 0; m < open_count; ++m) {
       const int e = open[static_cast<std::size_t>(m)];
       ++diagnostics.obstacle_queries;
@@ -338,7 +343,7 @@ bool Planner::Impl::obstacles_safe(int i, int& evaluations, bool held, int varia
     }
     return false;
   };
-  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, true},
+  return prove_intervals(last, settings.guard_max_evaluations, evaluations, RestCheck{held, true, guard_cycle},
                          obstacle_partition[static_cast<std::size_t>(i)][static_cast<std::size_t>(variant)],
                          interval_clear, state_close);
 }
@@ -381,8 +386,7 @@ bool Planner::Impl::pair_moves_away(std::size_t pair) noexcept {
   const double now = pair_now_clearance[pair];
   if (std::isnan(now)) return false;
   const int last = std::max({brake_cycles(a), brake_cycles(b), 0});
-  state_kinematics(a, last);
-  state_kinematics(b, last);
+  if (!state_kinematics(a, last) || !state_kinematics(b, last)) return false;
   // With `now` as the limit, `next` is min(now, the rest state's minimum), and only capsule pairs that may
   // lie below now are evaluated: the same answer.
   double next = 0.0;
@@ -395,7 +399,7 @@ bool Planner::Impl::pair_moves_away(std::size_t pair) noexcept {
 bool Planner::Impl::obstacles_move_away(int i) noexcept {
   // The same for the robot's moving capsules against every obstacle.
   const Motion& robot = robots[static_cast<std::size_t>(i)];
-  state_kinematics(i, std::max(brake_cycles(i), 0));
+  if (!state_kinematics(i, std::max(brake_cycles(i), 0))) return false;
   const RobotData& rest = boxes[static_cast<std::size_t>(i)].state_data;
   double now = std::numeric_limits<double>::infinity();
   double next = std::numeric_limits<double>::infinity();
@@ -430,11 +434,8 @@ void Planner::Impl::guard(std::array<bool, kMaxRobots>& braking) noexcept {
   // checked last cycle, unless its state was just replaced from a measurement, which no proof covers.
   int evaluations = 0;
   for (GuardBox& box : boxes) box.state_changed();
-  pair_now_formed.fill(false);
-  for (std::size_t p = 0; p < pairs.size(); ++p)
-    for (internal::ProofPartition& partition : pair_partition[p]) partition.fresh = false;
-  for (int i = 0; i < robot_count(); ++i)
-    for (internal::ProofPartition& partition : obstacle_partition[static_cast<std::size_t>(i)]) partition.fresh = false;
+  std::fill(pair_now_formed.begin(), pair_now_formed.begin() + static_cast<std::ptrdiff_t>(pairs.size()), false);
+  ++guard_cycle;  // a partition written before this is an older one (prove_intervals)
   std::array<bool, kMaxRobotPairs> verified{};
   const auto start_braking = [&](int i, std::size_t pair) {
     brake(i, braking);

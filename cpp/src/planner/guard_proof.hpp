@@ -30,9 +30,9 @@ struct ProofPartition {
   int count{0};  ///< intervals
   int last{-1};  ///< the proof's `last`
   bool valid{false};
-  /// Written in this guard() call (the guard clears it each cycle): a rest check that fails keeps a fresh
-  /// partition for the pair's next candidate, and drops an older one (see prove_intervals).
-  bool fresh{false};
+  /// RestCheck::cycle of the proof that wrote it: a rest check that fails in the same cycle keeps it for
+  /// the pair's next candidate, and drops an older one (see prove_intervals).
+  std::uint64_t written{0};
 };
 
 /// Split where half of the interval's braking travel is done, not half of its time: braking slows down,
@@ -48,6 +48,7 @@ struct RestCheck {
   bool first{false};       ///< before any interval: this proof failed last cycle (a robot held stays held)
   bool tail_again{false};  ///< when the tail [n0, last] fails a second time (a robot heading at a static
                            ///< obstacle comes closest at rest)
+  std::uint64_t cycle{0};  ///< the guard's cycle (counted by the guard): what a failed first check keeps
 };
 
 /// What an interval's evaluation measured besides its answer (for the next cycle's partition): the smallest
@@ -105,20 +106,20 @@ inline bool worth_joining(float slack0, float inflation0, float slack1, float in
 /// none of the failed ones above them, so a proof a few evaluations over the budget finishes in the next one.
 /// (In the 8-robot rows' standoff a fresh proof needed 13 evaluations of a budget of 12; each of the four
 /// facing pairs failed all three candidates from scratch, 144 evaluations a cycle for 16 cycles.) A rest
-/// check that fails searches nothing and leaves `partition` as it is if this cycle wrote it (`fresh`: an
-/// earlier candidate's, which the next candidate, or next cycle's first proof, starts from), and drops an
-/// older one: the robots are held, and their motion is another by the time the check passes. (Keeping an
-/// older one too cost 5–26 % more evaluations a cycle on five layouts of the task suite, at the same cycle
-/// p99. Dropping this cycle's too made the 8-robot benchmark cell's slowest cycle: the "high brakes"
-/// candidate's frontier went with the next candidate's failed rest check, and the next cycle's first proof
-/// ran out of budget from scratch, 20 evaluations a pair where 8 did.)
+/// check that fails searches nothing and leaves `partition` as it is if this cycle wrote it (`written` is
+/// `rest.cycle`: an earlier candidate's, which the next candidate, or next cycle's first proof, starts
+/// from), and drops an older one: the robots are held, and their motion is another by the time the check
+/// passes. (Keeping an older one too cost 5–26 % more evaluations a cycle on five layouts of the task
+/// suite, at the same cycle p99. Dropping this cycle's too made the 8-robot benchmark cell's slowest cycle:
+/// the "high brakes" candidate's frontier went with the next candidate's failed rest check, and the next
+/// cycle's first proof ran out of budget from scratch, 20 evaluations a pair where 8 did.)
 template <class IntervalClear, class StateClose>
 bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, ProofPartition& partition,
                      IntervalClear interval_clear, StateClose state_close) noexcept {
   if (rest.first) {
     ++evaluations;
     if (state_close(last)) {
-      if (!partition.fresh) partition.valid = false;
+      if (partition.written != rest.cycle) partition.valid = false;
       return false;
     }
   }
@@ -248,7 +249,7 @@ bool prove_intervals(int last, int budget, int& evaluations, RestCheck rest, Pro
   // checked above). Those not cleared get no room to be joined again.
   while (top > 0) keep(stack[--top], -std::numeric_limits<float>::infinity(), 0.0f);
   partition.valid = true;
-  partition.fresh = true;
+  partition.written = rest.cycle;
   partition.count = kept;
   partition.last = last;
   return safe;

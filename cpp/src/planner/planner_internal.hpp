@@ -309,6 +309,7 @@ struct Planner::Impl {
   // [pair or robot][0: the margin with the escape, 1: the margin alone]
   std::array<std::array<internal::ProofPartition, 2>, kMaxRobotPairs> pair_partition{};
   std::array<std::array<internal::ProofPartition, 2>, kMaxRobots> obstacle_partition{};
+  std::uint64_t guard_cycle{0};  // guard() calls: which partitions this cycle wrote (RestCheck::cycle)
   /// Forget every kept proof partition (reset, a loaded snapshot): the cycles after it then do not depend
   /// on what ran before.
   void forget_proofs() noexcept {
@@ -422,7 +423,7 @@ struct Planner::Impl {
   void sweep_whole_motion(int i, int last) noexcept;  // motion_box(i, -1, last) and its sweep, once per state
   void inflate_box(int i, const bool* needed, bool kinematics) noexcept;      // needed: per capsule, or all
   void inflate_interval(int i, int n0, int n1, const bool* needed) noexcept;  // motion_box + inflate_box, kept
-  void state_kinematics(int i, int n) noexcept;  // FK into the box's state_data at the state n of the guarded motion
+  bool state_kinematics(int i, int n) noexcept;  // FK into the box's state_data at state n (false: FK failed)
   int brake_cycles(int i) noexcept;
   double guarded_position(int i, int j, int n) noexcept;
   /// Every joint's guarded_position at state n >= 0, kept for the robot's other intervals of this state.
